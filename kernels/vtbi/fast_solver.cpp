@@ -442,13 +442,17 @@ double FastCrossingBatch::flops_per_lane_step(int W) const {
   return solves + matvec + newmark + coupling;
 }
 
+bool FastCrossingBatch::accepts(const System& s) const {
+  return s.structure_size() == n_s_ && s.params().track == track_ && s.params().bridge == bridge_;
+}
+
 std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const> lanes,
                                                    std::span<const irregularity::Profile* const> profiles,
                                                    const CrossingOptions& options, bool simd) const {
   if (lanes.empty() || lanes.size() != profiles.size())
     throw std::invalid_argument("fast solver: need one profile per lane and at least one lane");
   for (const System* s : lanes) {
-    if (s->structure_size() != n_s_ || !(s->params().track == track_) || !(s->params().bridge == bridge_))
+    if (!accepts(*s))
       throw std::invalid_argument("fast solver: every lane must share the batch's track and bridge");
   }
   if (options.newmark.dt != newmark_.dt || options.newmark.gamma != newmark_.gamma ||

@@ -53,6 +53,12 @@ class FastCrossingBatch {
                                   std::span<const irregularity::Profile* const> profiles,
                                   const CrossingOptions& options, bool simd = true) const;
 
+  /// Whether run() takes `lane` as one of its lanes: same track, same bridge
+  /// and same structure size as the factorised system. (A lane that differs
+  /// in bridge damage only will be taken as a low-rank update of the
+  /// factorised stiffness; until then such a lane needs its own batch.)
+  bool accepts(const System& lane) const;
+
   /// SIMD batch width of this build (doubles per xsimd batch).
   static std::size_t simd_width();
 
