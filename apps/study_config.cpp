@@ -99,6 +99,21 @@ mc::Distribution read_distribution(const toml::value* v, const std::string& key,
   return d;
 }
 
+/// A damage region's value: a bare number (a fixed region, as in
+/// [bridge.damage]) or a distribution table (drawn per sample; returns true).
+bool read_damage_value(TableReader& g, const std::string& key, double fallback, double lo, double hi, bool open_lo,
+                       double& fixed, mc::Distribution& drawn) {
+  const toml::value* v = g.raw(key);
+  if (v && v->is_table()) {
+    drawn = read_distribution(v, g.dotted(key), g.file(), g.resolved_entry(key) = nlohmann::json::object(), fallback,
+                              false);
+    return true;
+  }
+  fixed = g.number(key, fallback, lo, hi, open_lo, /*open_hi=*/key == "severity");
+  drawn = mc::Distribution::fixed_at(fixed);
+  return false;
+}
+
 }  // namespace
 
 std::string fnv1a_hex(const std::string& text) {
@@ -186,14 +201,27 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
       if (dc.name.empty()) d.fail("name", "every damage case needs a non-empty name");
       if (dc.name.find_first_of(",\"\n") != std::string::npos) d.fail("name", "must not contain commas, quotes or newlines");
       if (!seen.insert(dc.name).second) d.fail("name", "'" + dc.name + "' names two damage cases");
+      bool random = false;
       for (auto g : damage_regions(d, "regions")) {
         vtbi::DamageRegion region;
-        region.position = g.number("position", 0.5 * st.model.bridge.span, 0.0, 1e4);
-        region.length = g.number("length", region.length, 0.0, 1e4, true);
-        region.severity = g.number("severity", 0.0, 0.0, 1.0, false, /*open_hi=*/true);
+        mc::RandomDamageRegion drawn;
+        random = read_damage_value(g, "position", 0.5 * st.model.bridge.span, 0.0, 1e4, false, region.position,
+                                   drawn.position) || random;
+        random = read_damage_value(g, "length", region.length, 0.0, 1e4, true, region.length, drawn.length) || random;
+        random = read_damage_value(g, "severity", 0.0, 0.0, 1.0, false, region.severity, drawn.severity) || random;
         g.finish();
         dc.regions.push_back(region);
+        dc.random_regions.push_back(drawn);
       }
+      if (d.has("count")) {
+        random = true;
+        dc.count = read_distribution(d.raw("count"), d.dotted("count"), file, d.resolved_entry("count"), 1.0, false);
+        if (mc::support_high(*dc.count) > static_cast<double>(kMaxDamageRegions) + 0.5)
+          d.fail("count", dc.count->describe() + " can draw " + std::to_string(mc::support_high(*dc.count)) +
+                              " regions; at most " + std::to_string(kMaxDamageRegions) + " (see docs/limits.md)");
+      }
+      if (random) dc.regions.clear();
+      else dc.random_regions.clear();
       d.finish();
       st.damage.push_back(dc);
     }
@@ -247,6 +275,13 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
     mc::CrossingDraw d;
     d.speed_kmh = st.speeds_kmh.front();
     check_model(mc::crossing_model(st, d), root, file);
+    for (std::size_t i = 0; i < st.damage.size(); ++i) {
+      if (!st.damage[i].random()) continue;
+      const std::string p = st.damage[i].random_problem(st.model.bridge);
+      if (p.empty()) continue;
+      const std::size_t colon = p.find(": ");
+      fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
+    }
     d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + st.speed_jitter_kmh.lowest();
     if (d.speed_kmh > 0.0) {  // else check_study names the jitter
       vtbi::CrossingOptions o;

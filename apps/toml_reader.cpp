@@ -56,6 +56,11 @@ const toml::value* TableReader::find(const std::string& key) const {
 
 bool TableReader::has(const std::string& key) const { return find(key) != nullptr; }
 
+const toml::value* TableReader::raw(const std::string& key) {
+  read_.insert(key);
+  return find(key);
+}
+
 double TableReader::number(const std::string& key, double fallback, double lo, double hi, bool open_lo,
                            bool open_hi) {
   read_.insert(key);

@@ -34,6 +34,10 @@ class TableReader {
   std::vector<long> integers(const std::string& key, const std::vector<long>& fallback, std::size_t count, long lo,
                              long hi);
   bool has(const std::string& key) const;
+  /// The raw value of `key` (null when absent), marked as read, for a
+  /// caller that reads it itself; its resolved entry is resolved_entry(key).
+  const toml::value* raw(const std::string& key);
+  nlohmann::json& resolved_entry(const std::string& key) { return (*resolved_)[key]; }
   /// Array of tables ([[path.key]]); each element gets its own reader.
   std::vector<TableReader> tables(const std::string& key);
 

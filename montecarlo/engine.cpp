@@ -18,6 +18,7 @@
 #include <memory>
 #include <mutex>
 #include <stdexcept>
+#include <tuple>
 
 namespace driveby::montecarlo {
 
@@ -39,12 +40,37 @@ struct Crossing {
 };
 
 /// Crossings with equal keys share the track-bridge system (FastCrossingBatch).
+/// A sample of a random damage case has a structure of its own: its
+/// (scenario, sample) are part of its key (0 for every other structure).
 struct StructureKey {
   int damage = -1;
   double ei = 1.0;
-  bool operator<(const StructureKey& o) const { return damage != o.damage ? damage < o.damage : ei < o.ei; }
-  bool operator==(const StructureKey& o) const { return damage == o.damage && ei == o.ei; }
+  std::uint64_t scenario = 0, sample = 0;
+  auto tie() const { return std::tie(damage, ei, scenario, sample); }
+  bool operator<(const StructureKey& o) const { return tie() < o.tie(); }
+  bool operator==(const StructureKey& o) const { return tie() == o.tie(); }
 };
+
+bool random_case(const Study& st, const CrossingDraw& d) {
+  return d.damage >= 0 && st.damage[static_cast<std::size_t>(d.damage)].random();
+}
+
+/// The structure a crossing's own system is: its sample's for random damage.
+StructureKey own_key(const Study& st, const CrossingDraw& d) {
+  StructureKey k{d.damage, d.ei_factor};
+  if (random_case(st, d)) {
+    k.scenario = d.damage_state.scenario;
+    k.sample = d.damage_state.sample;
+  }
+  return k;
+}
+
+/// The batch group of a crossing: crossings of random damage cases ride on
+/// the healthy structure of their EI factor (lanes that differ from it in
+/// bridge damage only), every other crossing on its own structure.
+StructureKey group_key(const Study& st, const CrossingDraw& d) {
+  return random_case(st, d) ? StructureKey{-1, d.ei_factor} : StructureKey{d.damage, d.ei_factor};
+}
 
 struct Structure {
   explicit Structure(const vtbi::ModelParams& m) : system(m) {}
@@ -73,7 +99,7 @@ class Context {
   void run(std::vector<Crossing*>& all) {
     std::vector<std::pair<StructureKey, std::vector<Crossing*>>> groups;
     for (Crossing* c : all) {
-      const StructureKey k{c->draw.damage, c->draw.ei_factor};
+      const StructureKey k = group_key(st_, c->draw);
       auto it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == k; });
       if (it == groups.end()) groups.push_back({k, {c}});
       else it->second.push_back(c);
@@ -111,7 +137,9 @@ class Context {
     }
     std::lock_guard build(entry->build_mu);
     if (!entry->structure) {  // a build that threw leaves it empty: the next caller tries again
-      auto s = std::make_shared<Structure>(crossing_model(st_, d));
+      vtbi::ModelParams m = crossing_model(st_, d);
+      if (key.damage < 0) m.bridge.damage.clear();  // a group of random damage lanes: the healthy structure
+      auto s = std::make_shared<Structure>(m);
       s->batch = std::make_unique<vtbi::FastCrossingBatch>(s->system, st_.newmark);
       entry->structure = std::move(s);
       factorised_.fetch_add(1);
@@ -155,17 +183,58 @@ class Context {
       }
     }
     if (lanes.empty()) return;
-    std::vector<const vtbi::System*> sp;
-    std::vector<const irregularity::Profile*> pp;
+    // Lanes the group's batch does not take run on their own structure's.
+    std::vector<std::pair<std::shared_ptr<Structure>, std::vector<std::size_t>>> parts;
     for (std::size_t i = 0; i < lanes.size(); ++i) {
-      sp.push_back(systems[i].get());
-      pp.push_back(&profiles[i]);
+      std::shared_ptr<Structure> own;
+      try {
+        own = lane_structure(s, *systems[i], lanes[i]->draw);
+      } catch (const std::exception& e) {
+        lanes[i]->ok = false;
+        lanes[i]->message = std::string("structure: ") + e.what();
+        continue;
+      }
+      auto it = std::find_if(parts.begin(), parts.end(), [&](const auto& p) { return p.first == own; });
+      if (it == parts.end()) parts.push_back({own, {i}});
+      else it->second.push_back(i);
     }
+    for (auto& [structure, idx] : parts) {
+      std::vector<Crossing*> part_lanes;
+      std::vector<vtbi::System*> part_systems;
+      std::vector<irregularity::Profile*> part_profiles;
+      for (std::size_t i : idx) {
+        part_lanes.push_back(lanes[i]);
+        part_systems.push_back(systems[i].get());
+        part_profiles.push_back(&profiles[i]);
+      }
+      run_lanes(*structure, part_lanes, part_systems, part_profiles);
+    }
+  }
+
+  /// The structure whose batch runs a lane of the group structure `group`:
+  /// `group` itself when its batch takes the lane (the same system, or one
+  /// that differs in bridge damage only, brought in as an update), else the
+  /// lane's own, factorised for it (and cached for the sample's other
+  /// crossings).
+  std::shared_ptr<Structure> lane_structure(const std::shared_ptr<Structure>& group, const vtbi::System& lane,
+                                            const CrossingDraw& d) {
+    if (group->batch->accepts(lane)) return group;
+    return structure(own_key(st_, d), d);
+  }
+
+  void run_lanes(const Structure& s, std::vector<Crossing*>& lanes, const std::vector<vtbi::System*>& systems,
+                 const std::vector<irregularity::Profile*>& profiles) {
+    if (!s.batch->status().ok) {
+      fail_all(lanes, "factorisation: " + s.batch->status().message);
+      return;
+    }
+    std::vector<const vtbi::System*> sp(systems.begin(), systems.end());
+    std::vector<const irregularity::Profile*> pp(profiles.begin(), profiles.end());
     vtbi::CrossingOptions options;
     options.newmark = st_.newmark;
     std::vector<vtbi::CrossingResult> results;
     try {
-      results = s->batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);
+      results = s.batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);
     } catch (const std::exception& e) {
       fail_all(lanes, std::string("solver: ") + e.what());
       return;
@@ -179,7 +248,7 @@ class Context {
         continue;
       }
       try {
-        features(*systems[i], results[i].record, c);
+        features(*sp[i], results[i].record, c);
         c.ok = true;
       } catch (const std::exception& e) {
         c.ok = false;
@@ -382,6 +451,9 @@ void check_study(const Study& st) {
   if (st.track_classes.empty()) throw std::invalid_argument("grid.track_classes: the grid needs at least one track class");
   if (st.damage.empty()) throw std::invalid_argument("grid.damage: the grid needs at least one damage case ([[grid.damage]])");
   for (std::size_t i = 0; i < st.damage.size(); ++i) {
+    if (st.damage[i].random())
+      if (const std::string p = st.damage[i].random_problem(st.model.bridge); !p.empty())
+        throw std::invalid_argument("grid.damage[" + std::to_string(i + 1) + "]." + p);
     CrossingDraw d;
     d.speed_kmh = st.speeds_kmh.front();
     d.damage = static_cast<int>(i);

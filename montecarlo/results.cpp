@@ -93,6 +93,8 @@ constexpr std::size_t kAbsent = ~std::size_t{0};
 
 /// Columns a file may lack (the assessment columns of a single-assessment study).
 bool optional_column(std::string_view name) { return name == "feature" || name == "crossings"; }
+/// Columns of a study with a random damage case only.
+bool damage_column(std::string_view name) { return name.starts_with("damage_"); }
 
 /// Positions of a file's columns (the X-macro's order) in its header;
 /// kAbsent for a missing optional column.
@@ -102,7 +104,7 @@ std::array<std::size_t, N> locate_columns(const std::vector<std::string_view>& h
   std::array<std::size_t, N> at{};
   for (std::size_t k = 0; k < N; ++k) {
     const auto it = std::find(header.begin(), header.end(), std::string_view(names[k]));
-    if (it == header.end() && optional_column(names[k])) {
+    if (it == header.end() && (optional_column(names[k]) || damage_column(names[k]))) {
       at[k] = kAbsent;
       continue;
     }
@@ -124,10 +126,12 @@ constexpr std::array kCrossingColumns{DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_NAME)};
 #undef DRIVEBY_NAME
 
 template <std::size_t N>
-std::string header_of(const std::array<const char*, N>& names, bool optional_columns = true) {
+std::string header_of(const std::array<const char*, N>& names, bool optional_columns = true,
+                      bool damage_columns = false) {
   std::string h;
   for (std::size_t k = 0; k < N; ++k)
-    if (optional_columns || !optional_column(names[k])) h += (h.empty() ? "" : ",") + std::string(names[k]);
+    if ((optional_columns || !optional_column(names[k])) && (damage_columns || !damage_column(names[k])))
+      h += (h.empty() ? "" : ",") + std::string(names[k]);
   return h + "\n";
 }
 
@@ -161,10 +165,11 @@ void parse_row(const std::vector<std::string_view>& cells, const std::array<std:
 }
 
 template <class Row>
-void put_row(std::string& out, const Row& row, bool optional_columns = true) {
+void put_row(std::string& out, const Row& row, bool optional_columns = true, bool damage_columns = false) {
   bool first = true;
   for_each_cell(row, [&](const char* name, const auto& cell) {
     if (!optional_columns && optional_column(name)) return;
+    if (!damage_columns && damage_column(name)) return;
     if (!first) out += ',';
     first = false;
     put(out, cell);
@@ -221,13 +226,13 @@ std::string describe(const SamplesLayout& layout, std::uint64_t scenario, std::u
   return s;
 }
 
-void append_assessment(std::string& out, SampleRow& row, bool columns, bool ok, const std::vector<double>& di,
-                       const std::vector<double>& position) {
+void append_assessment(std::string& out, SampleRow& row, bool columns, bool damage, bool ok,
+                       const std::vector<double>& di, const std::vector<double>& position) {
   if (!ok || di.empty()) {
     row.ok = false;
     row.frame = -1;
     row.position = row.di = row.di_max = row.di_max_position = kNaN;
-    put_row(out, row, columns);
+    put_row(out, row, columns, damage);
     return;
   }
   std::size_t jmax = 0;
@@ -240,17 +245,38 @@ void append_assessment(std::string& out, SampleRow& row, bool columns, bool ok, 
     row.frame = static_cast<std::int64_t>(j);
     row.position = position[j];
     row.di = di[j];
-    put_row(out, row, columns);
+    put_row(out, row, columns, damage);
   }
 }
 
 }  // namespace
 
 std::string samples_header() { return header_of(kSampleColumns, false); }
-std::string samples_header(const Study& study) { return header_of(kSampleColumns, multi_assessment(study)); }
+std::string samples_header(const Study& study) {
+  return header_of(kSampleColumns, multi_assessment(study), random_damage(study));
+}
 
-void append_row(std::string& out, const SampleRow& row, bool assessment_columns) {
-  put_row(out, row, assessment_columns);
+void append_row(std::string& out, const SampleRow& row, bool assessment_columns, bool damage_columns) {
+  put_row(out, row, assessment_columns, damage_columns);
+}
+
+void set_damage(const std::vector<vtbi::DamageRegion>& regions, cell::Text& cell_regions, cell::OptCount& count,
+                cell::Real& severity, cell::Real& position, cell::Real& length) {
+  cell_regions.clear();
+  const vtbi::DamageRegion* worst = nullptr;
+  for (const auto& r : regions) {
+    if (!cell_regions.empty()) cell_regions += ';';
+    put(cell_regions, r.position);
+    cell_regions += ':';
+    put(cell_regions, r.length);
+    cell_regions += ':';
+    put(cell_regions, r.severity);
+    if (r.severity > 0.0 && (!worst || r.severity > worst->severity)) worst = &r;
+  }
+  count = regions.size();
+  severity = worst ? worst->severity : 0.0;
+  position = worst ? worst->position : kNaN;
+  length = worst ? worst->length : kNaN;
 }
 
 SamplesLayout samples_layout(const Study& study) {
@@ -269,29 +295,39 @@ void append_sample_rows(std::string& out, const Study& study, const SampleResult
   set_draw(r.draw.reference, row.ref_speed_kmh, row.ref_payload, row.ref_ei_factor, row.ref_profile_scenario,
            row.ref_profile_sample, row.ref_profile_substream);
   const bool columns = multi_assessment(study);
+  const bool damage = random_damage(study);
+  if (damage)
+    set_damage(crossing_damage(study, r.draw.test), row.damage_regions, row.damage_count, row.damage_severity,
+               row.damage_position, row.damage_length);
   if (r.assessments.empty()) {
-    append_assessment(out, row, columns, r.ok, r.di, r.position);
+    append_assessment(out, row, columns, damage, r.ok, r.di, r.position);
     return;
   }
   const std::vector<FeatureVariant> variants = feature_variants(study);
   for (const AssessmentResult& a : r.assessments) {
     row.feature = variants.at(a.variant).name;
     row.crossings = a.crossings;
-    append_assessment(out, row, columns, a.ok, a.di, a.position);
+    append_assessment(out, row, columns, damage, a.ok, a.di, a.position);
   }
 }
 
 std::string crossings_header() { return header_of(kCrossingColumns); }
+std::string crossings_header(const Study& study) { return header_of(kCrossingColumns, true, random_damage(study)); }
 
 void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index) {
   const std::uint64_t scenario = index / study.samples, sample = index % study.samples;
+  const bool damage = random_damage(study);
   auto put_role = [&](Role role, const char* name, std::uint64_t count) {
     for (std::uint64_t k = 0; k < count; ++k) {
       const auto k32 = static_cast<std::uint32_t>(k);
-      CrossingRow r = crossing_row(name, draw_crossing(study, scenario, sample, role, k32), k32);
+      const CrossingDraw d = draw_crossing(study, scenario, sample, role, k32);
+      CrossingRow r = crossing_row(name, d, k32);
       r.scenario = scenario;
       r.sample = sample;
-      put_row(out, r);
+      if (damage)
+        set_damage(crossing_damage(study, d), r.damage_regions, r.damage_count, r.damage_severity, r.damage_position,
+                   r.damage_length);
+      put_row(out, r, true, damage);
     }
   };
   if (study.reference == ReferenceMode::fresh) put_role(Role::reference, "reference", study.assessment.reference_crossings);
@@ -304,7 +340,8 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) throw ResultsError(tmp.string() + ": cannot be written");
-    std::string out = crossings_header();
+    std::string out = crossings_header(study);
+    const bool damage = random_damage(study);
     if (study.reference == ReferenceMode::baseline)
       for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
         for (std::size_t t = 0; t < study.track_classes.size(); ++t)
@@ -312,7 +349,9 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
             const auto j32 = static_cast<std::uint32_t>(j);
             CrossingRow r = crossing_row("baseline", baseline_reference(study, v, t, j32), j32);
             r.group = baseline_group(study, v, t);
-            put_row(out, r);
+            if (damage)
+              set_damage({}, r.damage_regions, r.damage_count, r.damage_severity, r.damage_position, r.damage_length);
+            put_row(out, r, true, damage);
           }
     for (std::uint64_t g = 0; g < samples_done; ++g) {
       append_crossing_rows(out, study, g);
@@ -329,6 +368,24 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
   std::filesystem::rename(tmp, path, ec);
   if (ec) throw ResultsError(path.string() + ": cannot be written: " + ec.message());
 }
+
+namespace {
+
+/// A random case in scenarios.csv: the largest severity any draw can reach,
+/// the middle of that region's positions and its longest length, the most
+/// regions a sample can draw (what was drawn: samples.csv).
+void describe_random(const DamageCase& d, ScenarioRow& row) {
+  const RandomDamageRegion* worst = &d.random_regions.front();
+  for (const auto& r : d.random_regions)
+    if (support_high(r.severity) > support_high(worst->severity)) worst = &r;
+  row.regions = d.count ? static_cast<std::uint64_t>(std::max(0.0, std::round(support_high(*d.count))))
+                        : d.random_regions.size();
+  row.severity = support_high(worst->severity);
+  row.position = 0.5 * (support_low(worst->position) + support_high(worst->position));
+  row.length = support_high(worst->length);
+}
+
+}  // namespace
 
 std::string scenarios_csv(const Study& study) {
   std::string out = header_of(kScenarioColumns);
@@ -352,6 +409,7 @@ std::string scenarios_csv(const Study& study) {
     row.position = worst ? worst->position : kNaN;
     row.length = worst ? worst->length : kNaN;
     row.samples = study.samples;
+    if (d.random()) describe_random(d, row);
     put_row(out, row);
   }
   return out;

@@ -27,7 +27,11 @@ namespace driveby::montecarlo {
 // empty cell; Index = signed integer; Flag = 0/1; Real = double, empty = NaN;
 // Text = raw text (no commas). `feature` and `crossings` are the assessment
 // columns: written only when multi_assessment(study), read as "default" and 1
-// when a file has neither.
+// when a file has neither. The damage_* columns (the damage a sample's test
+// crossings have: damage_regions = every region as position:length:severity,
+// ';' between regions; the most severe region's values beside it) are
+// written only when the study has a random damage case (random_damage),
+// read as empty when a file lacks them.
 #define DRIVEBY_SAMPLES_COLUMNS(X) \
   X(scenario, Count)               \
   X(sample, Count)                 \
@@ -45,6 +49,11 @@ namespace driveby::montecarlo {
   X(ref_profile_scenario, OptCount) \
   X(ref_profile_sample, OptCount)  \
   X(ref_profile_substream, OptCount) \
+  X(damage_regions, Text)          \
+  X(damage_count, OptCount)        \
+  X(damage_severity, Real)         \
+  X(damage_position, Real)         \
+  X(damage_length, Real)           \
   X(ok, Flag)                      \
   X(frame, Index)                  \
   X(position, Real)                \
@@ -77,6 +86,11 @@ namespace driveby::montecarlo {
   X(payload, Real)                   \
   X(ei_factor, Real)                 \
   X(damage, Index)                   \
+  X(damage_regions, Text)            \
+  X(damage_count, OptCount)          \
+  X(damage_severity, Real)           \
+  X(damage_position, Real)           \
+  X(damage_length, Real)             \
   X(profile_scenario, OptCount)      \
   X(profile_sample, OptCount)        \
   X(profile_substream, OptCount)     \
@@ -129,14 +143,14 @@ class ResultsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Header line of samples.csv (with '\n'), without the assessment columns.
+/// Header line of samples.csv (with '\n'), without the assessment and damage columns.
 std::string samples_header();
 /// Header line of the study's samples.csv (assessment columns when
 /// multi_assessment(study)).
 std::string samples_header(const Study& study);
 /// Appends one row in the column order of samples_header() (of
-/// samples_header(study) with assessment_columns).
-void append_row(std::string& out, const SampleRow& row, bool assessment_columns = false);
+/// samples_header(study) with assessment_columns and damage_columns as the study has them).
+void append_row(std::string& out, const SampleRow& row, bool assessment_columns = false, bool damage_columns = false);
 /// Appends the rows of one sample to `out`: for each (variant, n) in the
 /// order of SampleResult::assessments, frames rows, or one row with
 /// frame = -1 and empty DI when that assessment failed.
@@ -144,8 +158,13 @@ void append_sample_rows(std::string& out, const Study& study, const SampleResult
 /// scenarios.csv text.
 std::string scenarios_csv(const Study& study);
 
-/// Header line of crossings.csv (with '\n').
+/// Header line of crossings.csv (with '\n'), without the damage columns.
 std::string crossings_header();
+/// Header line of the study's crossings.csv (damage columns when random_damage(study)).
+std::string crossings_header(const Study& study);
+/// The damage cells of a crossing (all empty for a crossing without damage).
+void set_damage(const std::vector<vtbi::DamageRegion>& regions, cell::Text& cell_regions, cell::OptCount& count,
+                cell::Real& severity, cell::Real& position, cell::Real& length);
 /// Appends the rows of the crossings of global sample `index`: its fresh
 /// references (index order), then its test crossings (index order).
 void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index);

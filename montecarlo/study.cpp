@@ -1,6 +1,7 @@
 #include "montecarlo/study.hpp"
 
 #include "kernels/common/format.hpp"
+#include "kernels/vtbi/system.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -56,9 +57,95 @@ std::string to_string(TrackClass t) {
 }
 
 bool DamageCase::healthy() const {
+  if (random()) return false;
   for (const auto& r : regions)
     if (r.severity > 0.0) return false;
   return true;
+}
+
+double support_low(const Distribution& d) {
+  const double x = d.lowest();
+  return d.quantum > 0.0 ? std::round(x / d.quantum) * d.quantum : x;
+}
+
+double support_high(const Distribution& d) {
+  const double x = d.highest();
+  return d.quantum > 0.0 ? std::round(x / d.quantum) * d.quantum : x;
+}
+
+std::string DamageCase::random_problem(const vtbi::BridgeParams& b) const {
+  if (count) {
+    if (random_regions.size() != 1)
+      return "count: a random number of regions needs exactly one entry in regions to draw them from (got " +
+             std::to_string(random_regions.size()) + ")";
+    if (!(support_low(*count) >= 0.0))
+      return "count: " + count->describe() + " can draw " + readable_number(support_low(*count)) +
+             "; the number of regions must stay >= 0" +
+             (count->kind == DistributionKind::normal ? " (a normal draw can reach mean - 8.6 sd)" : "");
+  }
+  const int n_el = vtbi::whole_elements(b.span, b.mesh);
+  const double h = n_el > 0 ? b.span / n_el : b.mesh;
+  for (std::size_t i = 0; i < random_regions.size(); ++i) {
+    const RandomDamageRegion& r = random_regions[i];
+    const std::string key = "regions[" + std::to_string(i + 1) + "].";
+    const double s_lo = support_low(r.severity), s_hi = support_high(r.severity);
+    if (!(s_lo >= 0.0 && s_hi < 1.0))
+      return key + "severity: " + r.severity.describe() + " draws values in [" + readable_number(s_lo) + ", " +
+             readable_number(s_hi) + "]; every draw must lie in [0, 1)";
+    const double l_lo = support_low(r.length), l_hi = support_high(r.length);
+    if (!(l_lo > 0.0))
+      return key + "length: " + r.length.describe() + " can draw " + readable_number(l_lo) + " m; lengths must stay > 0";
+    const double p_lo = support_low(r.position), p_hi = support_high(r.position);
+    if (!(p_lo - 0.5 * l_hi >= -1e-12 && p_hi + 0.5 * l_hi <= b.span + 1e-12))
+      return key + "position: " + r.position.describe() + " with lengths up to " + readable_number(l_hi) +
+             " m can place a region over [" + readable_number(p_lo - 0.5 * l_hi) + ", " +
+             readable_number(p_hi + 0.5 * l_hi) + "] m; every region must lie inside the span [0, " +
+             readable_number(b.span) + "] m";
+    // The element-centre rule of vtbi::System::validate: a region holds the
+    // centres strictly inside it. A region longer than one element holds one
+    // wherever it lies; a shorter one only at some positions.
+    if (r.position.is_fixed() && r.position.quantum == 0.0) {
+      bool covers = false;
+      for (int e = 0; e < n_el && !covers; ++e) covers = std::abs((e + 0.5) * h - r.position.a) < 0.5 * l_lo - 1e-9 * h;
+      if (!covers)
+        return key + "length: the shortest draw, " + readable_number(l_lo) + " m, at " + readable_number(r.position.a) +
+               " m holds no bridge element centre (mesh " + readable_number(h) + " m)";
+    } else if (!(0.5 * l_lo - 1e-9 * h > 0.5 * h)) {
+      return key + "length: the shortest draw, " + readable_number(l_lo) + " m, is not longer than one bridge element (" +
+             readable_number(h) + " m): at some of the random positions the region holds no element centre";
+    }
+  }
+  return "";
+}
+
+bool random_damage(const Study& study) {
+  for (const auto& d : study.damage)
+    if (d.random()) return true;
+  return false;
+}
+
+std::vector<vtbi::DamageRegion> draw_damage(const DamageCase& dc, const random::StreamId& state) {
+  std::vector<vtbi::DamageRegion> out;
+  std::size_t n = dc.random_regions.size();
+  if (dc.count) n = static_cast<std::size_t>(std::max(0.0, std::round(dc.count->draw(random::Stream(state), 0))));
+  for (std::size_t i = 0; i < n; ++i) {
+    const RandomDamageRegion& t = dc.random_regions[dc.count ? 0 : i];
+    random::StreamId id = state;
+    id.substream = static_cast<std::uint32_t>(1 + i);
+    const random::Stream s(id);
+    vtbi::DamageRegion r;
+    r.position = t.position.draw(s, 0);
+    r.length = t.length.draw(s, 1);
+    r.severity = t.severity.draw(s, 2);
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<vtbi::DamageRegion> crossing_damage(const Study& st, const CrossingDraw& d) {
+  if (d.damage < 0) return {};
+  const DamageCase& dc = st.damage.at(static_cast<std::size_t>(d.damage));
+  return dc.random() ? draw_damage(dc, d.damage_state) : dc.regions;
 }
 
 std::vector<Scenario> scenarios(const Study& study) {
@@ -143,6 +230,7 @@ CrossingDraw draw_crossing(const Study& st, std::uint64_t scenario_id, std::uint
   d.track = st.track_classes[sc.track];
   if (role == Role::test) {
     d.damage = st.damage[sc.damage].healthy() ? -1 : static_cast<int>(sc.damage);
+    if (st.damage[sc.damage].random()) d.damage_state = stream(st, P::damage_state, scenario_id, sample, 0);
     draw_conditions(st, v, stream(st, P::operating_condition, scenario_id, sample, 1, k), d);
     d.noise = stream(st, P::measurement_noise, scenario_id, sample, 1, k);
     const std::uint32_t j = reference_of(st, k);
@@ -198,7 +286,7 @@ vtbi::ModelParams crossing_model(const Study& st, const CrossingDraw& d) {
   m.bridge.EI *= d.ei_factor;
   m.bridge.damage.clear();
   if (d.damage >= 0)
-    for (const auto& r : st.damage.at(static_cast<std::size_t>(d.damage)).regions)
+    for (const auto& r : crossing_damage(st, d))
       if (r.severity > 0.0) m.bridge.damage.push_back(r);
   return m;
 }

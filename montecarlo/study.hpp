@@ -11,6 +11,10 @@
 //   operating_condition (s, i, 0) reference, (s, i, 1) test; block 0 speed
 //                       jitter, block 1 payload factor, block 2 EI factor
 //   measurement_noise   (s, i, 0) reference, (s, i, 1) test
+//   damage_state        (s, i, 0) block 0: number of regions (count);
+//                       (s, i, 1 + r) region r: block 0 position, block 1
+//                       length, block 2 severity (random damage cases only;
+//                       every test crossing of the sample has that damage)
 // The fixed baseline reference of (speed v, track class t) uses scenario =
 // v * T + t and sample = kBaselineSample with substream 0 of each purpose.
 // Crossing k of a role sets the stream's crossing counter to k (crossing 0
@@ -60,11 +64,32 @@ inline constexpr double kMaxNormal = 8.6;
 enum class TrackClass { none, low, high };
 std::string to_string(TrackClass t);
 
+/// A damage region drawn per sample: each of its values from its own distribution.
+struct RandomDamageRegion {
+  Distribution position = Distribution::fixed_at(22.5);
+  Distribution length = Distribution::fixed_at(1.2);
+  Distribution severity = Distribution::fixed_at(0.0);
+};
+
 struct DamageCase {
   std::string name;
   std::vector<vtbi::DamageRegion> regions;  ///< regions of severity 0 are dropped when a model is built
+  /// Non-empty: a random case. Every sample draws its own regions (then
+  /// `regions` is unused): one per entry, or, with `count`, count.draw()
+  /// rounded to the nearest integer regions all drawn from the one entry.
+  std::vector<RandomDamageRegion> random_regions;
+  std::optional<Distribution> count;
   bool healthy() const;
+  bool random() const { return !random_regions.empty(); }
+  /// Empty if every draw gives a valid damage of `bridge` (checked over
+  /// the whole support of every distribution, quantisation included), else
+  /// "regions[i].<key>: <what is wrong>" (i from 1).
+  std::string random_problem(const vtbi::BridgeParams& bridge) const;
 };
+
+/// Smallest and largest value Distribution::draw can return, quantisation included.
+double support_low(const Distribution& d);
+double support_high(const Distribution& d);
 
 enum class ReferenceMode {
   baseline,  ///< one fixed healthy crossing per (speed, track class), nominal conditions, shared by all samples
@@ -158,6 +183,9 @@ struct CrossingDraw {
   /// takes reference crossing (k mod reference_crossings)'s noise stream.
   random::StreamId paired_noise;
   int damage = -1;           ///< index into Study::damage, -1 = healthy
+  /// For a random damage case: the sample's damage_state stream (substream
+  /// 0), from which crossing_damage draws the regions.
+  random::StreamId damage_state;
 };
 
 enum class Role { reference, test };
@@ -177,6 +205,15 @@ CrossingDraw baseline_reference(const Study& study, std::size_t speed, std::size
 inline std::uint64_t baseline_group(const Study& study, std::size_t speed, std::size_t track) {
   return speed * study.track_classes.size() + track;
 }
+
+/// Whether any damage case of the study is random (drawn per sample).
+bool random_damage(const Study& study);
+/// The damage regions a sample of random case `dc` draws from `state`
+/// (its damage_state stream, substream 0), severity 0 regions included.
+std::vector<vtbi::DamageRegion> draw_damage(const DamageCase& dc, const random::StreamId& state);
+/// The damage regions of a crossing: its case's regions, or those drawn for
+/// its sample; none for a healthy crossing.
+std::vector<vtbi::DamageRegion> crossing_damage(const Study& study, const CrossingDraw& draw);
 
 /// Model parameters of one crossing.
 vtbi::ModelParams crossing_model(const Study& study, const CrossingDraw& draw);
