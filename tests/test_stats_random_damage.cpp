@@ -1,0 +1,163 @@
+// Damage drawn per sample: the a-hat vs a fit (stats/ahat) on synthetic
+// responses of known slope and scatter, and POD against the drawn
+// severities of a random damage case (stats/random_damage) on hits of a
+// known logistic model.
+#include "stats/ahat.hpp"
+#include "stats/random_damage.hpp"
+#include "stats/special.hpp"
+
+#include "kernels/random/streams.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+using namespace driveby::stats;
+using driveby::random::Purpose;
+using driveby::random::Stream;
+using driveby::random::StreamId;
+
+namespace {
+
+struct Synthetic {
+  std::vector<double> a, ahat;
+};
+
+/// a ~ U(0.05, 0.30); ln ahat = b0 + b1 ln a + curve (ln a - c)^2 + tau (1 + hetero (ln a - c)) z.
+Synthetic simulate(double b0, double b1, double tau, std::size_t n, double curve = 0.0, double hetero = 0.0) {
+  const Stream s(StreamId{77, Purpose::damage_state, 1, 2, 3});
+  const double c = std::log(0.15);
+  Synthetic d;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = 0.05 + 0.25 * s.uniform_open(2 * i);
+    const double x = std::log(a) - c;
+    const double z = s.normal(4 * n + i);
+    d.a.push_back(a);
+    d.ahat.push_back(std::exp(b0 + b1 * std::log(a) + curve * x * x + tau * (1.0 + hetero * x) * z));
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST(StatsAhat, RecoversSlopeScatterAndA90) {
+  // ln ahat = 1 + 2 ln a + N(0, 0.25^2); decision ahat_dec = 0.04:
+  // mu = (ln 0.04 - 1)/2, sigma = 0.125, a90 = exp(mu + 1.2816 sigma).
+  const double b0 = 1.0, b1 = 2.0, tau = 0.25, dec = 0.04;
+  const Synthetic d = simulate(b0, b1, tau, 4000);
+  const AhatFit f = fit_ahat(d.a, d.ahat, dec);
+  ASSERT_TRUE(f.estimable());
+  EXPECT_EQ(f.n, 4000u);
+  // Each estimate within 4 of its own standard error (a two-sided normal event of 6e-5 per check).
+  EXPECT_NEAR(f.b1, b1, 4.0 * std::sqrt(f.cov[4]));
+  EXPECT_NEAR(f.b0, b0, 4.0 * std::sqrt(f.cov[0]));
+  EXPECT_NEAR(f.tau, tau, 4.0 * std::sqrt(f.cov[8]));
+  const double mu = (std::log(dec) - b0) / b1, sigma = tau / b1;
+  const double a90 = std::exp(mu + normal_quantile(0.9) * sigma);
+  EXPECT_NEAR(std::log(f.a_p), std::log(a90), 4.0 * f.se_log_a_p);
+  EXPECT_GT(f.a_p_conf, f.a_p);
+  EXPECT_NEAR(std::log(f.a_p_conf / f.a_p), normal_quantile(0.95) * f.se_log_a_p, 1e-12);
+  // The delta-method standard error of ln a90 for this design, by hand:
+  // Var(mu) + z^2 Var(sigma) + 2 z Cov, from Var(b) = tau^2 (X'X)^-1 and Var(tau) = tau^2 / 2n.
+  EXPECT_GT(f.se_log_a_p, 0.0);
+  EXPECT_LT(f.se_log_a_p, 0.05);
+  EXPECT_NEAR(ahat_pod_at(f, f.a_p), 0.9, 1e-12);
+  // The residual checks pass on a model that holds.
+  EXPECT_GT(f.residuals.normality_p, 1e-3);
+  EXPECT_GT(f.residuals.curvature_p, 1e-3);
+  EXPECT_GT(f.residuals.variance_p, 1e-3);
+  EXPECT_TRUE(f.warnings.empty());
+  ASSERT_EQ(f.curve.size(), 101u);
+  for (const auto& p : f.curve) {
+    EXPECT_LE(p.lower, p.pod);
+    EXPECT_GE(p.upper, p.pod);
+  }
+}
+
+TEST(StatsAhat, ResidualChecksFlagCurvatureAndChangingScatter) {
+  const AhatFit curved = fit_ahat(simulate(1.0, 2.0, 0.1, 4000, 1.5).a, simulate(1.0, 2.0, 0.1, 4000, 1.5).ahat, 0.04);
+  EXPECT_LT(curved.residuals.curvature_p, 1e-6);
+  EXPECT_FALSE(curved.warnings.empty());
+  const Synthetic h = simulate(1.0, 2.0, 0.2, 4000, 0.0, 1.2);
+  const AhatFit hetero = fit_ahat(h.a, h.ahat, 0.04);
+  EXPECT_LT(hetero.residuals.variance_p, 1e-6);
+  EXPECT_GT(hetero.residuals.variance_ratio, 1.0);
+  EXPECT_FALSE(hetero.warnings.empty());
+}
+
+TEST(StatsAhat, LeavesOutNonPositiveResponsesAndRefusesBadInput) {
+  Synthetic d = simulate(1.0, 2.0, 0.25, 200);
+  d.ahat[0] = 0.0;
+  d.ahat[1] = -1.0;
+  const AhatFit f = fit_ahat(d.a, d.ahat, 0.04);
+  EXPECT_EQ(f.left_out, 2u);
+  EXPECT_EQ(f.n, 198u);
+  EXPECT_THROW(fit_ahat(d.a, d.ahat, 0.0), std::invalid_argument);
+  const std::vector<double> one{0.1, 0.1, 0.1}, r{1.0, 2.0, 3.0};
+  EXPECT_EQ(fit_ahat(one, r, 1.0).status, AhatStatus::single_severity);
+  const std::vector<double> a{0.1, 0.2, 0.3}, down{3.0, 2.0, 1.0};
+  EXPECT_EQ(fit_ahat(a, down, 1.0).status, AhatStatus::nonpositive_slope);
+}
+
+TEST(StatsRandomDamage, PodFromDrawnSeveritiesMatchesKnownLogisticModel) {
+  // Scenario 0 healthy (DI uniform in (0, 1): the 1 % threshold lies near
+  // 0.99), scenario 1 a random case whose records drew a ~ U(0.05, 0.30)
+  // and are hits (DI 5) with probability logistic(6 + 3 ln a), else 0.5.
+  const double b0 = 6.0, b1 = 3.0;
+  const Stream s(StreamId{91, Purpose::damage_state, 0, 0, 0});
+  AnalysisInput in;
+  in.scenarios = {{0, 0.0}, {0, 0.3, 22.5}};
+  in.conditions = 1;
+  std::vector<double> severity, position;
+  for (std::size_t i = 0; i < 2000; ++i) {
+    in.records.push_back({0, i, s.uniform_open(i), 22.5});
+    severity.push_back(std::nan(""));
+    position.push_back(std::nan(""));
+  }
+  const std::size_t n = 3000;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = 0.05 + 0.25 * s.uniform_open(10000 + 3 * i);
+    const double x = 4.5 + 36.0 * s.uniform_open(10000 + 3 * i + 1);
+    const bool hit = s.uniform_open(10000 + 3 * i + 2) < 1.0 / (1.0 + std::exp(-(b0 + b1 * std::log(a))));
+    in.records.push_back({1, i, hit ? 5.0 : 0.5, x + (hit ? 0.5 : -10.0)});
+    severity.push_back(a);
+    position.push_back(x);
+  }
+  std::vector<double> fx, fdi;
+  for (const auto& r : in.records) {
+    fx.push_back(r.peak_position);
+    fdi.push_back(r.di);
+  }
+  in.frames = 1;
+  in.frame_position = fx;
+  in.frame_di = fdi;
+  AnalysisOptions o;
+  o.bootstrap_replicates = 0;
+  o.tolerance = 1.0;
+  const AnalysisResult res = analyze(in, o);
+  const auto groups = analyze_random_damage(in, res, severity, position, o);
+  ASSERT_EQ(groups.size(), 1u);
+  const RandomDamageGroup& g = groups.front();
+  EXPECT_EQ(g.records.size(), n);
+  ASSERT_TRUE(g.pod.has_value());
+  const PodFit& f = *g.pod;
+  ASSERT_TRUE(f.estimable());
+  EXPECT_EQ(f.n, n);
+  EXPECT_NEAR(f.beta1, b1, 4.0 * std::sqrt(f.cov[3]));
+  EXPECT_NEAR(f.beta0, b0, 4.0 * std::sqrt(f.cov[0]));
+  const double a90 = std::exp((std::log(9.0) - b0) / b1);
+  EXPECT_NEAR(std::log(f.a_p), std::log(a90), 4.0 * f.se_log_a_p);
+  EXPECT_GT(f.a_p_conf, f.a_p);
+  // Localisation: hits peak 0.5 m right of the drawn position, misses 10 m left.
+  ASSERT_TRUE(g.localisation.has_value());
+  EXPECT_EQ(g.localisation->n, n);
+  ASSERT_EQ(g.bins.size(), 6u);
+  std::size_t total = 0;
+  for (const auto& b : g.bins) {
+    total += b.n;
+    EXPECT_LT(b.lo, b.hi);
+  }
+  EXPECT_EQ(total, n);
+  EXPECT_NEAR(g.localisation->within_tolerance.estimate, static_cast<double>(f.n_hits) / static_cast<double>(n), 1e-12);
+}
