@@ -825,4 +825,196 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
   return t;
 }
 
+// ---------------------------------------------------------------- damage drawn per sample
+namespace {
+
+struct RandomGroupRow {
+  const Condition& cd;
+  const st::RandomDamageGroup& g;
+  const st::AnalysisOptions& o;
+  Label lab;
+  double pod(double v) const { return g.pod && g.pod->estimable() ? v : kNaN; }
+  double ahat(double v) const { return g.ahat && g.ahat->estimable() ? v : kNaN; }
+  double fit(double v) const { return g.ahat && g.ahat->n >= 3 && g.ahat->status != st::AhatStatus::single_severity ? v : kNaN; }
+};
+struct RandomCurveRow {
+  const Condition& cd;
+  const char* method;
+  const st::PodCurvePoint& p;
+  Label lab;
+};
+struct RandomBinRow {
+  const Condition& cd;
+  const st::PositionBin& b;
+  double tolerance;
+  Label lab;
+  double loc(double st::LocalisationSummary::*m) const { return b.localisation ? (*b.localisation).*m : kNaN; }
+};
+struct RandomDataRow {
+  const Condition& cd;
+  const Scenario& sc;
+  const st::AssessmentRecord& r;
+  double severity, position, threshold;
+  Label lab;
+};
+
+const Fields<RandomGroupRow> kPodSeverity = condition_fields<RandomGroupRow>({
+    {"n", [](const RandomGroupRow& x) { return CsvCell(x.g.records.size()); }},
+    {"hits", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? x.g.pod->n_hits : 0); }},
+    {"threshold", [](const RandomGroupRow& x) { return CsvCell(x.g.threshold); }},
+    {"status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::to_string(x.g.pod->status) : "no_fit"); }},
+    {"link", [](const RandomGroupRow& x) { return CsvCell(st::to_string(x.o.pod_link)); }},
+    {"beta0", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->beta0 : kNaN)); }},
+    {"beta1", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->beta1 : kNaN)); }},
+    {"mu", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->mu : kNaN)); }},
+    {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->sigma : kNaN)); }},
+    {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
+    {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
+    {"a90", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->a_p : kNaN)); }},
+    {"a90_95", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->a_p_conf : kNaN)); }},
+    {"warnings", [](const RandomGroupRow& x) { return CsvCell(join(x.g.warnings)); }},
+});
+
+const Fields<RandomGroupRow> kAhat = condition_fields<RandomGroupRow>({
+    {"n", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? x.g.ahat->n : 0); }},
+    {"left_out", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? x.g.ahat->left_out : 0); }},
+    {"status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::to_string(x.g.ahat->status) : "no_fit"); }},
+    {"b0", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->b0 : kNaN)); }},
+    {"b1", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->b1 : kNaN)); }},
+    {"tau", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->tau : kNaN)); }},
+    {"r_squared", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->r_squared : kNaN)); }},
+    {"residual_skewness", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.skewness : kNaN)); }},
+    {"residual_excess_kurtosis",
+     [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.excess_kurtosis : kNaN)); }},
+    {"normality_p", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.normality_p : kNaN)); }},
+    {"variance_ratio",
+     [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.variance_ratio : kNaN)); }},
+    {"variance_p", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.variance_p : kNaN)); }},
+    {"curvature_t", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.curvature_t : kNaN)); }},
+    {"curvature_p", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->residuals.curvature_p : kNaN)); }},
+    {"decision", [](const RandomGroupRow& x) { return CsvCell(x.g.threshold); }},
+    {"mu", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->mu : kNaN)); }},
+    {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->sigma : kNaN)); }},
+    {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
+    {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
+    {"a90", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->a_p : kNaN)); }},
+    {"a90_95", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->a_p_conf : kNaN)); }},
+});
+
+const Fields<RandomCurveRow> kRandomCurve = condition_fields<RandomCurveRow>({
+    {"method", [](const RandomCurveRow& x) { return CsvCell(x.method); }},
+    {"severity", [](const RandomCurveRow& x) { return CsvCell(x.p.severity); }},
+    {"pod", [](const RandomCurveRow& x) { return CsvCell(x.p.pod); }},
+    {"lower", [](const RandomCurveRow& x) { return CsvCell(x.p.lower); }},
+    {"upper", [](const RandomCurveRow& x) { return CsvCell(x.p.upper); }},
+});
+
+const Fields<RandomBinRow> kRandomBins = condition_fields<RandomBinRow>({
+    {"position_lo", [](const RandomBinRow& x) { return CsvCell(x.b.lo); }},
+    {"position_hi", [](const RandomBinRow& x) { return CsvCell(x.b.hi); }},
+    {"n", [](const RandomBinRow& x) { return CsvCell(x.b.n); }},
+    {"mean_error", [](const RandomBinRow& x) { return CsvCell(x.loc(&st::LocalisationSummary::mean_error)); }},
+    {"median_error", [](const RandomBinRow& x) { return CsvCell(x.loc(&st::LocalisationSummary::median_error)); }},
+    {"rmse", [](const RandomBinRow& x) { return CsvCell(x.loc(&st::LocalisationSummary::rmse)); }},
+    {"tolerance", [](const RandomBinRow& x) { return CsvCell(x.tolerance); }},
+    {"within_tolerance",
+     [](const RandomBinRow& x) { return CsvCell(x.b.localisation ? x.b.localisation->within_tolerance.estimate : kNaN); }},
+    {"within_lower",
+     [](const RandomBinRow& x) { return CsvCell(x.b.localisation ? x.b.localisation->within_tolerance.exact_lower : kNaN); }},
+    {"within_upper",
+     [](const RandomBinRow& x) { return CsvCell(x.b.localisation ? x.b.localisation->within_tolerance.exact_upper : kNaN); }},
+});
+
+const Fields<RandomDataRow> kRandomData = condition_fields<RandomDataRow>({
+    {"scenario", [](const RandomDataRow& x) { return CsvCell(x.sc.scenario); }},
+    {"damage", [](const RandomDataRow& x) { return CsvCell(x.sc.damage); }},
+    {"sample", [](const RandomDataRow& x) { return CsvCell(x.r.sample); }},
+    {"severity", [](const RandomDataRow& x) { return CsvCell(x.severity); }},
+    {"position", [](const RandomDataRow& x) { return CsvCell(x.position); }},
+    {"summary", [](const RandomDataRow& x) { return CsvCell(x.r.di); }},
+    {"hit", [](const RandomDataRow& x) { return CsvCell(std::isfinite(x.threshold) ? (x.r.di > x.threshold ? 1 : 0) : -1); }},
+    {"peak_position", [](const RandomDataRow& x) { return CsvCell(x.r.peak_position); }},
+    {"error", [](const RandomDataRow& x) { return CsvCell(x.r.peak_position - x.position); }},
+});
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> random_damage_tables(const AnalysisContext& c,
+                                                                       const st::AnalysisResult& r,
+                                                                       const RandomDamageContext& d) {
+  const bool show = show_labels(c, r);
+  Table<RandomGroupRow> pod{labelled(kPodSeverity, show)}, ahat{labelled(kAhat, show)};
+  Table<RandomCurveRow> curve{labelled(kRandomCurve, show)};
+  Table<RandomBinRow> bins{labelled(kRandomBins, show)};
+  Table<RandomDataRow> data{labelled(kRandomData, show)};
+  for (const auto& g : d.groups) {
+    const Condition& cd = c.study.conditions[r.group_condition(g.group)];
+    const Label lab = label_of(c, r.group_variant(g.group));
+    const RandomGroupRow row{cd, g, c.options, lab};
+    pod.add(row);
+    ahat.add(row);
+    if (g.pod && g.pod->estimable())
+      for (const auto& p : g.pod->curve) curve.add({cd, "hit_miss", p, lab});
+    if (g.ahat && g.ahat->estimable())
+      for (const auto& p : g.ahat->curve) curve.add({cd, "ahat", p, lab});
+    for (const auto& b : g.bins) bins.add({cd, b, r.tolerance, lab});
+    for (std::size_t i : g.records) {
+      const auto& rec = c.input.records[i];
+      data.add({cd, c.study.scenarios[rec.scenario], rec, d.severity[i], d.position[i], g.threshold, lab});
+    }
+  }
+  return {{"pod_severity.csv", pod.text},
+          {"pod_severity_curve.csv", curve.text},
+          {"ahat.csv", ahat.text},
+          {"localisation_position.csv", bins.text},
+          {"random_damage_data.csv", data.text}};
+}
+
+json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r, const RandomDamageContext& d) {
+  json out = json::array();
+  for (const auto& g : d.groups) {
+    const Condition& cd = c.study.conditions[r.group_condition(g.group)];
+    json e{{"speed_kmh", cd.speed}, {"track_class", cd.track}, {"n", g.records.size()}, {"threshold", jnum(g.threshold)}};
+    if (show_labels(c, r)) {
+      const Label lab = label_of(c, r.group_variant(g.group));
+      e["feature"] = std::string(lab.feature);
+      e["crossings"] = lab.crossings;
+    }
+    if (g.pod) {
+      const bool ok = g.pod->estimable();
+      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"n_hits", g.pod->n_hits},
+                       {"a90", jnum(ok ? g.pod->a_p : kNaN)}, {"a90_95", jnum(ok ? g.pod->a_p_conf : kNaN)}};
+    }
+    if (g.ahat) {
+      const bool ok = g.ahat->estimable();
+      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"b0", jnum(g.ahat->b0)}, {"b1", jnum(g.ahat->b1)},
+                   {"tau", jnum(g.ahat->tau)}, {"a90", jnum(ok ? g.ahat->a_p : kNaN)},
+                   {"a90_95", jnum(ok ? g.ahat->a_p_conf : kNaN)}};
+    }
+    if (g.localisation)
+      e["localisation"] = {{"tolerance", r.tolerance}, {"within_tolerance", g.localisation->within_tolerance.estimate},
+                           {"rmse", g.localisation->rmse}, {"median_error", g.localisation->median_error}};
+    e["warnings"] = g.warnings;
+    out.push_back(e);
+  }
+  return out;
+}
+
+std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisResult& r, const RandomDamageContext& d) {
+  std::string t;
+  for (const auto& g : d.groups) {
+    t += "random damage, " + group_text(c, r, g.group) + ": " + std::to_string(g.records.size()) + " assessments";
+    if (g.pod && g.pod->estimable())
+      t += "; hit/miss a90 " + num(g.pod->a_p) + ", a90/95 " + num(g.pod->a_p_conf);
+    else if (g.pod)
+      t += std::string("; hit/miss POD: ") + st::to_string(g.pod->status);
+    if (g.ahat && g.ahat->estimable())
+      t += "; a-hat a90 " + num(g.ahat->a_p) + ", a90/95 " + num(g.ahat->a_p_conf);
+    if (g.localisation)
+      t += "; located within " + num(r.tolerance) + " m: " + num(100.0 * g.localisation->within_tolerance.estimate) + " %";
+    t += "\n";
+  }
+  return t;
+}
+
 }  // namespace driveby::app

@@ -5,6 +5,7 @@
 // together), so a header and its rows cannot drift apart.
 #include "apps/study_results.hpp"
 #include "stats/analysis.hpp"
+#include "stats/random_damage.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -41,5 +42,25 @@ nlohmann::json analysis_report(const AnalysisContext& c, const stats::AnalysisRe
 /// The printed summary, up to and including the "wrote ..." line.
 std::string analysis_summary(const AnalysisContext& c, const stats::AnalysisResult& r,
                              const std::vector<std::string>& warnings, const std::string& out_dir);
+
+/// Damage drawn per sample (a random damage case): the drawn severity and
+/// position of each input record (NaN for records of other cases) and the
+/// statistics against them.
+struct RandomDamageContext {
+  std::vector<double> severity, position;
+  std::vector<stats::RandomDamageGroup> groups;
+};
+
+/// pod_severity.csv, pod_severity_curve.csv, ahat.csv,
+/// localisation_position.csv and random_damage_data.csv (docs/analysis.md).
+std::vector<std::pair<std::string, std::string>> random_damage_tables(const AnalysisContext& c,
+                                                                       const stats::AnalysisResult& r,
+                                                                       const RandomDamageContext& d);
+/// report.json's "random_damage" entry: one object per group.
+nlohmann::json random_damage_report(const AnalysisContext& c, const stats::AnalysisResult& r,
+                                    const RandomDamageContext& d);
+/// Printed lines: per group a90 and a90/95 of both methods, the localisation.
+std::string random_damage_summary(const AnalysisContext& c, const stats::AnalysisResult& r,
+                                  const RandomDamageContext& d);
 
 }  // namespace driveby::app

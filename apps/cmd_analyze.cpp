@@ -220,11 +220,25 @@ int run_analyze(const Args& a) {
   const st::AnalysisResult result = st::analyze(in, opt);
   const AnalysisContext ctx{s, in, opt, dir.string(), summary.text, summary.axis, a.no_figures, extra_warnings};
   auto files = analysis_tables(ctx, result);
+  // Damage drawn per sample: POD, a-hat and localisation against the draws.
+  RandomDamageContext drawn;
+  if (s.random_damage()) {
+    drawn.severity = s.sample_damage_severity;
+    drawn.position = s.sample_damage_position;
+    try {
+      drawn.groups = st::analyze_random_damage(in, result, drawn.severity, drawn.position, opt);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(dir.string() + ": random damage: " + e.what());
+    }
+    const auto more = random_damage_tables(ctx, result, drawn);
+    files.insert(files.end(), more.begin(), more.end());
+  }
   std::vector<std::string> outputs;
   for (const auto& f : files) outputs.push_back(f.first);
   outputs.push_back("report.json");
   const std::vector<std::string> warnings = analysis_warnings(ctx, result);
   nlohmann::json report = analysis_report(ctx, result, outputs, warnings);
+  if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
   files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
   write_files_atomically(out, files);
 
@@ -237,6 +251,7 @@ int run_analyze(const Args& a) {
   }
 
   std::cout << analysis_summary(ctx, result, warnings, out.string());
+  if (!drawn.groups.empty()) std::cout << random_damage_summary(ctx, result, drawn);
   if (!a.no_figures) {
     for (const auto& f : fr.files) std::cout << "figure: " << f << "\n";
     if (!fr.ok) {

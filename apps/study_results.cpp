@@ -3,6 +3,8 @@
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <utility>
@@ -15,6 +17,37 @@ using nlohmann::json;
 
 std::string Condition::label() const { return format_number(speed) + "kmh_" + track; }
 std::string Condition::text() const { return format_number(speed) + " km/h, track " + track; }
+
+bool StudyResults::random_damage() const {
+  for (const bool r : scenario_random)
+    if (r) return true;
+  return false;
+}
+
+namespace {
+
+/// Which scenarios are of a random damage case: study.json's case of that
+/// name has a count or a region value that is a distribution table.
+std::vector<bool> random_cases(const StudyResults& s) {
+  std::vector<bool> out(s.scenarios.size(), false);
+  if (!s.meta.contains("study") || !s.meta["study"].is_object()) return out;
+  const auto& study = s.meta["study"];
+  const auto grid = study.find("grid");
+  if (grid == study.end() || !grid->contains("damage") || !(*grid)["damage"].is_array()) return out;
+  std::vector<std::string> random;
+  for (const auto& d : (*grid)["damage"]) {
+    bool r = d.contains("count");
+    if (d.contains("regions") && d["regions"].is_array())
+      for (const auto& g : d["regions"])
+        for (const auto& [k, v] : g.items()) r = r || v.is_object();
+    if (r && d.contains("name") && d["name"].is_string()) random.push_back(d["name"].get<std::string>());
+  }
+  for (std::size_t k = 0; k < s.scenarios.size(); ++k)
+    out[k] = std::find(random.begin(), random.end(), s.scenarios[k].damage) != random.end();
+  return out;
+}
+
+}  // namespace
 
 StudyResults read_study(const fs::path& dir) {
   std::error_code ec;
@@ -88,6 +121,7 @@ StudyResults read_study(const fs::path& dir) {
   s.features = layout.variants;
   s.labelled = layout.variants.size() > 1 || layout.variants.front() != "default" ||
                layout.crossings != std::vector<std::uint64_t>{1};
+  s.scenario_random = random_cases(s);
   mc::SamplesReadSummary sum;
   try {
     sum = mc::read_samples(sm, layout, [&](const mc::SampleView& v) {
@@ -99,6 +133,10 @@ StudyResults read_study(const fs::path& dir) {
       s.sample_id.push_back(v.sample);
       s.sample_feature.push_back(static_cast<std::uint32_t>(v.variant));
       s.sample_crossings.push_back(v.crossings);
+      const bool drawn = v.scenario < s.scenario_random.size() && s.scenario_random[v.scenario] &&
+                         !v.rows.empty() && v.rows.front().damage_count.has_value();
+      s.sample_damage_severity.push_back(drawn ? v.rows.front().damage_severity : std::nan(""));
+      s.sample_damage_position.push_back(drawn ? v.rows.front().damage_position : std::nan(""));
       for (const auto& r : v.rows) {
         s.position.push_back(r.position);
         s.di.push_back(r.di);

@@ -41,6 +41,11 @@ struct StudyResults {
   /// The study has variants to tell apart (more than one, one not named
   /// default, or crossings != [1]): samples.csv, and so every analyze table, carries them.
   bool labelled = false;
+  /// Per assessment: the most severe region its sample drew, for scenarios
+  /// of a random damage case (NaN otherwise, and in studies without one).
+  std::vector<double> sample_damage_severity, sample_damage_position;
+  std::vector<bool> scenario_random;  ///< by scenario id: a random damage case
+  bool random_damage() const;
   std::vector<double> position, di;  ///< samples x frames, row-major
   std::size_t failed = 0;
   std::vector<std::string> warnings;

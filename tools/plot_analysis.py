@@ -17,6 +17,16 @@ followed by _<feature>_n<crossings> for the first four):
                                one line per damage case and feature, with their intervals (only when
                                the condition was assessed at two or more n)
 
+With damage drawn per sample (a random damage case: pod_severity_curve.csv,
+random_damage_data.csv, ahat.csv, localisation_position.csv), per condition
+and variant (<cond> as above, always with _<feature>_n<crossings> when the
+files carry them):
+
+  pod_severity_<cond>.png      POD vs the drawn severity: hit/miss and a-hat fits with their bands,
+                               observed hit rates in severity bins, a90 and a90/95
+  ahat_<cond>.png              score vs drawn severity (log-log), the a-hat fit and the decision threshold
+  localisation_position_<cond>.png  localisation error vs the drawn position, hits and misses
+
 Prints "figure: PATH" per file. Exit code 3 when numpy/matplotlib are
 missing (Debian: apt-get install python3-matplotlib), 2 for a bad directory.
 `driveby analyze` carries a copy of this script and runs it unless --no-figures.
@@ -129,7 +139,129 @@ def main(argv):
         plot_variant(sub, sub_report, inputs, axis + note, suffix, out, written)
     frontier = read_csv(os.path.join(d, "frontier.csv")) if os.path.exists(os.path.join(d, "frontier.csv")) else []
     plot_frontier(frontier, inputs, out, written)
+    plot_random_damage(d, inputs, axis, out, written)
     return 0
+
+
+def plot_random_damage(d, inputs, axis, out, written):
+    path = os.path.join(d, "random_damage_data.csv")
+    if not os.path.exists(path):
+        return
+    data = read_csv(path)
+    curves = read_csv(os.path.join(d, "pod_severity_curve.csv"))
+    pods = read_csv(os.path.join(d, "pod_severity.csv"))
+    ahats = read_csv(os.path.join(d, "ahat.csv"))
+    level = inputs.get("pod_level", 0.9) if isinstance(inputs, dict) else 0.9
+
+    def key(r):
+        return (r["speed_kmh"], r["track_class"], r.get("feature"), r.get("crossings"))
+
+    keys = []
+    for r in data:
+        if key(r) not in keys:
+            keys.append(key(r))
+    for k in keys:
+        speed, track, feature, n = k
+        label = "%skmh_%s" % (fmt(float(speed), 12), track) + ("" if feature is None else "_%s_n%s" % (feature, n))
+        title = "%s km/h, track %s" % (fmt(float(speed)), track) + ("" if feature is None else
+                                                                    ", feature %s, n = %s" % (feature, n))
+        rows = [r for r in data if key(r) == k]
+        pod = next((r for r in pods if key(r) == k), None)
+        ahat = next((r for r in ahats if key(r) == k), None)
+        sev = np.array([fnum(r["severity"]) for r in rows])
+        hit = np.array([int(r["hit"]) == 1 for r in rows])
+        score = np.array([fnum(r["summary"]) for r in rows])
+        thr = fnum(pod["threshold"]) if pod else math.nan
+
+        # 1. POD vs drawn severity.
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        for method, c, name in (("hit_miss", DAMAGED[0], "hit/miss GLM"), ("ahat", DAMAGED[2], "a-hat vs a")):
+            cr = [r for r in curves if key(r) == k and r["method"] == method]
+            if not cr:
+                continue
+            x = [fnum(r["severity"]) for r in cr]
+            ax.plot(x, [fnum(r["pod"]) for r in cr], color=c, lw=1.8, label=name)
+            ax.fill_between(x, [fnum(r["lower"]) for r in cr], [fnum(r["upper"]) for r in cr], color=c, alpha=0.15,
+                            label="%s, pointwise %s %% bounds" % (name, fmt(100 * inputs["confidence"])))
+        ok = sev > 0
+        if ok.sum() > 0:
+            edges = np.linspace(sev[ok].min(), sev[ok].max(), 9)
+            at = np.clip(np.digitize(sev[ok], edges) - 1, 0, 7)
+            mids, rates, counts = [], [], []
+            for b in range(8):
+                m = at == b
+                if m.sum() > 0:
+                    mids.append(sev[ok][m].mean())
+                    rates.append(hit[ok][m].mean())
+                    counts.append(int(m.sum()))
+            ax.scatter(mids, rates, color="k", s=22, zorder=3, label="observed hit rate (8 severity bins)")
+        for r, c, name in ((pod, DAMAGED[0], "hit/miss"), (ahat, DAMAGED[2], "a-hat")):
+            if r is None:
+                continue
+            a90, a9095 = fnum(r["a90"]), fnum(r["a90_95"])
+            if not math.isnan(a90):
+                ax.axvline(a90, color=c, ls="--", lw=1, label="%s a90 = %s" % (name, fmt(a90)))
+            if not math.isnan(a9095):
+                ax.axvline(a9095, color=c, ls=":", lw=1.2, label="%s a90/95 = %s" % (name, fmt(a9095)))
+        ax.axhline(level, color="0.5", lw=0.8)
+        ax.set_xlabel("drawn severity (stiffness loss f_sr) [-]")
+        ax.set_ylabel("probability of detection [-]")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_title("POD vs drawn severity, %s\n(hit: score > %s at FAR %s)" % (title, fmt(thr), fmt(inputs["far"])),
+                     fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left", framealpha=0.9)
+        fig.tight_layout()
+        save(fig, os.path.join(out, "pod_severity_%s.png" % label), written)
+
+        # 2. a-hat vs a.
+        pos = (score > 0) & (sev > 0)
+        if pos.sum() > 2 and ahat is not None and not math.isnan(fnum(ahat["b1"])):
+            fig, ax = plt.subplots(figsize=(6.4, 4.4))
+            ax.scatter(sev[pos], score[pos], s=9, alpha=0.6, color=HEALTHY, label="assessments (n = %d)" % pos.sum())
+            x = np.linspace(np.log(sev[pos].min()), np.log(sev[pos].max()), 50)
+            b0, b1, tau = fnum(ahat["b0"]), fnum(ahat["b1"]), fnum(ahat["tau"])
+            ax.plot(np.exp(x), np.exp(b0 + b1 * x), color=DAMAGED[2], lw=1.8,
+                    label="ln ahat = %s + %s ln a (tau %s, R^2 %s)" % (fmt(b0), fmt(b1), fmt(tau), fmt(fnum(ahat["r_squared"]))))
+            ax.fill_between(np.exp(x), np.exp(b0 + b1 * x - 1.645 * tau), np.exp(b0 + b1 * x + 1.645 * tau),
+                            color=DAMAGED[2], alpha=0.12, label="fit +/- 1.645 tau")
+            if not math.isnan(thr) and thr > 0:
+                ax.axhline(thr, color="k", ls="--", lw=1.1, label="decision ahat_dec = threshold %s" % fmt(thr))
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("drawn severity a [-] (log)")
+            ax.set_ylabel(axis + " (log)")
+            ax.set_title("a-hat vs a, %s\n(residuals: normality p %s, variance ratio p %s, curvature p %s)" % (
+                title, fmt(fnum(ahat["normality_p"])), fmt(fnum(ahat["variance_p"])), fmt(fnum(ahat["curvature_p"]))),
+                fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7, loc="upper left", framealpha=0.9)
+            fig.tight_layout()
+            save(fig, os.path.join(out, "ahat_%s.png" % label), written)
+
+        # 3. Localisation error vs drawn position.
+        xs = np.array([fnum(r["position"]) for r in rows])
+        err = np.array([fnum(r["error"]) for r in rows])
+        good = np.isfinite(xs) & np.isfinite(err)
+        if good.sum() > 0:
+            fig, ax = plt.subplots(figsize=(6.4, 4.4))
+            tol = fnum(read_csv(os.path.join(d, "localisation_position.csv"))[0]["tolerance"]) \
+                if os.path.exists(os.path.join(d, "localisation_position.csv")) and \
+                read_csv(os.path.join(d, "localisation_position.csv")) else math.nan
+            m = good & hit
+            ax.scatter(xs[m], err[m], s=10, color=DAMAGED[0], alpha=0.7, label="detected (n = %d)" % m.sum())
+            m = good & ~hit
+            ax.scatter(xs[m], err[m], s=10, color="0.55", alpha=0.6, label="missed (n = %d)" % m.sum())
+            if not math.isnan(tol):
+                ax.axhspan(-tol, tol, color=HEALTHY, alpha=0.12, label="tolerance +/- %s m" % fmt(tol))
+            ax.axhline(0, color="k", lw=0.8)
+            ax.set_xlabel("drawn damage position (region centre) [m]")
+            ax.set_ylabel("localisation error: peak - true position [m]")
+            ax.set_title("Localisation vs drawn position, %s" % title, fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7.5)
+            fig.tight_layout()
+            save(fig, os.path.join(out, "localisation_position_%s.png" % label), written)
 
 
 def plot_frontier(rows, inputs, out, written):
