@@ -14,7 +14,10 @@
 // dropped first): a (damage, EI) key is factorised once while it is cached,
 // by the first batch that needs it, however many threads ask at once (the
 // others wait for that build); EngineSummary::structures_factorised counts
-// the builds.
+// the builds. Crossings of a random damage case (each sample its own
+// damage) are grouped on the healthy structure of their EI factor; a lane
+// the group's batch does not accept (FastCrossingBatch::accepts) runs on a
+// batch factorised for its sample's own system, cached like any other.
 //
 // Every crossing's numbers are bit-identical whatever lane it rides in and
 // whatever else shares its batch (kernel property), and every draw is a
