@@ -49,6 +49,23 @@ inline CommandResult run_driveby(const std::string& args, const fs::path& scratc
   return r;
 }
 
+/// `driveby study` on the study file `text` (written to dir/bad.toml) must
+/// exit 2 with a message naming the file, `key` and (unless empty) `what`,
+/// and write nothing.
+inline void expect_study_refused(const fs::path& dir, const std::string& text, const std::string& key,
+                                 const std::string& what = "") {
+  const fs::path cfg = write_file(dir, "bad.toml", text);
+  const fs::path out = dir / "bad_out";
+  const CommandResult r = run_driveby("study " + cfg.string() + " --out " + out.string() + " --quiet", dir);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(cfg.string()), std::string::npos) << "must name the file: " << r.err;
+  EXPECT_NE(r.err.find(key), std::string::npos) << "must name '" << key << "': " << r.err;
+  if (!what.empty()) {
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(out)) << "nothing may be written for a bad file";
+}
+
 /// A fresh directory under the system temp dir, unique per process and name.
 inline fs::path fresh_scratch_dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("driveby_" + name + "_" + std::to_string(::getpid()));

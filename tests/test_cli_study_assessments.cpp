@@ -91,14 +91,7 @@ class StudyAssessments : public driveby::test::ScratchDirTest {
     return slurp(out / "samples.csv");
   }
   void expect_bad(const std::string& text, const std::string& key, const std::string& what) {
-    const fs::path cfg = write("bad.toml", text);
-    const fs::path out = dir_ / "bad_out";
-    const CommandResult r = run(cfg.string() + " --out " + out.string());
-    EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_NE(r.err.find(cfg.string()), std::string::npos) << "must name the file: " << r.err;
-    EXPECT_NE(r.err.find(key), std::string::npos) << "must name '" << key << "': " << r.err;
-    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(out)) << "nothing may be written for a bad file";
+    driveby::test::expect_study_refused(dir_, text, key, what);
   }
 };
 

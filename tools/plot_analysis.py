@@ -195,16 +195,25 @@ def plot_random_damage(d, inputs, axis, out, written):
                     rates.append(hit[ok][m].mean())
                     counts.append(int(m.sum()))
             ax.scatter(mids, rates, color="k", s=22, zorder=3, label="observed hit rate (8 severity bins)")
+        lo_x = sev[ok].min() / 1.1 if ok.sum() > 0 else 0.01
+        hi_x = sev[ok].max() * 1.1 if ok.sum() > 0 else 1.0
         for r, c, name in ((pod, DAMAGED[0], "hit/miss"), (ahat, DAMAGED[2], "a-hat")):
             if r is None:
                 continue
-            a90, a9095 = fnum(r["a90"]), fnum(r["a90_95"])
-            if not math.isnan(a90):
-                ax.axvline(a90, color=c, ls="--", lw=1, label="%s a90 = %s" % (name, fmt(a90)))
-            if not math.isnan(a9095):
-                ax.axvline(a9095, color=c, ls=":", lw=1.2, label="%s a90/95 = %s" % (name, fmt(a9095)))
+            for v, ls, what in ((fnum(r["a90"]), "--", "a90"), (fnum(r["a90_95"]), ":", "a90/95")):
+                if math.isnan(v):
+                    continue
+                text = "%s %s = %s" % (name, what, fmt(v))
+                if lo_x <= v <= hi_x:
+                    ax.axvline(v, color=c, ls=ls, lw=1.2, label=text)
+                else:
+                    ax.plot([], [], color=c, ls=ls, lw=1.2, label=text + " (off scale)")
+        ax.set_xscale("log")
+        ax.set_xlim(lo_x, hi_x)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: "%g" % v))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: "%g" % v))
         ax.axhline(level, color="0.5", lw=0.8)
-        ax.set_xlabel("drawn severity (stiffness loss f_sr) [-]")
+        ax.set_xlabel("drawn severity (stiffness loss f_sr) [-] (log)")
         ax.set_ylabel("probability of detection [-]")
         ax.set_ylim(-0.02, 1.02)
         ax.set_title("POD vs drawn severity, %s\n(hit: score > %s at FAR %s)" % (title, fmt(thr), fmt(inputs["far"])),

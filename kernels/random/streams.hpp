@@ -22,7 +22,7 @@ enum class Purpose : std::uint64_t {
   irregularity_phase = 1,  ///< phases of the track-irregularity harmonics
   measurement_noise = 2,   ///< additive noise on recorded channels
   operating_condition = 3, ///< speed jitter, payload, temperature, ...
-  damage_state = 4,        ///< sampled damage position / severity
+  damage_state = 4,        ///< damage drawn per sample: (scenario, sample, 0) count, (scenario, sample, 1 + region) position, length, severity
   bootstrap = 5,           ///< resampling in the statistics layer
 };
 
