@@ -451,9 +451,11 @@ void check_study(const Study& st) {
   if (st.track_classes.empty()) throw std::invalid_argument("grid.track_classes: the grid needs at least one track class");
   if (st.damage.empty()) throw std::invalid_argument("grid.damage: the grid needs at least one damage case ([[grid.damage]])");
   for (std::size_t i = 0; i < st.damage.size(); ++i) {
-    if (st.damage[i].random())
+    if (st.damage[i].random()) {  // its samples' systems are checked through their support
       if (const std::string p = st.damage[i].random_problem(st.model.bridge); !p.empty())
         throw std::invalid_argument("grid.damage[" + std::to_string(i + 1) + "]." + p);
+      continue;
+    }
     CrossingDraw d;
     d.speed_kmh = st.speeds_kmh.front();
     d.damage = static_cast<int>(i);
