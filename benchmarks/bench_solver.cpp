@@ -3,12 +3,17 @@
 //
 //   build/bin/bench_solver --benchmark_counters_tabular=true
 //
+// The solver benchmarks take the instruction set as their first argument
+// (0 = sse2, 1 = avx2, 2 = avx512; skipped where the CPU lacks it), so that
+// one run measures every kernel the build carries side by side.
+//
 // Counters: flops/s (the counted operations of the method, not hardware
 // counters, which this VM does not expose), crossings/s (per core: one
 // thread), per-lane time of one Newmark step.
-#include "kernels/linalg/lane_packs.hpp"
 #include "kernels/linalg/skyline_cholesky.hpp"
+#include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
+#include "kernels/vtbi/fast_solver_lanes.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -38,27 +43,42 @@ const irregularity::Profile& paper_profile(std::uint64_t sample) {
   return cache[sample];
 }
 
-/// Peak double-precision rate of one core with fused multiply-adds at the
-/// native width (12 independent accumulators hide the FMA latency).
-void BM_PeakFmaFlops(benchmark::State& state) {
-  using B = xsimd::batch<double>;
-  B acc[12];
-  for (int i = 0; i < 12; ++i) acc[i] = B(1.0 + 1e-9 * i);
-  const B m(1.0 - 1e-12), c(1e-12);
-  const long reps = 1 << 20;
-  for (auto _ : state) {
-    for (long r = 0; r < reps; ++r)
-      for (auto& a : acc) a = xsimd::fma(a, m, c);
-    benchmark::DoNotOptimize(acc);
-  }
-  state.counters["flops"] = benchmark::Counter(2.0 * B::size * 12 * reps, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["width"] = B::size;
+simd::InstructionSet isa_of(const benchmark::State& state) {
+  return static_cast<simd::InstructionSet>(state.range(0));
 }
-BENCHMARK(BM_PeakFmaFlops);
+
+/// Skips the benchmark (true) where the CPU lacks the instruction set.
+bool skip_unsupported(benchmark::State& state) {
+  if (simd::supported(isa_of(state))) return false;
+  state.SkipWithError("instruction set not supported by this CPU");
+  return true;
+}
+
+void isa_args(benchmark::internal::Benchmark* b, std::initializer_list<long> lanes) {
+  for (long isa : {0, 1, 2})
+    for (long l : lanes) b->Args({isa, l});
+  b->ArgNames({"isa", "lanes"});
+}
+
+/// Peak double-precision rate of one core with the kernel's multiply-adds at
+/// its widest pack (12 independent accumulators hide the latency).
+void BM_PeakFmaFlops(benchmark::State& state) {
+  if (skip_unsupported(state)) return;
+  const long reps = 1 << 20;
+  double flops = 0;
+  for (auto _ : state) {
+    flops = vtbi::lanes::peak_flops(isa_of(state), reps);
+    benchmark::DoNotOptimize(flops);
+  }
+  state.counters["flops"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["width"] = double(vtbi::lanes::pack_width(isa_of(state), 64));
+}
+BENCHMARK(BM_PeakFmaFlops)->DenseRange(0, 2)->ArgName("isa");
 
 /// Two triangular sweeps of the track-bridge factor for L lanes.
 void BM_SkylineSolve(benchmark::State& state) {
-  const std::size_t lanes = static_cast<std::size_t>(state.range(0));
+  if (skip_unsupported(state)) return;
+  const std::size_t lanes = static_cast<std::size_t>(state.range(1));
   const System& s = paper_system();
   const NewmarkCoefficients nm{NewmarkOptions{}};
   const int n = s.structure_size();
@@ -66,19 +86,15 @@ void BM_SkylineSolve(benchmark::State& state) {
   linalg::SkylineCholesky chol;
   chol.factorize(A);
   std::vector<double> x(static_cast<std::size_t>(n) * lanes, 1.0);
-  linalg::dispatch_lane_pack(lanes, true, [&](auto pack) {
-    using Pack = decltype(pack);
-    for (auto _ : state) {
-      chol.solve_in_place<Pack>(x.data(), lanes);
-      benchmark::DoNotOptimize(x.data());
-    }
-    return 0;
-  });
+  for (auto _ : state) {
+    vtbi::lanes::solve(isa_of(state), chol.view(), x.data(), lanes);
+    benchmark::DoNotOptimize(x.data());
+  }
   const double flops = (4.0 * chol.stored_off_diagonal() + 3.0 * n) * lanes;
   state.counters["flops"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["envelope_max"] = chol.max_envelope();
 }
-BENCHMARK(BM_SkylineSolve)->Arg(1)->Arg(2)->Arg(4)->Arg(8);
+BENCHMARK(BM_SkylineSolve)->Apply([](auto* b) { isa_args(b, {1, 8, 16}); });
 
 /// The moving coupling: positions, shape functions, irregularity and the
 /// factored terms of all twelve wheels at one instant.
@@ -101,7 +117,8 @@ BENCHMARK(BM_CouplingEvaluation);
 /// One Newmark step of the fast solver for L lanes: the time of 600 steps
 /// minus that of 200 (so the set-up and the t = 0 equilibrium cancel), / 400.
 void BM_FastNewmarkStep(benchmark::State& state) {
-  const std::size_t lanes = static_cast<std::size_t>(state.range(0));
+  if (skip_unsupported(state)) return;
+  const std::size_t lanes = static_cast<std::size_t>(state.range(1));
   const System& s = paper_system();
   const FastCrossingBatch batch(s, NewmarkOptions{});
   std::vector<const System*> systems(lanes, &s);
@@ -110,6 +127,7 @@ void BM_FastNewmarkStep(benchmark::State& state) {
   auto timed = [&](double duration) {
     CrossingOptions o;
     o.duration = duration;
+    o.instruction_set = isa_of(state);
     const auto t0 = std::chrono::steady_clock::now();
     benchmark::DoNotOptimize(batch.run(systems, profiles, o));
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -123,7 +141,7 @@ void BM_FastNewmarkStep(benchmark::State& state) {
   state.counters["us_per_lane_step"] = 1e6 * total / double(state.iterations()) / double(lanes);
   state.counters["flops"] = benchmark::Counter(batch.flops_per_lane_step(12) * lanes, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_FastNewmarkStep)->Arg(1)->Arg(4)->Arg(8)->UseManualTime()->Iterations(3)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FastNewmarkStep)->Apply([](auto* b) { isa_args(b, {1, 8, 16}); })->UseManualTime()->Iterations(3)->Unit(benchmark::kMicrosecond);
 
 /// One whole paper crossing: 3 cars, ballasted track, 144 km/h, dt = 0.5 ms
 /// (7722 steps), 25 % damage at mid-span, LD irregularity.
@@ -135,18 +153,21 @@ void BM_PaperCrossingReference(benchmark::State& state) {
 BENCHMARK(BM_PaperCrossingReference)->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_PaperCrossingFast(benchmark::State& state) {
-  const std::size_t lanes = static_cast<std::size_t>(state.range(0));
+  if (skip_unsupported(state)) return;
+  const std::size_t lanes = static_cast<std::size_t>(state.range(1));
   const System& s = paper_system();
   std::vector<const System*> systems(lanes, &s);
   std::vector<const irregularity::Profile*> profiles;
   for (std::size_t l = 0; l < lanes; ++l) profiles.push_back(&paper_profile(l));
   for (auto _ : state) {
     const FastCrossingBatch batch(s, NewmarkOptions{});  // factorisation counted
-    benchmark::DoNotOptimize(batch.run(systems, profiles, CrossingOptions{}));
+    CrossingOptions o;
+    o.instruction_set = isa_of(state);
+    benchmark::DoNotOptimize(batch.run(systems, profiles, o));
   }
   state.counters["crossings_per_s"] = benchmark::Counter(double(lanes), benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_PaperCrossingFast)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Iterations(2)->Unit(benchmark::kSecond);
+BENCHMARK(BM_PaperCrossingFast)->Apply([](auto* b) { isa_args(b, {1, 8, 16}); })->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

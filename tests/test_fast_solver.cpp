@@ -56,7 +56,7 @@ TEST(SkylineCholesky, SolvesLikeDenseCholeskyForManyLanes) {
   Eigen::MatrixXd B(n, lanes);
   for (int i = 0; i < n; ++i)
     for (std::size_t l = 0; l < lanes; ++l) x[i * lanes + l] = B(i, l) = std::sin(0.37 * i + 1.3 * l);
-  chol.solve_in_place<xsimd::batch<double, xsimd::sse2>>(x.data(), lanes);
+  chol.solve_in_place(x.data(), lanes);
   const Eigen::MatrixXd X = dense.solve(B);
   for (int i = 0; i < n; ++i)
     for (std::size_t l = 0; l < lanes; ++l)

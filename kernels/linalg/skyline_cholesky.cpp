@@ -1,5 +1,7 @@
 #include "kernels/linalg/skyline_cholesky.hpp"
 
+#include <xsimd/xsimd.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -20,9 +22,8 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
     start_[i + 1] = start_[i] + static_cast<std::size_t>(i - first_[i] + 1);
     max_env_ = std::max(max_env_, i - first_[i]);
   }
-  values_.assign(start_[n_], 0.0);
-  inv_diag_.assign(n_, 0.0);
-  auto at = [&](int i, int j) -> double& { return values_[start_[i] + static_cast<std::size_t>(j - first_[i])]; };
+  std::vector<double> chol(start_[n_], 0.0), inv_l(n_, 0.0);
+  auto at = [&](int i, int j) -> double& { return chol[start_[i] + static_cast<std::size_t>(j - first_[i])]; };
   for (int k = 0; k < A.outerSize(); ++k)
     for (Eigen::SparseMatrix<double>::InnerIterator it(A, k); it; ++it) {
       const int i = static_cast<int>(it.row()), j = static_cast<int>(it.col());
@@ -33,18 +34,37 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
       double s = at(i, j);
       for (int k = std::max(first_[i], first_[j]); k < j; ++k) s -= at(i, k) * at(j, k);
       if (j < i) {
-        at(i, j) = s * inv_diag_[j];
+        at(i, j) = s * inv_l[j];
       } else if (s > 0.0) {
         at(i, i) = std::sqrt(s);
-        inv_diag_[i] = 1.0 / at(i, i);
+        inv_l[i] = 1.0 / at(i, i);
       } else {
         message_ = "matrix not positive definite at row " + std::to_string(i);
         return false;
       }
     }
   }
+  // L' = L diag(L)^{-1}, D = diag(L)^2.
+  unit_.resize(chol.size());
+  inv_d_.resize(n_);
+  for (int i = 0; i < n_; ++i) {
+    for (int j = first_[i]; j < i; ++j) unit_[start_[i] + (j - first_[i])] = at(i, j) * inv_l[j];
+    unit_[start_[i + 1] - 1] = 1.0;
+    inv_d_[i] = inv_l[i] * inv_l[i];
+  }
   message_.clear();
   return true;
+}
+
+SkylineView SkylineCholesky::view() const { return {n_, first_.data(), start_.data(), unit_.data(), inv_d_.data()}; }
+
+void SkylineCholesky::solve_in_place(double* x, std::size_t lanes) const {
+  const SkylineView v = view();
+#if XSIMD_WITH_SSE2
+  using Pack = xsimd::batch<double, xsimd::sse2>;
+  if (lanes % Pack::size == 0) return ldlt_solve<Pack, false>(v, x, lanes);
+#endif
+  ldlt_solve<double, false>(v, x, lanes);
 }
 
 

@@ -5,6 +5,8 @@
 // coordinate xi = (x - x1) / l in [0, 1]. The same shape functions serve the
 // element matrices, the wheel-contact coupling (a wheel at x sees
 // w(x) = N(x)^T u_e) and the probes that read the beam between nodes.
+#include "kernels/vtbi/wheel_physics.hpp"
+
 #include <Eigen/Core>
 
 namespace driveby::vtbi {
@@ -12,16 +14,18 @@ namespace driveby::vtbi {
 using Vec4 = Eigen::Matrix<double, 4, 1>;
 using Mat4 = Eigen::Matrix<double, 4, 4>;
 
-/// N, dN/dx and d2N/dx2 at xi for an element of length l.
+/// The same as Eigen vectors.
 struct HermiteShape {
   Vec4 N, dN, ddN;
 
   static HermiteShape at(double xi, double l) {
+    const HermiteShapeOf<double> h = hermite_shape(xi, l);
     HermiteShape s;
-    const double x2 = xi * xi, x3 = x2 * xi;
-    s.N << 1 - 3 * x2 + 2 * x3, l * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3, l * (x3 - x2);
-    s.dN << (6 * x2 - 6 * xi) / l, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / l, 3 * x2 - 2 * xi;
-    s.ddN << (12 * xi - 6) / (l * l), (6 * xi - 4) / l, (6 - 12 * xi) / (l * l), (6 * xi - 2) / l;
+    for (int b = 0; b < 4; ++b) {
+      s.N(b) = h.N[b];
+      s.dN(b) = h.dN[b];
+      s.ddN(b) = h.ddN[b];
+    }
     return s;
   }
 };

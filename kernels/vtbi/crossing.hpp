@@ -1,12 +1,14 @@
 #pragma once
 // One train crossing: options, recorded channels and the solver entry points.
 #include "kernels/irregularity/profile.hpp"
+#include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/newmark.hpp"
 #include "kernels/vtbi/system.hpp"
 
 #include <Eigen/Core>
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,9 @@ struct CrossingOptions {
   /// (energy, contact forces). Both solvers call it; FastCrossingBatch::run
   /// only for a single lane. May be empty.
   std::function<void(double, const Eigen::VectorXd&, const Eigen::VectorXd&, const Eigen::VectorXd&)> observer;
+  /// The fast solver's instruction set; empty = simd::active() (the widest
+  /// the CPU has, or DRIVEBY_SIMD).
+  std::optional<simd::InstructionSet> instruction_set;
 };
 
 /// Recorded channels, one row per time step (t = 0 included), row-major.

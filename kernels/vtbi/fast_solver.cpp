@@ -1,9 +1,9 @@
 #include "kernels/vtbi/fast_solver.hpp"
 
-#include "kernels/linalg/lane_packs.hpp"
+#include "kernels/vtbi/fast_solver_lanes.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <chrono>
@@ -14,383 +14,153 @@ namespace driveby::vtbi {
 
 namespace {
 
-using linalg::detail::PackTraits;
-
-/// What one lane owns: its vehicle (dense, tiny), its wheels' moving terms
-/// and the scratch of the low-rank update, all sized before the time loop.
-/// `sys` and `profile` are the caller's, borrowed for the run.
-struct Lane {
-  const System* sys = nullptr;
-  const irregularity::Profile* profile = nullptr;
-  long steps = 0;
-  int n_v = 0, W = 0;
-  Eigen::MatrixXd M_vv, C_vv, K_vv;
-  Eigen::LLT<Eigen::MatrixXd> A_vv;
-  Eigen::VectorXd F_v;
-  std::vector<std::vector<std::pair<int, double>>> e;  // attachments, vehicle-local indices
-  Eigen::MatrixXd G;                                   // e_w^T A_vv^{-1} e_w'
-  Eigen::VectorXd u_v, v_v, a_v, p_v, q_v, r_v, z;  // p, q: predictors u~, v~
-  std::vector<WheelState> states;
-  std::vector<MovingWheelTerms> terms;
-  std::vector<Vec4> a_row, b_row;
-  std::vector<double> kappa;
-  std::vector<std::array<int, 4>> local;  // wheel DOF -> index in J (or -1)
-  std::vector<int> J;                     // structure DOFs touched by wheels this step
-  std::vector<int> local_of;              // structure DOF -> index in J, or -1
-  Eigen::MatrixXd V, PU, cap;  // V (|J| x W) = (V^T)^T, so that every loop walks J contiguously
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
-  Eigen::VectorXd s, t;
-  CrossingResult result;
-  bool failed = false;
-};
-
 /// K_ss and C_ss on their merged pattern (CSR), for one pass of K u~ + C v~.
-struct MergedRows {
-  std::vector<int> start, col;
-  std::vector<double> k, c;
-};
-
-/// Everything one run works on, allocated before the time loop. Structure
-/// vectors hold all lanes interleaved: DOF i of lane l at x[i * Lp + l].
-struct Workspace {
-  std::size_t L = 0, Lp = 0, ns = 0;  // lanes, lanes padded to the pack width, structure DOFs
-  std::vector<Lane> lanes;
-  std::vector<double> u, v, a, un, P, Q, r, y;  // P, Q: predictors u~, v~; un: new acceleration
-  MergedRows kc;
-  long max_steps = 0;
-  Eigen::VectorXd seen_u, seen_v, seen_a;  // the observed lane's full state (observer only)
-
-  double& at(std::vector<double>& x, int dof, std::size_t l) const { return x[static_cast<std::size_t>(dof) * Lp + l]; }
-  double at(const std::vector<double>& x, int dof, std::size_t l) const {
-    return x[static_cast<std::size_t>(dof) * Lp + l];
+void merge_rows(const SparseMatrix& K, const SparseMatrix& C, std::vector<int>& start, std::vector<int>& col,
+                std::vector<double>& k, std::vector<double>& c) {
+  const std::size_t ns = static_cast<std::size_t>(K.rows());
+  start.assign(ns + 1, 0);
+  const Eigen::SparseMatrix<double, Eigen::RowMajor> pattern = (K + C).eval();
+  for (std::size_t i = 0; i < ns; ++i) {
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(pattern, static_cast<int>(i)); it; ++it) {
+      col.push_back(static_cast<int>(it.col()));
+      k.push_back(K.coeff(static_cast<int>(i), static_cast<int>(it.col())));
+      c.push_back(C.coeff(static_cast<int>(i), static_cast<int>(it.col())));
+    }
+    start[i + 1] = static_cast<int>(col.size());
   }
-};
+}
 
 Eigen::MatrixXd dense_block(const SparseMatrix& A, int first, int size) {
   return Eigen::MatrixXd(A.block(first, first, size, size));
 }
 
-MergedRows merged_rows(const SparseMatrix& K, const SparseMatrix& C) {
-  const std::size_t ns = static_cast<std::size_t>(K.rows());
-  MergedRows m;
-  m.start.assign(ns + 1, 0);
-  const Eigen::SparseMatrix<double, Eigen::RowMajor> pattern = (K + C).eval();
-  for (std::size_t i = 0; i < ns; ++i) {
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(pattern, static_cast<int>(i)); it; ++it) {
-      m.col.push_back(static_cast<int>(it.col()));
-      m.k.push_back(K.coeff(static_cast<int>(i), static_cast<int>(it.col())));
-      m.c.push_back(C.coeff(static_cast<int>(i), static_cast<int>(it.col())));
-    }
-    m.start[i + 1] = static_cast<int>(m.col.size());
-  }
-  return m;
+/// The bridge of `b` without its damage (what accepts() compares).
+BridgeParams undamaged(BridgeParams b) {
+  b.damage.clear();
+  return b;
 }
 
-/// Sizes lane l's scratch for its vehicle and wheels and sets its state to
-/// the t = 0 equilibrium (or marks it failed).
-void set_up_lane(Workspace& ws, std::size_t l, const System& s, const irregularity::Profile& profile,
-                 const CrossingOptions& options, const NewmarkCoefficients& nm) {
-  const int n_s = static_cast<int>(ws.ns);
-  Lane& ln = ws.lanes[l];
-  ln.sys = &s;
-  ln.profile = &profile;
-  ln.steps = crossing_steps(s, options);
-  ws.max_steps = std::max(ws.max_steps, ln.steps);
-  ln.n_v = s.vehicle_size();
-  ln.W = static_cast<int>(s.wheels().size());
-  ln.M_vv = dense_block(s.M0(), n_s, ln.n_v);
-  ln.C_vv = dense_block(s.C0(), n_s, ln.n_v);
-  ln.K_vv = dense_block(s.K0(), n_s, ln.n_v);
-  const Eigen::MatrixXd A_vv = nm.cM * ln.M_vv + nm.cC * ln.C_vv + nm.cK * ln.K_vv;
-  if (ln.n_v > 0) ln.A_vv.compute(A_vv);
-  ln.F_v = s.F0().tail(ln.n_v);
-  ln.e.resize(ln.W);
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(ln.n_v, ln.W);
-  for (int i = 0; i < ln.W; ++i)
-    for (auto [j, c] : s.wheels()[i].attachment.terms) {
-      ln.e[i].emplace_back(j - n_s, c);
-      E(j - n_s, i) += c;
-    }
-  ln.G = ln.n_v > 0 ? Eigen::MatrixXd(E.transpose() * ln.A_vv.solve(E)) : Eigen::MatrixXd::Zero(ln.W, ln.W);
-  for (Eigen::VectorXd* vec : {&ln.u_v, &ln.v_v, &ln.a_v, &ln.p_v, &ln.q_v, &ln.r_v, &ln.z}) vec->setZero(ln.n_v);
-  ln.states.resize(ln.W);
-  ln.terms.resize(ln.W);
-  ln.a_row.resize(ln.W);
-  ln.b_row.resize(ln.W);
-  ln.kappa.resize(ln.W);
-  ln.local.resize(ln.W);
-  ln.J.reserve(4 * ln.W);
-  ln.local_of.assign(ws.ns, -1);
-  ln.V.setZero(4 * ln.W, ln.W);
-  ln.PU.setZero(4 * ln.W, ln.W);
-  ln.cap.setZero(ln.W, ln.W);
-  ln.lu = Eigen::PartialPivLU<Eigen::MatrixXd>(ln.W);
-  ln.s.setZero(ln.W);
-  ln.t.setZero(ln.W);
-  ln.result.steps = ln.steps;
-  ln.result.record.names = record_names(s);
-  ln.result.record.data.reserve(static_cast<std::size_t>(ln.steps + 1) * ln.result.record.names.size());
+/// A lane's damage relative to the factorised bridge, as rank-2 terms per
+/// element: dK_e = (f_lane - f_batch) k_e = sum_k lambda_k phi_k phi_k^T
+/// (k_e, the healthy element stiffness, has rank 2: its null space is the
+/// two rigid-body motions).
+struct DamageColumn {
+  std::array<int, 4> dofs{};
+  std::array<double, 4> phi{};
+  double lambda = 0.0;
+};
 
-  InitialState init = initial_state(s, profile);
-  if (!init.status.ok) {
-    ln.failed = true;
-    ln.result.status = {false, "fast solver: " + init.status.message};
-    return;
+std::vector<DamageColumn> damage_columns(const System& lane, const std::vector<double>& batch_factor) {
+  const BeamMesh& mesh = lane.bridge_mesh();
+  const Mat4 k = beam_stiffness(lane.params().bridge.EI, mesh.h);
+  const Eigen::SelfAdjointEigenSolver<Mat4> eig(k);  // ascending: the last two are the non-zero ones
+  std::vector<DamageColumn> out;
+  for (int e = 0; e < mesh.elements; ++e) {
+    const double delta = lane.bridge_element_factor(e) - batch_factor[static_cast<std::size_t>(e)];
+    if (delta == 0.0) continue;
+    for (int m = 2; m < 4; ++m) {
+      DamageColumn c;
+      c.dofs = mesh.element_dofs(e);
+      c.lambda = delta * eig.eigenvalues()(m);
+      for (int a = 0; a < 4; ++a) c.phi[a] = c.dofs[a] >= 0 ? eig.eigenvectors()(a, m) : 0.0;
+      out.push_back(c);
+    }
   }
-  for (std::size_t i = 0; i < ws.ns; ++i) {
-    ws.u[i * ws.Lp + l] = init.u[i];
-    ws.v[i * ws.Lp + l] = init.v[i];
-    ws.a[i * ws.Lp + l] = init.a[i];
-  }
-  ln.u_v = init.u.tail(ln.n_v);
-  ln.v_v = init.v.tail(ln.n_v);
-  ln.a_v = init.a.tail(ln.n_v);
+  return out;
 }
 
-/// Newmark predictors of the structure (P = u~, Q = v~), then
-/// r = -(K_ss u~ + C_ss v~), all lanes at once.
-template <class Pack>
-void predict_structure(Workspace& ws, const NewmarkCoefficients& nm) {
-  using T = PackTraits<Pack>;
-  constexpr std::size_t w = T::width;
-  const std::size_t ns = ws.ns, Lp = ws.Lp;
-  for (std::size_t k = 0; k < ns * Lp; k += w) {
-    const Pack uu = T::load(&ws.u[k]), vv = T::load(&ws.v[k]), aa = T::load(&ws.a[k]);
-    Pack up, vp;
-    nm.predict(uu, vv, aa, up, vp);
-    T::store(&ws.P[k], up);
-    T::store(&ws.Q[k], vp);
-  }
-  const MergedRows& kc = ws.kc;
-  for (std::size_t i = 0; i < ns; ++i)
-    for (std::size_t l0 = 0; l0 < Lp; l0 += w) {
-      Pack ku(0.0), cv(0.0);  // two independent chains
-      for (int k = kc.start[i]; k < kc.start[i + 1]; ++k) {
-        const std::size_t j = static_cast<std::size_t>(kc.col[k]) * Lp + l0;
-        ku = ku + Pack(kc.k[k]) * T::load(&ws.P[j]);
-        cv = cv + Pack(kc.c[k]) * T::load(&ws.Q[j]);
-      }
-      T::store(&ws.r[i * Lp + l0], Pack(0.0) - (ku + cv));
-    }
-}
-
-/// The moving coupling of lane l at `time`: its wheels' terms, their part of
-/// the right-hand side, the vehicle eliminated, and the low-rank update
-/// S = A_ss + U V^T with its capacitance I + V^T A_ss^{-1} U factorised.
-void couple_lane(Workspace& ws, std::size_t l, double time, const NewmarkCoefficients& nm,
-                 const Eigen::MatrixXd& P_cc, const std::vector<int>& contact_index) {
-  Lane& ln = ws.lanes[l];
-  const System& s = *ln.sys;
-  const std::vector<double>& P = ws.P;
-  const std::vector<double>& Q = ws.Q;
-  std::vector<double>& r = ws.r;
-  s.wheel_states(time, *ln.profile, ln.states);
-  nm.predict(ln.u_v, ln.v_v, ln.a_v, ln.p_v, ln.q_v);
-  ln.r_v = ln.F_v;  // products one by one: no temporaries
-  ln.r_v.noalias() -= ln.K_vv * ln.p_v;
-  ln.r_v.noalias() -= ln.C_vv * ln.q_v;
-  ln.J.clear();
-  for (int i = 0; i < ln.W; ++i) {
-    const WheelState& st = ln.states[i];
-    MovingWheelTerms& tm = ln.terms[i];
-    tm = s.moving_terms(static_cast<std::size_t>(i), st);
-    double fv = tm.f_vehicle;
-    if (st.on_beam) {
-      // Moving parts of F - C v~ - K u~ (P = u~, Q = v~).
-      double ku = 0, cv = 0, kvu = 0, cvv = 0, eu = 0, ev = 0;
-      for (int b = 0; b < 4; ++b) {
-        const int d = st.dofs[b];
-        if (d < 0) continue;
-        ku += tm.k_row(b) * ws.at(P, d, l);
-        cv += tm.c_row(b) * ws.at(Q, d, l);
-        kvu += tm.kv_row(b) * ws.at(P, d, l);
-        cvv += tm.cv_row(b) * ws.at(Q, d, l);
-      }
-      for (auto [j, c] : ln.e[i]) {
-        eu += c * ln.p_v[j];
-        ev += c * ln.q_v[j];
-      }
-      const double beam = tm.f_beam - (ku + tm.k_att * eu) - (cv + tm.c_att * ev);
+/// The damage columns must be all that separates the lane's stiffness from
+/// the factorised one (else the lane is not this batch's to take).
+void check_damage(const System& lane, const std::vector<DamageColumn>& columns, const SparseMatrix& K_ss) {
+  const int n = static_cast<int>(K_ss.rows());
+  Triplets t;
+  for (const DamageColumn& c : columns)
+    for (int a = 0; a < 4; ++a)
       for (int b = 0; b < 4; ++b)
-        if (st.dofs[b] >= 0) ws.at(r, st.dofs[b], l) += st.shape.N(b) * beam;
-      fv -= kvu + cvv;
-      ln.a_row[i] = nm.cM * tm.m_row + nm.cC * tm.c_row + nm.cK * tm.k_row;
-      ln.b_row[i] = nm.cC * tm.cv_row + nm.cK * tm.kv_row;
-      ln.kappa[i] = nm.cC * tm.c_att + nm.cK * tm.k_att;
-      for (int b = 0; b < 4; ++b) {
-        const int d = st.dofs[b];
-        if (d < 0) {
-          ln.local[i][b] = -1;
-          continue;
-        }
-        if (ln.local_of[d] < 0) {
-          ln.local_of[d] = static_cast<int>(ln.J.size());
-          ln.J.push_back(d);
-        }
-        ln.local[i][b] = ln.local_of[d];
-      }
-    }
-    for (auto [j, c] : ln.e[i]) ln.r_v[j] += c * fv;
-  }
-  if (ln.n_v > 0) {
-    ln.z = ln.r_v;
-    ln.A_vv.solveInPlace(ln.z);
-  }
-  const int nJ = static_cast<int>(ln.J.size());
-  ln.V.topRows(nJ).setZero();
-  for (int i = 0; i < ln.W; ++i) {
-    const WheelState& st = ln.states[i];
-    if (!st.on_beam) continue;
-    double ez = 0;
-    for (auto [j, c] : ln.e[i]) ez += c * ln.z[j];
-    for (int b = 0; b < 4; ++b)
-      if (st.dofs[b] >= 0) ws.at(r, st.dofs[b], l) -= st.shape.N(b) * ln.kappa[i] * ez;
-    for (int b = 0; b < 4; ++b)
-      if (ln.local[i][b] >= 0) ln.V(ln.local[i][b], i) += ln.a_row[i](b);
-    for (int i2 = 0; i2 < ln.W; ++i2) {
-      const double g = ln.G(i, i2);
-      if (g == 0.0 || !ln.states[i2].on_beam) continue;
-      for (int b = 0; b < 4; ++b)
-        if (ln.local[i2][b] >= 0) ln.V(ln.local[i2][b], i) -= ln.kappa[i] * g * ln.b_row[i2](b);
-    }
-  }
-  // PU = A_ss^{-1} U on the rows J; cap = I + V^T PU.
-  for (int jj = 0; jj < nJ; ++jj) {
-    const int cj = contact_index[ln.J[jj]];
-    for (int i = 0; i < ln.W; ++i) {
-      const WheelState& st = ln.states[i];
-      double sum = 0;
-      if (st.on_beam)
-        for (int b = 0; b < 4; ++b)
-          if (st.dofs[b] >= 0) sum += st.shape.N(b) * P_cc(cj, contact_index[st.dofs[b]]);
-      ln.PU(jj, i) = sum;
-    }
-  }
-  for (int i = 0; i < ln.W; ++i)
-    for (int i2 = 0; i2 < ln.W; ++i2) {
-      double sum = i == i2 ? 1.0 : 0.0;
-      for (int jj = 0; jj < nJ; ++jj) sum += ln.V(jj, i) * ln.PU(jj, i2);
-      ln.cap(i, i2) = sum;
-    }
-  ln.lu.compute(ln.cap);
-  for (int d : ln.J) ln.local_of[d] = -1;
+        if (c.dofs[a] >= 0 && c.dofs[b] >= 0) t.emplace_back(c.dofs[a], c.dofs[b], c.lambda * c.phi[a] * c.phi[b]);
+  SparseMatrix dK(n, n);
+  dK.setFromTriplets(t.begin(), t.end());
+  const SparseMatrix rest = SparseMatrix(lane.K0().topLeftCorner(n, n)) - K_ss - dK;
+  double worst = 0.0, scale = 0.0;
+  for (int k = 0; k < rest.outerSize(); ++k)
+    for (SparseMatrix::InnerIterator it(rest, k); it; ++it) worst = std::max(worst, std::abs(it.value()));
+  for (int k = 0; k < K_ss.outerSize(); ++k)
+    for (SparseMatrix::InnerIterator it(K_ss, k); it; ++it) scale = std::max(scale, std::abs(it.value()));
+  if (worst > 1e-10 * scale)
+    throw std::invalid_argument("fast solver: a lane's track-bridge stiffness differs from the batch's by more than "
+                                "its bridge damage (relative " + std::to_string(worst / scale) + ")");
 }
 
-/// The Woodbury correction of lane l: with y = A_ss^{-1} r, r -= U t where
-/// t = cap^{-1} V^T y, so that A_ss^{-1} r is then S^{-1} of the original r.
-void woodbury_update_lane(Workspace& ws, std::size_t l) {
-  Lane& ln = ws.lanes[l];
-  const int nJ = static_cast<int>(ln.J.size());
-  for (int i = 0; i < ln.W; ++i) {
-    double sum = 0;
-    for (int jj = 0; jj < nJ; ++jj) sum += ln.V(jj, i) * ws.at(ws.y, ln.J[jj], l);
-    ln.s[i] = sum;
-  }
-  ln.t = ln.lu.solve(ln.s);
-  for (int i = 0; i < ln.W; ++i) {
-    const WheelState& st = ln.states[i];
-    if (!st.on_beam) continue;
-    for (int b = 0; b < 4; ++b)
-      if (st.dofs[b] >= 0) ws.at(ws.r, st.dofs[b], l) -= st.shape.N(b) * ln.t[i];
-  }
-}
+/// What the callback after every step needs: the lanes' systems and results.
+struct Records {
+  lanes::Problem* p = nullptr;
+  std::size_t L = 0;
+  std::vector<const System*> sys;
+  std::vector<long> steps;
+  std::vector<CrossingResult> results;
+  std::vector<char> failed;
+  const CrossingOptions* options = nullptr;
+  Eigen::VectorXd seen_u, seen_v, seen_a;  // the observed lane's full state (observer only)
 
-/// The new structure acceleration of every lane, un = S^{-1} r: two banded
-/// solves of the shared factor around the per-lane Woodbury corrections.
-template <class Pack>
-void woodbury_solve(Workspace& ws, const linalg::SkylineCholesky& chol) {
-  std::copy(ws.r.begin(), ws.r.end(), ws.y.begin());
-  chol.solve_in_place<Pack>(ws.y.data(), ws.Lp);
-  for (std::size_t l = 0; l < ws.Lp; ++l) woodbury_update_lane(ws, l);
-  chol.solve_in_place<Pack>(ws.r.data(), ws.Lp);
-  std::swap(ws.un, ws.r);
-}
-
-/// Newmark correctors: the vehicle's acceleration
-/// a_v = A_vv^{-1} (r_v - sum_w e_w b_w^T un[d_w]) and state per lane, then
-/// the structure's state, all lanes at once.
-template <class Pack>
-void correct_state(Workspace& ws, const NewmarkCoefficients& nm) {
-  using T = PackTraits<Pack>;
-  for (std::size_t l = 0; l < ws.Lp; ++l) {
-    Lane& ln = ws.lanes[l];
-    if (ln.n_v == 0) continue;
-    for (int i = 0; i < ln.W; ++i) {
-      const WheelState& st = ln.states[i];
-      if (!st.on_beam) continue;
-      double bu = 0;
-      for (int b = 0; b < 4; ++b)
-        if (st.dofs[b] >= 0) bu += ln.b_row[i](b) * ws.at(ws.un, st.dofs[b], l);
-      for (auto [j, c] : ln.e[i]) ln.r_v[j] -= c * bu;
+  double value(std::size_t l, Quantity q, int i) const {
+    const std::size_t ns = p->ns, Lp = p->Lp;
+    if (static_cast<std::size_t>(i) < ns) {
+      const std::vector<double>& x = q == Quantity::displacement ? p->u : (q == Quantity::velocity ? p->v : p->a);
+      return x[static_cast<std::size_t>(i) * Lp + l];
     }
-    ln.a_v = ln.r_v;
-    ln.A_vv.solveInPlace(ln.a_v);
-    nm.correct(ln.p_v, ln.q_v, ln.a_v, ln.u_v, ln.v_v);
+    const std::vector<double>& x = q == Quantity::displacement ? p->u_v : (q == Quantity::velocity ? p->v_v : p->a_v);
+    return x[(static_cast<std::size_t>(i) - ns) * Lp + l];
   }
-  for (std::size_t k = 0; k < ws.ns * ws.Lp; k += T::width) {
-    const Pack an = T::load(&ws.un[k]);
-    Pack uu, vv;
-    nm.correct(T::load(&ws.P[k]), T::load(&ws.Q[k]), an, uu, vv);
-    T::store(&ws.u[k], uu);
-    T::store(&ws.v[k], vv);
-    T::store(&ws.a[k], an);
-  }
-}
 
-/// Appends lane l's record row at t.
-void record_row(Workspace& ws, std::size_t l, double t) {
-  Lane& ln = ws.lanes[l];
-  const int n_s = static_cast<int>(ws.ns);
-  auto value = [&](Quantity q, int i) {
-    if (i < n_s) {
-      const std::vector<double>& x = q == Quantity::displacement ? ws.u : (q == Quantity::velocity ? ws.v : ws.a);
-      return ws.at(x, i, l);
+  void record(std::size_t l, double t) {
+    append_record_row(*sys[l], t, [&](Quantity q, int i) { return value(l, q, i); }, results[l].record.data);
+  }
+
+  void observe(std::size_t l, double t) {
+    if (!options->observer) return;
+    const int n = sys[l]->size();
+    for (int i = 0; i < n; ++i) {
+      seen_u[i] = value(l, Quantity::displacement, i);
+      seen_v[i] = value(l, Quantity::velocity, i);
+      seen_a[i] = value(l, Quantity::acceleration, i);
     }
-    const Eigen::VectorXd& x = q == Quantity::displacement ? ln.u_v : (q == Quantity::velocity ? ln.v_v : ln.a_v);
-    return x[i - n_s];
-  };
-  append_record_row(*ln.sys, t, value, ln.result.record.data);
-}
-
-/// Hands lane l's full state (structure DOFs, then vehicle) to the observer.
-void observe(Workspace& ws, std::size_t l, double t, const CrossingOptions& options) {
-  if (!options.observer) return;
-  const Lane& ln = ws.lanes[l];
-  for (std::size_t i = 0; i < ws.ns; ++i) {
-    ws.seen_u[i] = ws.u[i * ws.Lp + l];
-    ws.seen_v[i] = ws.v[i * ws.Lp + l];
-    ws.seen_a[i] = ws.a[i * ws.Lp + l];
+    options->observer(t, seen_u, seen_v, seen_a);
   }
-  ws.seen_u.tail(ln.n_v) = ln.u_v;
-  ws.seen_v.tail(ln.n_v) = ln.v_v;
-  ws.seen_a.tail(ln.n_v) = ln.a_v;
-  options.observer(t, ws.seen_u, ws.seen_v, ws.seen_a);
-}
 
-/// After step `step`: every live lane's record row, its finiteness check
-/// (every 256 steps and at its last), the observer, progress.
-void record_step(Workspace& ws, long step, double time, const CrossingOptions& options) {
-  for (std::size_t l = 0; l < ws.L; ++l) {
-    Lane& ln = ws.lanes[l];
-    if (ln.failed || step > ln.steps) continue;
-    record_row(ws, l, time);
-    if (step % 256 == 0 || step == ln.steps) {
-      bool finite = ln.u_v.allFinite();
-      for (std::size_t i = 0; i < ws.ns && finite; ++i) finite = std::isfinite(ws.u[i * ws.Lp + l]);
-      if (!finite) {
-        ln.failed = true;
-        ln.result.status = {false, "fast solver: non-finite state at t = " + std::to_string(time) + " s"};
+  bool finite(std::size_t l) const {
+    const int n = sys[l]->size();
+    for (int i = 0; i < n; ++i)
+      if (!std::isfinite(value(l, Quantity::displacement, i))) return false;
+    return true;
+  }
+
+  /// After step `step`: every live lane's record row, its checks (a zero
+  /// pivot at once; finiteness every 256 steps and at its last), the
+  /// observer, progress.
+  static void after_step(void* context, long step, double time) {
+    Records& r = *static_cast<Records*>(context);
+    for (std::size_t l = 0; l < r.L; ++l) {
+      if (r.failed[l] || step > r.steps[l]) continue;
+      if (r.p->failed[l]) {
+        r.failed[l] = 1;
+        r.results[l].status = {false, "fast solver: singular wheel coupling at t = " + std::to_string(time) + " s"};
         continue;
       }
+      r.record(l, time);
+      if ((step % 256 == 0 || step == r.steps[l]) && !r.finite(l)) {
+        r.failed[l] = 1;
+        r.results[l].status = {false, "fast solver: non-finite state at t = " + std::to_string(time) + " s"};
+        continue;
+      }
+      r.observe(l, time);
     }
-    observe(ws, l, time, options);
+    if (r.options->progress && (step % 256 == 0 || step == r.p->max_steps)) r.options->progress(step, r.p->max_steps);
   }
-  if (options.progress && (step % 256 == 0 || step == ws.max_steps)) options.progress(step, ws.max_steps);
-}
+};
 
 }  // namespace
 
-std::size_t FastCrossingBatch::simd_width() { return xsimd::batch<double>::size; }
+std::size_t FastCrossingBatch::simd_width() { return lanes::pack_width(simd::active(), 1 << 20); }
 
 FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptions& newmark)
     : track_(structure.params().track),
@@ -405,121 +175,240 @@ FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptio
     return;
   }
   K_ss_ = structure.K0().topLeftCorner(n_s_, n_s_);
-  C_ss_ = structure.C0().topLeftCorner(n_s_, n_s_);
-  kc_nonzeros_ = static_cast<std::size_t>(SparseMatrix(K_ss_ + C_ss_).nonZeros());
+  const SparseMatrix C_ss = structure.C0().topLeftCorner(n_s_, n_s_);
+  merge_rows(K_ss_, C_ss, kc_start_, kc_col_, kc_k_, kc_c_);
+  for (int e = 0; e < structure.bridge_mesh().elements; ++e) element_factor_.push_back(structure.bridge_element_factor(e));
 
-  // A_ss^{-1} between the DOFs of the beam the wheels roll on.
-  const BeamMesh& beam = structure.contact_beam();
-  std::vector<int> contact;
-  for (std::size_t i = 0; i < beam.w_dof.size(); ++i)
-    for (int d : {beam.w_dof[i], beam.theta_dof[i]})
-      if (d >= 0) contact.push_back(d);
-  contact_index_.assign(n_s_, -1);
-  for (std::size_t k = 0; k < contact.size(); ++k) contact_index_[contact[k]] = static_cast<int>(k);
-  const std::size_t nc = contact.size();
-  P_cc_.resize(nc, nc);
+  // A_ss^{-1} between the DOFs the low-rank columns touch: the beam the
+  // wheels roll on and the bridge (damage), each once.
+  std::vector<int> coupled;
+  coupled_index_.assign(static_cast<std::size_t>(n_s_) + 1, -1);
+  for (const BeamMesh* beam : {&structure.contact_beam(), &structure.bridge_mesh()})
+    for (std::size_t i = 0; i < beam->w_dof.size(); ++i)
+      for (int d : {beam->w_dof[i], beam->theta_dof[i]})
+        if (d >= 0 && coupled_index_[d] < 0) {
+          coupled_index_[d] = static_cast<std::int64_t>(coupled.size());
+          coupled.push_back(d);
+        }
+  coupled_index_[n_s_] = 0;  // the zero row: its columns always carry weight 0
+  for (auto& c : coupled_index_) c = std::max<std::int64_t>(c, 0);
+  nc_ = coupled.size();
+  P_.assign(nc_ * nc_, 0.0);
   constexpr std::size_t B = 8;  // right-hand sides per batched solve
   std::vector<double> x(static_cast<std::size_t>(n_s_) * B);
-  for (std::size_t k0 = 0; k0 < nc; k0 += B) {
+  for (std::size_t k0 = 0; k0 < nc_; k0 += B) {
     std::fill(x.begin(), x.end(), 0.0);
-    for (std::size_t l = 0; l < B && k0 + l < nc; ++l) x[contact[k0 + l] * B + l] = 1.0;
-    linalg::dispatch_lane_pack(B, true, [&](auto pack) {
-      chol_.solve_in_place<decltype(pack)>(x.data(), B);
-      return 0;
-    });
-    for (std::size_t l = 0; l < B && k0 + l < nc; ++l)
-      for (std::size_t k = 0; k < nc; ++k) P_cc_(k, k0 + l) = x[contact[k] * B + l];
+    for (std::size_t l = 0; l < B && k0 + l < nc_; ++l) x[coupled[k0 + l] * B + l] = 1.0;
+    chol_.solve_in_place(x.data(), B);
+    for (std::size_t l = 0; l < B && k0 + l < nc_; ++l)
+      for (std::size_t k = 0; k < nc_; ++k) P_[k * nc_ + k0 + l] = x[coupled[k] * B + l];
   }
+  // Symmetric by construction; make it so to the bit, so that one gathered
+  // block serves a pair of columns both ways.
+  for (std::size_t i = 0; i < nc_; ++i)
+    for (std::size_t j = i + 1; j < nc_; ++j) P_[j * nc_ + i] = P_[i * nc_ + j];
 }
 
 double FastCrossingBatch::flops_per_lane_step(int W) const {
   const double n = n_s_, od = static_cast<double>(chol_.stored_off_diagonal());
-  const double solves = 2 * (4 * od + 3 * n);         // forward 2 od + 2 n, backward 2 od + n
-  const double matvec = 4.0 * static_cast<double>(kc_nonzeros_);
-  const double newmark = 6 * n + 4 * n;                // predictors, correctors
-  const double J = 4.0 * W;
-  const double coupling = 8 * J * W + 2.0 * W * W * J + 2.0 / 3.0 * W * W * W + 4 * J * W;
+  const double solves = 2 * (4 * od + 3 * n);       // forward 2 od + n, D^{-1} n, backward 2 od + n
+  const double matvec = 4.0 * static_cast<double>(kc_col_.size());
+  const double newmark = 6 * n + 4 * n;              // predictors, correctors
+  const double R = W, nv = 10.0 * W / 4.0;           // car10: 10 DOFs per four wheels
+  const double coupling = 48 * R * R + 2 * W * W * R + 2.0 / 3.0 * R * R * R + 2 * R * R + 24 * R + 2.0 * W * W +
+                          8 * nv * nv + 8 * nv * W + 60.0 * W;
   return solves + matvec + newmark + coupling;
 }
 
 bool FastCrossingBatch::accepts(const System& s) const {
-  return s.structure_size() == n_s_ && s.params().track == track_ && s.params().bridge == bridge_;
+  return s.structure_size() == n_s_ && s.params().track == track_ &&
+         undamaged(s.params().bridge) == undamaged(bridge_);
 }
 
-std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const> lanes,
+std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const> systems,
                                                    std::span<const irregularity::Profile* const> profiles,
                                                    const CrossingOptions& options, bool simd) const {
-  if (lanes.empty() || lanes.size() != profiles.size())
+  if (systems.empty() || systems.size() != profiles.size())
     throw std::invalid_argument("fast solver: need one profile per lane and at least one lane");
-  for (const System* s : lanes) {
+  for (const System* s : systems)
     if (!accepts(*s))
-      throw std::invalid_argument("fast solver: every lane must share the batch's track and bridge");
-  }
+      throw std::invalid_argument("fast solver: every lane must share the batch's track and bridge (damage aside)");
   if (options.newmark.dt != newmark_.dt || options.newmark.gamma != newmark_.gamma ||
       options.newmark.beta != newmark_.beta)
     throw std::invalid_argument("fast solver: Newmark options differ from those it was factorised for");
-  if (options.observer && lanes.size() > 1)
+  if (options.observer && systems.size() > 1)
     throw std::invalid_argument("fast solver: an observer sees one crossing: run one lane (got " +
-                                std::to_string(lanes.size()) + ")");
-  return linalg::dispatch_lane_pack(lanes.size(), simd, [&](auto pack) {
-    using Pack = decltype(pack);
-    const std::size_t width = linalg::pack_width<Pack>();
-    const std::size_t padded = (lanes.size() + width - 1) / width * width;
-    return run_impl<Pack>(lanes, profiles, options, padded);
-  });
-}
-
-template <class Pack>
-std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* const> systems,
-                                                        std::span<const irregularity::Profile* const> profiles,
-                                                        const CrossingOptions& options, std::size_t Lp) const {
+                                std::to_string(systems.size()) + ")");
+  const simd::InstructionSet isa = options.instruction_set ? *options.instruction_set : simd::active();
   const auto start = std::chrono::steady_clock::now();
-  const NewmarkCoefficients nm(options.newmark);
   const std::size_t L = systems.size();
   if (!status_.ok) {
     std::vector<CrossingResult> failed(L);
     for (auto& r : failed) r.status = status_;
     return failed;
   }
+  const NewmarkCoefficients nm(options.newmark);
 
-  // ---- set-up: lanes and scratch (allocation happens here only) ----
-  Workspace ws;
-  ws.L = L;
-  ws.Lp = Lp;
-  ws.ns = static_cast<std::size_t>(n_s_);
-  ws.lanes.resize(Lp);
-  for (std::vector<double>* x : {&ws.u, &ws.v, &ws.a, &ws.un, &ws.P, &ws.Q, &ws.r, &ws.y}) x->assign(ws.ns * Lp, 0.0);
+  // ---- set-up: the lanes' data, lane-innermost (allocation happens here only) ----
+  lanes::Problem p;
+  p.L = L;
+  p.scalar = !simd;
+  const std::size_t w = simd ? lanes::pack_width(isa, L) : 1;
+  const std::size_t Lp = (L + w - 1) / w * w;
+  p.Lp = Lp;
+  p.ns = static_cast<std::size_t>(n_s_);
+  auto lane_of = [&](std::size_t l) { return l < L ? l : 0; };  // padding lanes repeat lane 0
+  std::vector<std::vector<DamageColumn>> damage(L);
+  for (std::size_t l = 0; l < L; ++l) {
+    const System& s = *systems[l];
+    p.W = std::max(p.W, static_cast<int>(s.wheels().size()));
+    p.nv = std::max(p.nv, s.vehicle_size());
+    damage[l] = damage_columns(s, element_factor_);
+    check_damage(s, damage[l], K_ss_);
+  }
+  int D = 0;
+  for (const auto& d : damage) D = std::max(D, static_cast<int>(d.size()));
+  p.R = p.W + D;
+  const std::size_t W = static_cast<std::size_t>(p.W), nv = static_cast<std::size_t>(p.nv);
+  const std::size_t nd = static_cast<std::size_t>(D), n1 = (p.ns + 1) * Lp;
+  p.factor = chol_.view();
+  p.kc_start = kc_start_.data();
+  p.kc_col = kc_col_.data();
+  p.kc_k = kc_k_.data();
+  p.kc_c = kc_c_.data();
+  p.P = P_.data();
+  p.nc = nc_;
+  p.coupled = coupled_index_.data();
+  p.dt = nm.dt;
+  p.pred_a = nm.dt * nm.dt * (0.5 - nm.beta);
+  p.pred_v = nm.dt * (1.0 - nm.gamma);
+  p.cM = nm.cM;
+  p.cC = nm.cC;
+  p.cK = nm.cK;
+  const BeamMesh& beam = systems[0]->contact_beam();
+  p.beam_x0 = beam.x0;
+  p.beam_h = beam.h;
+  p.beam_elements = beam.elements;
+  p.beam_w = beam.w_dof.data();
+  p.beam_theta = beam.theta_dof.data();
+  p.profile.resize(Lp);
+  p.speed.assign(Lp, 0.0);
+  for (std::vector<double>* x : {&p.wheel_offset, &p.wheel_mass, &p.wheel_k, &p.wheel_c, &p.wheel_force, &p.wheel_exists})
+    x->assign(W * Lp, 0.0);
+  p.E.assign(nv * W * Lp, 0.0);
+  p.G.assign(W * W * Lp, 0.0);
+  p.damage_dof.assign(nd * 4 * Lp, static_cast<std::int64_t>(p.ns));
+  p.damage_phi.assign(nd * 4 * Lp, 0.0);
+  p.damage_lambda.assign(nd * Lp, 0.0);
+  for (std::vector<double>* x : {&p.K_vv, &p.C_vv, &p.A_vv_inv}) x->assign(nv * nv * Lp, 0.0);
+  p.F_v.assign(nv * Lp, 0.0);
+  for (std::vector<double>* x : {&p.u, &p.v, &p.a}) x->assign(n1, 0.0);
+  for (std::vector<double>* x : {&p.u_v, &p.v_v, &p.a_v}) x->assign(nv * Lp, 0.0);
+  p.failed.assign(Lp, 0);
+
+  Records rec;
+  rec.p = &p;
+  rec.L = L;
+  rec.options = &options;
+  rec.sys.resize(Lp);
+  rec.steps.assign(Lp, 0);
+  rec.results.resize(L);
+  rec.failed.assign(L, 0);
   for (std::size_t l = 0; l < Lp; ++l) {
-    const std::size_t from = l < L ? l : 0;  // padding lanes repeat lane 0
-    set_up_lane(ws, l, *systems[from], *profiles[from], options, nm);
-  }
-  ws.kc = merged_rows(K_ss_, C_ss_);
-  if (options.observer)
-    for (Eigen::VectorXd* x : {&ws.seen_u, &ws.seen_v, &ws.seen_a}) x->setZero(systems[0]->size());
-  for (std::size_t l = 0; l < L; ++l)
-    if (!ws.lanes[l].failed) {
-      record_row(ws, l, 0.0);
-      observe(ws, l, 0.0, options);
+    const std::size_t from = lane_of(l);
+    const System& s = *systems[from];
+    rec.sys[l] = &s;
+    p.profile[l] = profiles[from];
+    p.speed[l] = s.speed();
+    p.gravity = s.params().vehicle.gravity;
+    const long steps = crossing_steps(s, options);
+    rec.steps[l] = steps;
+    p.max_steps = std::max(p.max_steps, steps);
+    const int n_v = s.vehicle_size();
+    const auto& wheels = s.wheels();
+    Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n_v, static_cast<Eigen::Index>(wheels.size()));
+    for (std::size_t i = 0; i < wheels.size(); ++i) {
+      const std::size_t at = i * Lp + l;
+      p.wheel_offset[at] = wheels[i].offset;
+      p.wheel_mass[at] = wheels[i].mass;
+      p.wheel_k[at] = wheels[i].stiffness;
+      p.wheel_c[at] = wheels[i].damping;
+      p.wheel_force[at] = wheels[i].external_force;
+      p.wheel_exists[at] = 1.0;
+      for (auto [j, c] : wheels[i].attachment.terms) E(j - n_s_, static_cast<Eigen::Index>(i)) += c;
     }
-
-  // ---- time loop: no allocation below ----
-  for (long step = 1; step <= ws.max_steps; ++step) {
-    const double time = static_cast<double>(step) * nm.dt;
-    predict_structure<Pack>(ws, nm);
-    for (std::size_t l = 0; l < Lp; ++l) couple_lane(ws, l, time, nm, P_cc_, contact_index_);
-    woodbury_solve<Pack>(ws, chol_);
-    correct_state<Pack>(ws, nm);
-    record_step(ws, step, time, options);
+    if (n_v > 0) {
+      const Eigen::MatrixXd M = dense_block(s.M0(), n_s_, n_v), C = dense_block(s.C0(), n_s_, n_v),
+                            K = dense_block(s.K0(), n_s_, n_v);
+      const Eigen::LLT<Eigen::MatrixXd> A_vv(nm.cM * M + nm.cC * C + nm.cK * K);
+      const Eigen::MatrixXd A_inv = A_vv.solve(Eigen::MatrixXd::Identity(n_v, n_v));
+      const Eigen::MatrixXd G = E.transpose() * A_inv * E;
+      for (int j = 0; j < n_v; ++j) {
+        p.F_v[static_cast<std::size_t>(j) * Lp + l] = s.F0()(n_s_ + j);
+        for (int k = 0; k < n_v; ++k) {
+          const std::size_t at = (static_cast<std::size_t>(j) * nv + k) * Lp + l;
+          p.K_vv[at] = K(j, k);
+          p.C_vv[at] = C(j, k);
+          p.A_vv_inv[at] = A_inv(j, k);
+        }
+        for (std::size_t i = 0; i < wheels.size(); ++i) p.E[(static_cast<std::size_t>(j) * W + i) * Lp + l] = E(j, i);
+      }
+      for (std::size_t i = 0; i < wheels.size(); ++i)
+        for (std::size_t i2 = 0; i2 < wheels.size(); ++i2) p.G[(i * W + i2) * Lp + l] = G(i, i2);
+    }
+    const auto& dmg = damage[from];
+    for (std::size_t c = 0; c < dmg.size(); ++c) {
+      p.damage_lambda[c * Lp + l] = dmg[c].lambda;
+      for (int a = 0; a < 4; ++a) {
+        const std::size_t at = (c * 4 + a) * Lp + l;
+        p.damage_dof[at] = dmg[c].dofs[a] >= 0 ? dmg[c].dofs[a] : static_cast<std::int64_t>(p.ns);
+        p.damage_phi[at] = dmg[c].phi[a];
+      }
+    }
+    if (l < L) {
+      rec.results[l].steps = steps;
+      rec.results[l].record.names = record_names(s);
+      rec.results[l].record.data.reserve(static_cast<std::size_t>(steps + 1) * rec.results[l].record.names.size());
+    }
+    const InitialState init = initial_state(s, *profiles[from]);
+    if (!init.status.ok) {
+      if (l < L) {
+        rec.failed[l] = 1;
+        rec.results[l].status = {false, "fast solver: " + init.status.message};
+      }
+      continue;
+    }
+    for (std::size_t i = 0; i < p.ns; ++i) {
+      p.u[i * Lp + l] = init.u[static_cast<Eigen::Index>(i)];
+      p.v[i * Lp + l] = init.v[static_cast<Eigen::Index>(i)];
+      p.a[i * Lp + l] = init.a[static_cast<Eigen::Index>(i)];
+    }
+    for (int j = 0; j < n_v; ++j) {
+      p.u_v[static_cast<std::size_t>(j) * Lp + l] = init.u[n_s_ + j];
+      p.v_v[static_cast<std::size_t>(j) * Lp + l] = init.v[n_s_ + j];
+      p.a_v[static_cast<std::size_t>(j) * Lp + l] = init.a[n_s_ + j];
+    }
   }
+  std::size_t doubles = 0, indices = 0;
+  lanes::scratch_sizes(isa, p, doubles, indices);
+  p.scratch.assign(doubles, 0.0);
+  p.iscratch.assign(indices, 0);
+  if (options.observer)
+    for (Eigen::VectorXd* x : {&rec.seen_u, &rec.seen_v, &rec.seen_a}) x->setZero(systems[0]->size());
+  for (std::size_t l = 0; l < L; ++l)
+    if (!rec.failed[l]) {
+      rec.record(l, 0.0);
+      rec.observe(l, 0.0);
+    }
+  p.after_step = &Records::after_step;
+  p.context = &rec;
+
+  // ---- time loop: the instruction set's kernel; no allocation in it ----
+  lanes::run(isa, p);
 
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::vector<CrossingResult> out;
-  out.reserve(L);
-  for (std::size_t l = 0; l < L; ++l) {
-    ws.lanes[l].result.wall_seconds = wall;
-    out.push_back(std::move(ws.lanes[l].result));
-  }
-  return out;
+  for (auto& r : rec.results) r.wall_seconds = wall;
+  return std::move(rec.results);
 }
 
 CrossingResult simulate_fast(const System& system, const irregularity::Profile& profile,

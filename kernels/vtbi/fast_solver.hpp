@@ -8,24 +8,32 @@
 //     [ sum_w e_w b_w^T            A_vv              ]      (constant, banded, SPD)
 // (a_w, b_w, kappa_w from System::moving_terms). Eliminating the vehicle
 // (A_vv constant, tiny) leaves S = A_ss + U V^T with U = [N_1 .. N_W]: rank W
-// (twelve wheels for three cars). Woodbury:
+// (twelve wheels for three cars). A lane whose bridge is damaged differently
+// from the factorised one adds two columns per element whose stiffness
+// differs (dK_e has rank 2), so lanes with different damage states share one
+// factorisation. Woodbury:
 //     u = A_ss^{-1} (r - U t),  t = (I + V^T A_ss^{-1} U)^{-1} V^T A_ss^{-1} r,
-// where V^T A_ss^{-1} U only needs A_ss^{-1} between contact-beam DOFs, which
-// is precomputed once (P_cc). A step costs two banded solves (shared matrix,
-// lanes in SIMD), two sparse mat-vecs and O(W^2 |J|) scalar work per lane.
+// where V^T A_ss^{-1} U only needs A_ss^{-1} between the DOFs of the beam the
+// wheels roll on and of the bridge, precomputed once (P). A step costs two
+// banded solves (shared matrix), two sparse mat-vecs and O(R^2) work per lane
+// for the R x R capacitance, all in SIMD packs over lanes.
 //
-// One step of run(), in the order of fast_solver.cpp's named parts:
+// The time loop is compiled once per instruction set (SSE2, AVX2+FMA,
+// AVX-512) and chosen at run time (kernels/simd/instruction_set.hpp). One
+// step, in the order of fast_solver_lanes.cpp's named parts:
 //   predict_structure   Newmark predictors u~, v~ and r = -(K_ss u~ + C_ss v~), all lanes
-//   couple_lane         per lane: wheel terms into r, vehicle eliminated, V, cap = I + V^T P U
-//   woodbury_solve      y = A_ss^{-1} r; per lane r -= U cap^{-1} V^T y (woodbury_update_lane);
-//                       a_new = A_ss^{-1} r
-//   correct_state       vehicle acceleration per lane, Newmark correctors
-//   record_step         record row, finiteness check, observer, progress
+//   couple_block        per pack of lanes: wheel terms into r, vehicle eliminated, damage's
+//                       -dK u~, cap = I + V^T P U factorised
+//   woodbury_block      y = A_ss^{-1} r; r -= U cap^{-1} V^T y; a_new = A_ss^{-1} r
+//   correct_vehicle,    vehicle acceleration, Newmark correctors
+//   correct_structure
+//   after_step          (fast_solver.cpp) record row, checks, observer, progress
 #include "kernels/linalg/skyline_cholesky.hpp"
 #include "kernels/vtbi/crossing.hpp"
 
 #include <Eigen/Core>
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -41,11 +49,12 @@ class FastCrossingBatch {
   /// Whether the factorisation succeeded (else run() returns failed results).
   const SolverStatus& status() const { return status_; }
 
-  /// One crossing per lane, advanced together. Lanes must share the track and
-  /// bridge (parameters equal to the constructor's system: checked) and may
-  /// differ in vehicle, speed and irregularity profile. With `simd`, lanes
-  /// ride in xsimd batches (padded to the batch width); either way each
-  /// lane's numbers are identical to the same crossing run alone. The
+  /// One crossing per lane, advanced together. Lanes must be accepted
+  /// (accepts(): checked) and may differ in vehicle, speed, irregularity
+  /// profile and bridge damage. With `simd`, lanes ride in packs of the
+  /// instruction set (CrossingOptions::instruction_set, else simd::active();
+  /// padded to the pack width); either way each lane's numbers are
+  /// identical to the same crossing run alone with the same instruction set. The
   /// systems and profiles are read during the call only. An observer
   /// (CrossingOptions::observer) sees one crossing: with one set, run
   /// takes exactly one lane (else std::invalid_argument).
@@ -54,12 +63,11 @@ class FastCrossingBatch {
                                   const CrossingOptions& options, bool simd = true) const;
 
   /// Whether run() takes `lane` as one of its lanes: same track, same bridge
-  /// and same structure size as the factorised system. (A lane that differs
-  /// in bridge damage only will be taken as a low-rank update of the
-  /// factorised stiffness; until then such a lane needs its own batch.)
+  /// apart from its damage, and same structure size as the factorised
+  /// system. A different damage state rides as a low-rank update.
   bool accepts(const System& lane) const;
 
-  /// SIMD batch width of this build (doubles per xsimd batch).
+  /// Lanes per pack of the instruction set this process uses (simd::active()).
   static std::size_t simd_width();
 
   int structure_size() const { return n_s_; }
@@ -70,21 +78,19 @@ class FastCrossingBatch {
   int max_envelope() const { return chol_.max_envelope(); }
 
  private:
-  template <class Pack>
-  std::vector<CrossingResult> run_impl(std::span<const System* const> lanes,
-                                       std::span<const irregularity::Profile* const> profiles,
-                                       const CrossingOptions& options, std::size_t padded) const;
-
   TrackParams track_;
   BridgeParams bridge_;
   NewmarkOptions newmark_;
   SolverStatus status_;
   int n_s_ = 0;
   linalg::SkylineCholesky chol_;
-  SparseMatrix K_ss_, C_ss_;
-  std::size_t kc_nonzeros_ = 0;     // pattern of K_ss + C_ss
-  std::vector<int> contact_index_;  // structure DOF -> index in P_cc, or -1
-  Eigen::MatrixXd P_cc_;           // A_ss^{-1} between contact-beam DOFs
+  SparseMatrix K_ss_;
+  std::vector<int> kc_start_, kc_col_;  // K_ss and C_ss on their merged pattern (CSR)
+  std::vector<double> kc_k_, kc_c_;
+  std::vector<double> element_factor_;        // EI factor per bridge element of the factorised system
+  std::vector<std::int64_t> coupled_index_;   // structure DOF (and the zero row n_s) -> row of P
+  std::size_t nc_ = 0;
+  std::vector<double> P_;                     // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
 };
 
 }  // namespace driveby::vtbi

@@ -467,24 +467,32 @@ MovingWheelTerms System::moving_terms(std::size_t i, const WheelState& s, bool s
   const double g = params_.vehicle.gravity;
   const double r = s.irregularity.r, dr = s.irregularity.dr, ddr = s.irregularity.ddr;
   const double m = w.mass, k = w.stiffness, c = w.damping;
+  // Off the beam the shape is zero and only the force on the vehicle is left.
+  HermiteShapeOf<double> shape{};
+  if (s.on_beam)
+    for (int b = 0; b < 4; ++b) {
+      shape.N[b] = s.shape.N(b);
+      shape.dN[b] = s.shape.dN(b);
+      shape.ddN[b] = s.shape.ddN(b);
+    }
+  const WheelTermsOf<double> wt = wheel_terms(m, k, c, w.external_force, v, g, shape, r, dr, ddr);
   MovingWheelTerms t;
-  // The suspension force from the irregularity acts on the vehicle wherever the wheel is.
-  const double f_irr = k * r + c * v * dr;
-  t.f_vehicle = f_irr;
+  t.f_vehicle = wt.f_vehicle;
   if (!s.on_beam) return t;
-  const Vec4& N = s.shape.N;
-  const Vec4& dN = s.shape.dN;
-  const Vec4& ddN = s.shape.ddN;
-  t.m_row = m * N;
-  t.c_row = 2.0 * m * v * dN + c * N;
-  t.k_row = m * v * v * ddN + k * N + c * v * dN;
-  t.c_att = -c;
-  t.k_att = -k;
-  t.cv_row = -c * N;
-  t.kv_row = -k * N - c * v * dN;
-  t.f_beam = -(m * g + w.external_force + m * v * v * ddr + f_irr);
+  for (int b = 0; b < 4; ++b) {
+    t.m_row(b) = wt.m_row[b];
+    t.c_row(b) = wt.c_row[b];
+    t.k_row(b) = wt.k_row[b];
+    t.cv_row(b) = wt.cv_row[b];
+    t.kv_row(b) = wt.kv_row[b];
+  }
+  t.c_att = wt.c_att;
+  t.k_att = wt.k_att;
+  t.f_beam = wt.f_beam;
   return t;
 }
+
+double System::bridge_element_factor(int e) const { return damage_factor(params_.bridge, bridge_.h, e); }
 
 void System::add_moving_terms(const std::vector<WheelState>& states, TermSink& sink, bool static_only) const {
   for (std::size_t i = 0; i < wheels_.size(); ++i) {

@@ -193,6 +193,10 @@ class System {
   /// Beam deflection functional at x on the bridge.
   DofWeights bridge_point(double x) const;
 
+  /// EI multiplier of bridge element e (1 - f_sr of every region holding
+  /// its centre; 1 when healthy).
+  double bridge_element_factor(int e) const;
+
   /// Rayleigh coefficients actually used (C_B = alpha M_B + beta K_B).
   double rayleigh_alpha() const { return alpha_; }
   double rayleigh_beta() const { return beta_; }

@@ -1,0 +1,532 @@
+// The fast solver's time loop for one instruction set. This file is compiled
+// once per set (kernels/CMakeLists.txt: DRIVEBY_LANE_ISA = sse2 | avx2 |
+// avx512, each with its -march), into namespaces of those names; the
+// portable code picks one at run time (fast_solver_dispatch.cpp).
+//
+// Every lane's part of a step runs as packs over lanes, lane innermost: the
+// wheels' positions, shape functions and moving terms, the vehicle's dense
+// algebra, the R x R capacitance of the low-rank update (built, factorised
+// and solved for all lanes of a pack at once), the corrector. Only the
+// irregularity lookup and the contact-element search stay per lane (each
+// lane reads its own profile and mesh position; scalar work, ~1 % of a step).
+//
+// The capacitance is factorised without pivoting, so that every lane of a
+// pack follows the same operations: it is I + V^T A^{-1} U with U, V the
+// wheels' mass-dominated couplings, close to I + (positive definite), and a
+// zero or non-finite pivot fails the lane rather than the batch.
+#include "kernels/vtbi/fast_solver_lanes.hpp"
+
+#include "kernels/simd/lanes.hpp"
+#include "kernels/vtbi/wheel_physics.hpp"
+
+#include <xsimd/xsimd.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#ifndef DRIVEBY_LANE_ISA
+#error "compile with DRIVEBY_LANE_ISA=sse2|avx2|avx512 (kernels/CMakeLists.txt)"
+#endif
+
+namespace driveby::vtbi::lanes::DRIVEBY_LANE_ISA {
+namespace {
+
+using simd::Lanes;
+using simd::madd;
+using simd::nmadd;
+
+#if defined(__AVX512F__)
+using WidePack = xsimd::batch<double, xsimd::avx512f>;
+constexpr bool kFused = true;
+#elif defined(__AVX2__) && defined(__FMA__)
+using WidePack = xsimd::batch<double, xsimd::fma3<xsimd::avx2>>;
+constexpr bool kFused = true;
+#elif XSIMD_WITH_SSE2
+using WidePack = xsimd::batch<double, xsimd::sse2>;
+constexpr bool kFused = false;
+#else
+using WidePack = double;
+constexpr bool kFused = false;
+#endif
+
+constexpr std::size_t kWide = Lanes<WidePack>::width;
+
+/// What one pack of lanes keeps from the coupling to the corrector, in the
+/// scratch of Problem-independent size per lane (item-major, w lanes each).
+struct BlockLayout {
+  // doubles
+  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, doubles;
+  // indices
+  std::size_t idx, prow, indices;
+
+  BlockLayout(int W, int R, int nv) {
+    std::size_t o = 0;
+    auto take = [&](std::size_t n) {
+      const std::size_t at = o;
+      o += n;
+      return at;
+    };
+    xi = take(W), r = take(W), dr = take(W), ddr = take(W), mask = take(4 * W);
+    uw = take(4 * R), vw = take(4 * R), bw = take(4 * R), kappa = take(R);
+    cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
+    pv = take(nv), qv = take(nv), rv = take(nv), z = take(nv), fv = take(W), beam = take(W);
+    doubles = o;
+    o = 0;
+    idx = take(4 * R), prow = take(4 * R);
+    indices = o;
+  }
+};
+
+/// One pack of lanes starting at lane l0: views into the scratch.
+template <class Pack>
+struct Block {
+  static constexpr std::size_t w = Lanes<Pack>::width;
+  std::size_t l0 = 0;
+  double* d = nullptr;         // doubles of this block
+  std::int64_t* i = nullptr;   // indices of this block
+  const BlockLayout* at = nullptr;
+
+  double* D(std::size_t field, std::size_t item) const { return d + (field + item) * w; }
+  std::int64_t* I(std::size_t field, std::size_t item) const { return i + (field + item) * w; }
+  Pack get(std::size_t field, std::size_t item) const { return Lanes<Pack>::load(D(field, item)); }
+  void set(std::size_t field, std::size_t item, const Pack& v) const { Lanes<Pack>::store(D(field, item), v); }
+};
+
+/// Per-lane data of Problem (item-major, Lp lanes each) for this block's lanes.
+template <class Pack>
+Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, std::size_t l0) {
+  return Lanes<Pack>::load(x.data() + item * Lp + l0);
+}
+
+/// Newmark predictors of the structure and r = -(K_ss u~ + C_ss v~), all lanes.
+template <class Pack>
+void predict_structure(Problem& p, double* pu, double* pv, double* r) {
+  using T = Lanes<Pack>;
+  const std::size_t ns = p.ns, Lp = p.Lp;
+  const Pack dt(p.dt), ca(p.pred_a), cv(p.pred_v);
+  for (std::size_t k = 0; k < (ns + 1) * Lp; k += T::width) {
+    const Pack uu = T::load(&p.u[k]), vv = T::load(&p.v[k]), aa = T::load(&p.a[k]);
+    T::store(&pu[k], madd<kFused>(ca, aa, madd<kFused>(dt, vv, uu)));
+    T::store(&pv[k], madd<kFused>(cv, aa, vv));
+  }
+  for (std::size_t i = 0; i < ns; ++i)
+    for (std::size_t l0 = 0; l0 < Lp; l0 += T::width) {
+      Pack ku(0.0), cvv(0.0);  // two independent chains
+      for (int k = p.kc_start[i]; k < p.kc_start[i + 1]; ++k) {
+        const std::size_t j = static_cast<std::size_t>(p.kc_col[k]) * Lp + l0;
+        ku = madd<kFused>(Pack(p.kc_k[k]), T::load(&pu[j]), ku);
+        cvv = madd<kFused>(Pack(p.kc_c[k]), T::load(&pv[j]), cvv);
+      }
+      T::store(&r[i * Lp + l0], Pack(0.0) - (ku + cvv));
+    }
+  for (std::size_t l = 0; l < Lp; ++l) r[ns * Lp + l] = 0.0;
+}
+
+/// y = M x for the lanes' dense nv x nv matrices (lane-innermost) and packed x.
+template <class Pack>
+void vehicle_matvec(const Problem& p, const std::vector<double>& M, std::size_t l0, const double* x, double* y,
+                    bool subtract) {
+  using T = Lanes<Pack>;
+  const int nv = p.nv;
+  for (int j = 0; j < nv; ++j) {
+    Pack s = subtract ? T::load(y + j * T::width) : Pack(0.0);
+    for (int k = 0; k < nv; ++k) {
+      const Pack m = lane_load<Pack>(M, static_cast<std::size_t>(j) * nv + k, p.Lp, l0);
+      s = subtract ? nmadd<kFused>(m, T::load(x + k * T::width), s) : madd<kFused>(m, T::load(x + k * T::width), s);
+    }
+    T::store(y + j * T::width, s);
+  }
+}
+
+template <class Pack>
+void factor_capacitance(Problem& p, const Block<Pack>& b);
+
+/// The moving coupling of one block at `time`: wheel kinematics and terms,
+/// their part of r, the vehicle eliminated, the damage's part of r, and the
+/// capacitance cap = I + V^T A^{-1} U factorised.
+template <class Pack>
+void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
+  using T = Lanes<Pack>;
+  constexpr std::size_t w = T::width;
+  const BlockLayout& L = *b.at;
+  const std::size_t Lp = p.Lp, ns = p.ns, l0 = b.l0;
+  const int W = p.W, R = p.R, nv = p.nv;
+  const double time = static_cast<double>(step) * p.dt;
+  const double x1 = p.beam_x0 + p.beam_h * p.beam_elements;
+
+  // ---- kinematics, per lane: position, contact element, irregularity ----
+  for (int i = 0; i < W; ++i)
+    for (std::size_t k = 0; k < w; ++k) {
+      const std::size_t l = l0 + k, at = static_cast<std::size_t>(i) * Lp + l;
+      const bool exists = p.wheel_exists[at] != 0.0;
+      const double x = p.speed[l] * time - p.wheel_offset[at];
+      const bool on = exists && x >= p.beam_x0 - 1e-12 && x <= x1 + 1e-12;
+      int dofs[4] = {-1, -1, -1, -1};
+      double xi = 0.0;
+      if (on) {  // BeamMesh::locate
+        int e = static_cast<int>(std::floor((x - p.beam_x0) / p.beam_h));
+        e = std::clamp(e, 0, p.beam_elements - 1);
+        xi = std::clamp((x - p.beam_x0 - e * p.beam_h) / p.beam_h, 0.0, 1.0);
+        dofs[0] = p.beam_w[e], dofs[1] = p.beam_theta[e], dofs[2] = p.beam_w[e + 1], dofs[3] = p.beam_theta[e + 1];
+      }
+      const irregularity::Sample s = exists ? p.profile[l]->at(x) : irregularity::Sample{};
+      b.D(L.xi, i)[k] = xi;
+      b.D(L.r, i)[k] = s.r;
+      b.D(L.dr, i)[k] = s.dr;
+      b.D(L.ddr, i)[k] = s.ddr;
+      for (int a = 0; a < 4; ++a) {
+        const bool live = on && dofs[a] >= 0;
+        b.D(L.mask, 4 * i + a)[k] = live ? 1.0 : 0.0;
+        b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
+        b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
+      }
+    }
+
+  // ---- wheel terms, all lanes at once ----
+  const Pack v = lane_load<Pack>(p.speed, 0, Lp, l0);
+  for (int j = 0; j < nv; ++j) {  // vehicle predictors
+    const Pack uu = lane_load<Pack>(p.u_v, j, Lp, l0), vv = lane_load<Pack>(p.v_v, j, Lp, l0);
+    const Pack aa = lane_load<Pack>(p.a_v, j, Lp, l0);
+    b.set(L.pv, j, madd<kFused>(Pack(p.pred_a), aa, madd<kFused>(Pack(p.dt), vv, uu)));
+    b.set(L.qv, j, madd<kFused>(Pack(p.pred_v), aa, vv));
+  }
+  // r_v = F_v - K_vv p_v - C_vv q_v (+ the wheels' forces below)
+  for (int j = 0; j < nv; ++j) b.set(L.rv, j, lane_load<Pack>(p.F_v, j, Lp, l0));
+  vehicle_matvec<Pack>(p, p.K_vv, l0, b.D(L.pv, 0), b.D(L.rv, 0), true);
+  vehicle_matvec<Pack>(p, p.C_vv, l0, b.D(L.qv, 0), b.D(L.rv, 0), true);
+  for (int i = 0; i < W; ++i) {
+    const std::size_t wi = static_cast<std::size_t>(i);
+    HermiteShapeOf<Pack> shape = hermite_shape(b.get(L.xi, wi), p.beam_h);
+    for (int a = 0; a < 4; ++a) {
+      const Pack m = b.get(L.mask, 4 * wi + a);
+      shape.N[a] = shape.N[a] * m;
+      shape.dN[a] = shape.dN[a] * m;
+      shape.ddN[a] = shape.ddN[a] * m;
+    }
+    const WheelTermsOf<Pack> tm =
+        wheel_terms(lane_load<Pack>(p.wheel_mass, wi, Lp, l0), lane_load<Pack>(p.wheel_k, wi, Lp, l0),
+                    lane_load<Pack>(p.wheel_c, wi, Lp, l0), lane_load<Pack>(p.wheel_force, wi, Lp, l0), v,
+                    p.gravity, shape, b.get(L.r, wi), b.get(L.dr, wi), b.get(L.ddr, wi));
+    // Moving parts of F - C v~ - K u~ (P = u~, Q = v~).
+    Pack ku(0.0), cv(0.0), kvu(0.0), cvv(0.0), eu(0.0), ev(0.0);
+    for (int a = 0; a < 4; ++a) {
+      const std::int64_t* id = b.I(L.idx, 4 * wi + a);
+      const Pack Pd = T::gather(pu, id), Qd = T::gather(pv, id);
+      ku = madd<kFused>(tm.k_row[a], Pd, ku);
+      cv = madd<kFused>(tm.c_row[a], Qd, cv);
+      kvu = madd<kFused>(tm.kv_row[a], Pd, kvu);
+      cvv = madd<kFused>(tm.cv_row[a], Qd, cvv);
+    }
+    for (int j = 0; j < nv; ++j) {
+      const Pack e = lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + wi, Lp, l0);
+      eu = madd<kFused>(e, b.get(L.pv, j), eu);
+      ev = madd<kFused>(e, b.get(L.qv, j), ev);
+    }
+    b.set(L.beam, wi, tm.f_beam - (ku + tm.k_att * eu) - (cv + tm.c_att * ev));
+    b.set(L.fv, wi, tm.f_vehicle - (kvu + cvv));
+    const Pack kappa = p.cC * tm.c_att + p.cK * tm.k_att;
+    b.set(L.kappa, wi, kappa);
+    for (int a = 0; a < 4; ++a) {
+      b.set(L.uw, 4 * wi + a, shape.N[a]);
+      b.set(L.vw, 4 * wi + a, p.cM * tm.m_row[a] + p.cC * tm.c_row[a] + p.cK * tm.k_row[a]);
+      b.set(L.bw, 4 * wi + a, p.cC * tm.cv_row[a] + p.cK * tm.kv_row[a]);
+    }
+  }
+  for (int j = 0; j < nv; ++j) {
+    Pack s = b.get(L.rv, j);
+    for (int i = 0; i < W; ++i)
+      s = madd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, Lp, l0), b.get(L.fv, i), s);
+    b.set(L.rv, j, s);
+  }
+  vehicle_matvec<Pack>(p, p.A_vv_inv, l0, b.D(L.rv, 0), b.D(L.z, 0), false);
+  // r[d] += N (beam - kappa e^T z)
+  for (int i = 0; i < W; ++i) {
+    const std::size_t wi = static_cast<std::size_t>(i);
+    Pack ez(0.0);
+    for (int j = 0; j < nv; ++j)
+      ez = madd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + wi, Lp, l0), b.get(L.z, j), ez);
+    const Pack f = nmadd<kFused>(b.get(L.kappa, wi), ez, b.get(L.beam, wi));
+    for (int a = 0; a < 4; ++a) {
+      const std::int64_t* id = b.I(L.idx, 4 * wi + a);
+      T::scatter(r, id, madd<kFused>(b.get(L.uw, 4 * wi + a), f, T::gather(r, id)));
+    }
+  }
+
+  // ---- damage columns: constant U, V; -dK u~ on the right-hand side ----
+  for (int c = W; c < R; ++c) {
+    const std::size_t dc = static_cast<std::size_t>(c - W), cc = static_cast<std::size_t>(c);
+    for (int a = 0; a < 4; ++a)
+      for (std::size_t k = 0; k < w; ++k) {
+        const std::size_t l = l0 + k;
+        const std::int64_t dof = p.damage_dof[(dc * 4 + a) * Lp + l];
+        b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
+        b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
+      }
+    const Pack lambda = lane_load<Pack>(p.damage_lambda, dc, Lp, l0);
+    Pack phiu(0.0);
+    for (int a = 0; a < 4; ++a) {
+      const Pack phi = lane_load<Pack>(p.damage_phi, dc * 4 + a, Lp, l0);
+      phiu = madd<kFused>(phi, T::gather(pu, b.I(L.idx, 4 * cc + a)), phiu);
+      b.set(L.uw, 4 * cc + a, phi);
+      b.set(L.vw, 4 * cc + a, (p.cK * lambda) * phi);
+      b.set(L.bw, 4 * cc + a, Pack(0.0));
+    }
+    b.set(L.kappa, cc, Pack(0.0));
+    const Pack f = lambda * phiu;
+    for (int a = 0; a < 4; ++a) {
+      const std::int64_t* id = b.I(L.idx, 4 * cc + a);
+      T::scatter(r, id, nmadd<kFused>(b.get(L.uw, 4 * cc + a), f, T::gather(r, id)));
+    }
+  }
+  for (std::size_t k = 0; k < w; ++k) r[ns * Lp + l0 + k] = 0.0;
+
+  // ---- capacitance: cap(c1, c2) = [c1 = c2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
+  // with X = V-row^T P-block U-col and Y = B-row^T P-block U-col; P is
+  // symmetric, so one gather of a block serves (c1, c2) and (c2, c1) ----
+  const std::size_t RR = static_cast<std::size_t>(R);
+  auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
+  for (int c1 = 0; c1 < R; ++c1)
+    for (int c2 = c1; c2 < R; ++c2) {
+      Pack B[4][4];
+      for (int a = 0; a < 4; ++a)
+        for (int e = 0; e < 4; ++e) {
+          alignas(64) std::int64_t id[w];
+          const std::int64_t* ra = b.I(L.prow, col(c1, a));
+          const std::int64_t* rb = b.I(L.prow, col(c2, e));
+          for (std::size_t k = 0; k < w; ++k) id[k] = ra[k] * static_cast<std::int64_t>(p.nc) + rb[k];
+          B[a][e] = T::gather(p.P, id);
+        }
+      // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
+      auto pair = [&](int ca, int cb, bool transpose) {
+        Pack q[4];
+        for (int a = 0; a < 4; ++a) {
+          Pack s(0.0);
+          for (int e = 0; e < 4; ++e) s = madd<kFused>(transpose ? B[e][a] : B[a][e], b.get(L.uw, col(cb, e)), s);
+          q[a] = s;
+        }
+        Pack x(0.0), y(0.0);
+        for (int a = 0; a < 4; ++a) {
+          x = madd<kFused>(b.get(L.vw, col(ca, a)), q[a], x);
+          y = madd<kFused>(b.get(L.bw, col(ca, a)), q[a], y);
+        }
+        b.set(L.cap, static_cast<std::size_t>(ca) * RR + cb, x);
+        b.set(L.ymat, static_cast<std::size_t>(ca) * RR + cb, y);
+      };
+      pair(c1, c2, false);
+      if (c2 != c1) pair(c2, c1, true);
+    }
+  for (int c1 = 0; c1 < R; ++c1)
+    for (int c2 = 0; c2 < R; ++c2) {
+      const std::size_t at = static_cast<std::size_t>(c1) * RR + c2;
+      Pack x = b.get(L.cap, at);
+      if (c1 < W) {
+        Pack g(0.0);
+        for (int c = 0; c < W; ++c)
+          g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + c, Lp, l0),
+                           b.get(L.ymat, static_cast<std::size_t>(c) * RR + c2), g);
+        x = nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c1)), g, x);
+      }
+      b.set(L.cap, at, c1 == c2 ? x + Pack(1.0) : x);
+    }
+  factor_capacitance(p, b);
+}
+
+/// LU without pivoting of every lane's capacitance, in place (unit L below
+/// the diagonal, U on and above it, 1 / U_kk kept apart).
+template <class Pack>
+void factor_capacitance(Problem& p, const Block<Pack>& b) {
+  using T = Lanes<Pack>;
+  const BlockLayout& L = *b.at;
+  const std::size_t R = static_cast<std::size_t>(p.R);
+  for (std::size_t k = 0; k < R; ++k) {
+    Pack piv = b.get(L.cap, k * R + k);
+    alignas(64) double pv[T::width];
+    T::store(pv, piv);
+    for (std::size_t q = 0; q < T::width; ++q)
+      if (!(std::isfinite(pv[q]) && pv[q] != 0.0)) {
+        p.failed[b.l0 + q] = 1;
+        pv[q] = 1.0;
+      }
+    const Pack inv = Pack(1.0) / T::load(pv);
+    b.set(L.inv_piv, k, inv);
+    for (std::size_t i = k + 1; i < R; ++i) {
+      const Pack l = b.get(L.cap, i * R + k) * inv;
+      b.set(L.cap, i * R + k, l);
+      for (std::size_t j = k + 1; j < R; ++j) b.set(L.cap, i * R + j, nmadd<kFused>(l, b.get(L.cap, k * R + j), b.get(L.cap, i * R + j)));
+    }
+  }
+}
+
+/// t = cap^{-1} s with the factors of factor_capacitance.
+template <class Pack>
+void solve_capacitance(const Problem& p, const Block<Pack>& b) {
+  const BlockLayout& L = *b.at;
+  const std::size_t R = static_cast<std::size_t>(p.R);
+  for (std::size_t i = 0; i < R; ++i) {
+    Pack x = b.get(L.s, i);
+    for (std::size_t j = 0; j < i; ++j) x = nmadd<kFused>(b.get(L.cap, i * R + j), b.get(L.t, j), x);
+    b.set(L.t, i, x);
+  }
+  for (std::size_t i = R; i-- > 0;) {
+    Pack x = b.get(L.t, i);
+    for (std::size_t j = i + 1; j < R; ++j) x = nmadd<kFused>(b.get(L.cap, i * R + j), b.get(L.t, j), x);
+    b.set(L.t, i, x * b.get(L.inv_piv, i));
+  }
+}
+
+/// With y = A^{-1} r: s = V^T y, t = cap^{-1} s, r -= U t, so that
+/// A^{-1} r is then S^{-1} of the original r (Woodbury).
+template <class Pack>
+void woodbury_block(Problem& p, const Block<Pack>& b, const double* y, double* r) {
+  using T = Lanes<Pack>;
+  const BlockLayout& L = *b.at;
+  const int W = p.W, R = p.R;
+  auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
+  for (int c = 0; c < R; ++c) {
+    Pack sv(0.0), sb(0.0);
+    for (int a = 0; a < 4; ++a) {
+      const Pack yd = T::gather(y, b.I(L.idx, col(c, a)));
+      sv = madd<kFused>(b.get(L.vw, col(c, a)), yd, sv);
+      sb = madd<kFused>(b.get(L.bw, col(c, a)), yd, sb);
+    }
+    b.set(L.s, static_cast<std::size_t>(c), sv);
+    if (c < W) b.set(L.yb, static_cast<std::size_t>(c), sb);
+  }
+  for (int c = 0; c < W; ++c) {
+    Pack g(0.0);
+    for (int c2 = 0; c2 < W; ++c2)
+      g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c) * W + c2, p.Lp, b.l0),
+                       b.get(L.yb, static_cast<std::size_t>(c2)), g);
+    b.set(L.s, static_cast<std::size_t>(c),
+          nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c)), g, b.get(L.s, static_cast<std::size_t>(c))));
+  }
+  solve_capacitance(p, b);
+  for (int c = 0; c < R; ++c) {
+    const Pack t = b.get(L.t, static_cast<std::size_t>(c));
+    for (int a = 0; a < 4; ++a) {
+      const std::int64_t* id = b.I(L.idx, col(c, a));
+      T::scatter(r, id, nmadd<kFused>(b.get(L.uw, col(c, a)), t, T::gather(r, id)));
+    }
+  }
+  for (std::size_t k = 0; k < T::width; ++k) r[p.ns * p.Lp + b.l0 + k] = 0.0;
+}
+
+/// The vehicle's new acceleration a_v = A_vv^{-1} (r_v - sum_w e_w b_w^T un)
+/// and its Newmark corrector.
+template <class Pack>
+void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
+  using T = Lanes<Pack>;
+  const BlockLayout& L = *b.at;
+  const int W = p.W, nv = p.nv;
+  const std::size_t Lp = p.Lp, l0 = b.l0;
+  if (nv == 0) return;
+  for (int i = 0; i < W; ++i) {
+    Pack bu(0.0);
+    for (int a = 0; a < 4; ++a)
+      bu = madd<kFused>(b.get(L.bw, 4 * static_cast<std::size_t>(i) + a),
+                        T::gather(un, b.I(L.idx, 4 * static_cast<std::size_t>(i) + a)), bu);
+    b.set(L.fv, static_cast<std::size_t>(i), bu);
+  }
+  for (int j = 0; j < nv; ++j) {
+    Pack s = b.get(L.rv, j);
+    for (int i = 0; i < W; ++i)
+      s = nmadd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, Lp, l0), b.get(L.fv, i), s);
+    b.set(L.rv, j, s);
+  }
+  vehicle_matvec<Pack>(p, p.A_vv_inv, l0, b.D(L.rv, 0), b.D(L.z, 0), false);
+  for (int j = 0; j < nv; ++j) {
+    const Pack an = b.get(L.z, j);
+    T::store(&p.a_v[static_cast<std::size_t>(j) * Lp + l0], an);
+    T::store(&p.u_v[static_cast<std::size_t>(j) * Lp + l0], madd<kFused>(Pack(p.cK), an, b.get(L.pv, j)));
+    T::store(&p.v_v[static_cast<std::size_t>(j) * Lp + l0], madd<kFused>(Pack(p.cC), an, b.get(L.qv, j)));
+  }
+}
+
+/// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a.
+template <class Pack>
+void correct_structure(Problem& p, const double* pu, const double* pv, const double* un) {
+  using T = Lanes<Pack>;
+  for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
+    const Pack an = T::load(&un[k]);
+    T::store(&p.u[k], madd<kFused>(Pack(p.cK), an, T::load(&pu[k])));
+    T::store(&p.v[k], madd<kFused>(Pack(p.cC), an, T::load(&pv[k])));
+    T::store(&p.a[k], an);
+  }
+}
+
+/// The time loop with packs of type Pack, in the scratch of scratch_sizes:
+/// five structure vectors, then the blocks' data.
+template <class Pack>
+void run_with(Problem& p) {
+  constexpr std::size_t w = Lanes<Pack>::width;
+  const BlockLayout layout(p.W, p.R, p.nv);
+  const std::size_t blocks = p.Lp / w, n = (p.ns + 1) * p.Lp;
+  double* pu = p.scratch.data();
+  double* scratch = pu + 5 * n;
+  std::int64_t* iscratch = p.iscratch.data();
+  double* pv = pu + n;
+  double* r = pv + n;
+  double* y = r + n;
+  double* un = y + n;
+  for (long step = 1; step <= p.max_steps; ++step) {
+    predict_structure<Pack>(p, pu, pv, r);
+    for (std::size_t k = 0; k < blocks; ++k) {
+      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
+      couple_block(p, b, step, pu, pv, r);
+    }
+    std::memcpy(y, r, n * sizeof(double));
+    linalg::ldlt_solve<Pack, kFused>(p.factor, y, p.Lp);
+    for (std::size_t k = 0; k < blocks; ++k) {
+      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
+      woodbury_block(p, b, y, r);
+    }
+    linalg::ldlt_solve<Pack, kFused>(p.factor, r, p.Lp);
+    std::memcpy(un, r, n * sizeof(double));
+    for (std::size_t k = 0; k < blocks; ++k) {
+      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
+      correct_vehicle(p, b, un);
+    }
+    correct_structure<Pack>(p, pu, pv, un);
+    if (p.after_step) p.after_step(p.context, step, static_cast<double>(step) * p.dt);
+  }
+}
+
+}  // namespace
+
+std::size_t pack_width(std::size_t lanes) { return lanes > 1 ? kWide : 1; }
+
+void run(Problem& p) {
+  if (p.scalar || pack_width(p.L) == 1) run_with<double>(p);
+  else run_with<WidePack>(p);
+}
+
+void scratch_sizes(const Problem& p, std::size_t& doubles, std::size_t& indices) {
+  const BlockLayout layout(p.W, p.R, p.nv);
+  doubles = 5 * (p.ns + 1) * p.Lp + p.Lp * layout.doubles;
+  indices = p.Lp * layout.indices;
+}
+
+double peak_flops(long reps) {
+  WidePack acc[12];
+  for (int i = 0; i < 12; ++i) acc[i] = WidePack(1.0 + 1e-9 * i);
+  const WidePack m(1.0 - 1e-12), c(1e-12);
+  for (long r = 0; r < reps; ++r)
+    for (auto& a : acc) a = madd<kFused>(a, m, c);
+  double sink = 0;
+  for (auto& a : acc) {
+    alignas(64) double v[kWide];
+    Lanes<WidePack>::store(v, a);
+    sink += v[0];
+  }
+  return sink > 0 ? 2.0 * kWide * 12 * static_cast<double>(reps) : 0.0;
+}
+
+void solve(const linalg::SkylineView& f, double* x, std::size_t lanes) {
+  if (lanes % kWide == 0) linalg::ldlt_solve<WidePack, kFused>(f, x, lanes);
+  else linalg::ldlt_solve<double, kFused>(f, x, lanes);
+}
+
+}  // namespace driveby::vtbi::lanes::DRIVEBY_LANE_ISA

@@ -1,0 +1,92 @@
+#pragma once
+// The time loop of FastCrossingBatch, as plain data handed from the
+// portable code (kernels/vtbi/fast_solver.cpp: factorisation, lane set-up,
+// records) to a lane kernel compiled once per instruction set
+// (kernels/vtbi/fast_solver_lanes.cpp, built as sse2 / avx2 / avx512).
+// Nothing here is a template or pulls in Eigen: what crosses between objects
+// built with different -march must be one definition.
+//
+// Layout: lane-innermost everywhere. Structure vectors hold DOF i of lane l
+// at x[i * Lp + l], with one extra all-zero row (i = ns) that masked wheel
+// DOFs point at; per-column data c of lane l at [c * Lp + l]; vehicle
+// matrices (nv x nv) entry (j, k) of lane l at [(j * nv + k) * Lp + l].
+//
+// Low-rank columns, per lane: c < W the wheels (U column N_c over the
+// wheel's contact element, V column its coupling row with the vehicle
+// eliminated: fast_solver.hpp), then W <= c < R the damage columns. A
+// damaged bridge element is a rank-2 change of the factorised stiffness,
+// dK_e = sum_k lambda_k phi_k phi_k^T over the element's four DOFs; its
+// columns are U = phi, V = cK lambda phi, and dK u~ is taken off the
+// right-hand side. Lanes with fewer columns are padded with zero columns
+// (their capacitance rows are the identity).
+#include "kernels/irregularity/profile.hpp"
+#include "kernels/linalg/skyline_sweep.hpp"
+#include "kernels/simd/instruction_set.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace driveby::vtbi::lanes {
+
+struct Problem {
+  // ---- sizes ----
+  std::size_t L = 0, Lp = 0, ns = 0;  // lanes, lanes padded to the pack width, structure DOFs
+  int W = 0, R = 0, nv = 0;           // wheel columns, all columns, vehicle DOFs (maxima over lanes)
+  long max_steps = 0;
+  bool scalar = false;                // one lane per pack whatever L (for comparisons)
+
+  // ---- shared by the lanes ----
+  linalg::SkylineView factor;                        // A_ss = L D L^T
+  const int* kc_start = nullptr;                     // K_ss, C_ss on their merged pattern (CSR)
+  const int* kc_col = nullptr;
+  const double* kc_k = nullptr;
+  const double* kc_c = nullptr;
+  const double* P = nullptr;                         // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
+  std::size_t nc = 0;
+  const std::int64_t* coupled = nullptr;             // structure DOF -> row of P (ns + 1 entries; zero row -> 0)
+  double dt = 0, pred_a = 0, pred_v = 0;             // u~ = u + dt v + pred_a a, v~ = v + pred_v a
+  double cM = 1, cC = 0, cK = 0, gravity = 9.81;
+  double beam_x0 = 0, beam_h = 1;                    // contact beam
+  int beam_elements = 0;
+  const int* beam_w = nullptr;                       // per node, -1 constrained
+  const int* beam_theta = nullptr;
+
+  // ---- per lane ----
+  std::vector<const irregularity::Profile*> profile;  // Lp
+  std::vector<double> speed;                          // Lp
+  std::vector<double> wheel_offset, wheel_mass, wheel_k, wheel_c, wheel_force, wheel_exists;  // W x Lp
+  std::vector<double> E;                              // nv x W: vehicle attachment of each wheel
+  std::vector<double> G;                              // W x W: E^T A_vv^{-1} E
+  std::vector<std::int64_t> damage_dof;               // (R - W) x 4 x Lp: structure DOF (ns = none)
+  std::vector<double> damage_phi, damage_lambda;      // (R - W) x 4 x Lp, (R - W) x Lp
+  std::vector<double> K_vv, C_vv, A_vv_inv, F_v;      // nv x nv (F_v: nv) x Lp; padding rows zero
+
+  // ---- state: written by the set-up, advanced by the kernel ----
+  std::vector<double> u, v, a;     // (ns + 1) x Lp
+  std::vector<double> u_v, v_v, a_v;  // nv x Lp
+  std::vector<int> failed;         // Lp: the kernel sets 1 when a lane's capacitance has a zero pivot
+  std::vector<double> scratch;     // sized by scratch_sizes, before the time loop
+  std::vector<std::int64_t> iscratch;
+
+  // ---- after every step (records, checks, observer, progress) ----
+  void (*after_step)(void* context, long step, double time) = nullptr;
+  void* context = nullptr;
+};
+
+// Each instruction set's kernel (fast_solver_lanes.cpp) defines, in its namespace:
+//   run(p)                   advances every lane max_steps steps; Lp a multiple of pack_width(L)
+//   pack_width(lanes)        lanes per pack for a batch of that many (1 for a single lane,
+//                            whose pack would be mostly padding)
+//   scratch_sizes(p, d, i)   the sizes run needs of p.scratch and p.iscratch
+//   solve(factor, x, lanes)  its triangular sweeps alone (benchmarks, tests)
+//   peak_flops(reps)         runs 12 independent multiply-add chains of its widest pack
+//                            reps times; returns the flops done (the machine's peak)
+// and these call the one `isa` names:
+void run(simd::InstructionSet isa, Problem& p);
+std::size_t pack_width(simd::InstructionSet isa, std::size_t lanes);
+void scratch_sizes(simd::InstructionSet isa, const Problem& p, std::size_t& doubles, std::size_t& indices);
+void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes);
+double peak_flops(simd::InstructionSet isa, long reps);
+
+}  // namespace driveby::vtbi::lanes
