@@ -79,6 +79,7 @@ void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool qui
   run["config_file"] = config_path.string();
   run["config"] = config.resolved;
   run["solver"] = config.solver;
+  if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
   run["steps"] = result.steps;
   run["dofs"] = system.size();
   run["wall_seconds"] = result.wall_seconds;

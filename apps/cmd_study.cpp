@@ -10,6 +10,7 @@
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
 #include "apps/study_config.hpp"
+#include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
 #include "montecarlo/results.hpp"
@@ -28,6 +29,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <sys/file.h>
@@ -202,6 +204,17 @@ int run_study_command(const Args& a) {
       throw InputError(out.string() + ": --resume: the directory holds another study (study_hash " + theirs + " from " +
                        previous.value("study_file", std::string("?")) + ", this study " + a.config + " has " + cfg.hash +
                        "); refusing to touch its results");
+    // AVX2 and AVX-512 round alike (both fuse); SSE2 does not: a study must
+    // not mix the two arithmetics in one samples.csv.
+    for (const auto& run : previous.value("runs", nlohmann::json::array())) {
+      const std::optional<simd::InstructionSet> then = simd::parse(run.value("instruction_set", std::string("sse2")));
+      const simd::InstructionSet now = simd::active();
+      if (then && simd::fused_multiply_add(*then) != simd::fused_multiply_add(now))
+        throw InputError(out.string() + ": --resume: the study was run with the " + std::string(simd::name(*then)) +
+                         " lane kernel, this process uses " + std::string(simd::name(now)) +
+                         ", which rounds differently; set DRIVEBY_SIMD=" + std::string(simd::name(*then)) +
+                         " to resume it (nothing was changed)");
+    }
     if (fs::exists(samples_csv)) {
       try {
         scan = mc::scan_samples(samples_csv, st);
@@ -257,6 +270,7 @@ int run_study_command(const Args& a) {
                              {"threads", threads},
                              {"lanes", lanes},
                              {"simd_width", vtbi::FastCrossingBatch::simd_width()},
+                             {"instruction_set", std::string(simd::name(simd::active()))},
                              {"resumed_at_sample", scan.samples_done}};
   auto render_meta = [&](const std::string& status, const nlohmann::json& run) {
     nlohmann::json m = meta;
@@ -302,8 +316,8 @@ int run_study_command(const Args& a) {
   if (scan.samples_done > 0)
     std::fprintf(stderr, "driveby study: resuming %s at sample %ju of %ju\n", out.c_str(), scan.samples_done, total);
   if (!a.quiet)
-    std::fprintf(stderr, "driveby study: %zu scenarios x %ju samples = %ju samples, %d threads, %zu lanes (SIMD width %zu)\n",
-                 mc::scenarios(st).size(), st.samples, total, threads, lanes, vtbi::FastCrossingBatch::simd_width());
+    std::fprintf(stderr, "driveby study: %zu scenarios x %ju samples = %ju samples, %d threads, %zu lanes, %s\n",
+                 mc::scenarios(st).size(), st.samples, total, threads, lanes, instruction_set_summary().c_str());
 
   mc::EngineOptions eo;
   eo.threads = threads;
@@ -314,15 +328,15 @@ int run_study_command(const Args& a) {
   const bool tty = isatty(STDERR_FILENO);
   auto last = std::make_shared<double>(-1e9);
   if (!a.quiet)
-    eo.progress = [tty, last](const mc::Progress& p) {
+    eo.progress = [tty, last, isa = std::string(simd::name(simd::active()))](const mc::Progress& p) {
       if (!tty && p.elapsed - *last < 5.0 && p.done < p.total) return;
       *last = p.elapsed;
       const double rate = p.elapsed > 0 ? double(p.crossings) / p.elapsed : 0.0;
       const double srate = p.elapsed > 0 ? double(p.done_this_run) / p.elapsed : 0.0;
       const double eta = srate > 0 ? double(p.total - p.done) / srate : 0.0;
-      std::fprintf(stderr, "%sstudy: %ju/%ju samples (%5.1f%%), %.2f crossings/s, %s elapsed, ETA %s%s", tty ? "\r" : "",
-                   p.done, p.total, 100.0 * double(p.done) / double(std::max<std::uint64_t>(p.total, 1)), rate,
-                   duration_text(p.elapsed).c_str(), duration_text(eta).c_str(), tty ? "   " : "\n");
+      std::fprintf(stderr, "%sstudy: %ju/%ju samples (%5.1f%%), %.2f crossings/s (%s), %s elapsed, ETA %s%s",
+                   tty ? "\r" : "", p.done, p.total, 100.0 * double(p.done) / double(std::max<std::uint64_t>(p.total, 1)),
+                   rate, isa.c_str(), duration_text(p.elapsed).c_str(), duration_text(eta).c_str(), tty ? "   " : "\n");
     };
 
   std::string buffer;

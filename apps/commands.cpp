@@ -9,6 +9,12 @@ int g_exit_code = 0;
 void set_exit_code(int code) { g_exit_code = code; }
 int last_exit_code() { return g_exit_code; }
 
+std::string instruction_set_summary() {
+  const simd::InstructionSet isa = simd::active();
+  return std::string(simd::name(isa)) + " (" + std::to_string(simd::lane_width(isa)) + " lanes per pack, " +
+         (simd::fused_multiply_add(isa) ? "fused multiply-add" : "no fused multiply-add") + ")";
+}
+
 void register_all_commands(CLI::App& app) {
   register_simulate_command(app);
   register_modes_command(app);

@@ -3,6 +3,7 @@
 // apps/cmd_*.cpp and adds itself to the CLI11 app; the callback stores its exit
 // code (0 ok, 2 bad input, 1 internal failure) through set_exit_code.
 #include "apps/input_error.hpp"
+#include "kernels/simd/instruction_set.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -23,14 +24,20 @@ void register_analyze_command(CLI::App& app);   // cmd_analyze.cpp
 void set_exit_code(int code);
 int last_exit_code();
 
+/// "avx512 (8 lanes per pack, fused multiply-add)": the lane kernel in use,
+/// for run.json, study.json, progress lines and --version.
+std::string instruction_set_summary();
+
 /// Runs a command body and turns what it throws into one message on stderr
 /// and the exit code: InputError or std::invalid_argument (bad input, also
 /// from a kernel's parameter checks) -> "driveby NAME: error: ..." and 2; any
 /// other exception -> "driveby NAME: internal error: ..." and 1. The body
-/// returns its exit code, or nothing for 0.
+/// returns its exit code, or nothing for 0. A DRIVEBY_SIMD this process
+/// cannot honour stops every command before it starts (exit 2).
 template <class F>
 void run_guarded(const char* name, F&& body) {
   try {
+    simd::active();
     if constexpr (std::is_void_v<decltype(body())>) {
       body();
       set_exit_code(0);

@@ -5,10 +5,28 @@
 
 #include <cstdio>
 #include <exception>
+#include <string>
+
+namespace {
+
+/// The version, and which lane kernel this process would use.
+std::string version() {
+  namespace simd = driveby::simd;
+  std::string v = std::string("driveby ") + DRIVEBY_VERSION + "\nlane kernels built: sse2";
+#if defined(__x86_64__)
+  v += ", avx2, avx512";
+#endif
+  v += "\nwidest this CPU runs: " + std::string(simd::name(simd::widest_supported()));
+  const std::string error = simd::active_error();
+  v += "\nin use: " + (error.empty() ? driveby::app::instruction_set_summary() : "none: " + error);
+  return v;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"driveby: probabilistic drive-by damage detection of railway bridges"};
-  app.set_version_flag("--version", DRIVEBY_VERSION);
+  app.set_version_flag("--version", version());
   app.require_subcommand(1);
   driveby::app::register_all_commands(app);
   try {

@@ -88,3 +88,10 @@ add_test(NAME Install.FindPackageConsumer
                  -DCXX=${CMAKE_CXX_COMPILER} -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
                  -P ${PROJECT_SOURCE_DIR}/cmake/TestInstallConsumer.cmake)
 set_tests_properties(Install.FindPackageConsumer PROPERTIES TIMEOUT 120)
+
+# The per-instruction-set lane kernels share no code through the linker.
+add_test(NAME Layering.LaneKernelsShareNoSymbols
+         COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+                 "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:driveby_lanes_sse2>$<$<TARGET_EXISTS:driveby_lanes_avx2>:;$<TARGET_OBJECTS:driveby_lanes_avx2>;$<TARGET_OBJECTS:driveby_lanes_avx512>>,;>"
+                 -P ${PROJECT_SOURCE_DIR}/cmake/CheckLaneObjects.cmake)
+set_tests_properties(Layering.LaneKernelsShareNoSymbols PROPERTIES PASS_REGULAR_EXPRESSION "no shared symbols")

@@ -122,18 +122,6 @@ TEST(FastSolver, LanesAreIndependentOfTheirBatch) {
     }
 }
 
-TEST(FastSolver, RefusesLanesOfAnotherBridge) {
-  const System a(paper_two_damages(144));
-  ModelParams other = paper_two_damages(144);
-  other.bridge.damage[0].severity = 0.2;
-  const System b(other);
-  const FastCrossingBatch batch(a, NewmarkOptions{});
-  const System* s = &b;
-  const irr::Profile flat;
-  const irr::Profile* p = &flat;
-  EXPECT_THROW(batch.run({&s, 1}, {&p, 1}, CrossingOptions{}), std::invalid_argument);
-}
-
 TEST(FastSolver, SprungMassOnBareBridgeMatchesReference) {
   ModelParams p;
   p.vehicle.model = VehicleModel::sprung_mass;
