@@ -104,9 +104,10 @@ TEST_F(InstructionSets, UnknownOrMissingSetStopsBeforeAnythingIsWritten) {
     EXPECT_NE(r.err.find("DRIVEBY_SIMD="), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir_ / "out"));
   }
-  const CommandResult sim = driveby::test::run_driveby("simulate " + cfg_.string(), dir_, "DRIVEBY_SIMD=avx1024");
+  const CommandResult sim = driveby::test::run_driveby("simulate " + cfg_.string() + " --out " + (dir_ / "sim").string(), dir_, "DRIVEBY_SIMD=avx1024");
   EXPECT_EQ(sim.code, 2) << sim.err;
   EXPECT_NE(sim.err.find("allowed: sse2, avx2, avx512"), std::string::npos) << sim.err;
+  EXPECT_FALSE(fs::exists(dir_ / "sim"));
 }
 
 TEST_F(InstructionSets, VersionNamesTheKernelInUse) {
