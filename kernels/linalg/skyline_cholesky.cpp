@@ -52,11 +52,23 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
     unit_[start_[i + 1] - 1] = 1.0;
     inv_d_[i] = inv_l[i] * inv_l[i];
   }
+  // L'^T by rows: column i of L' over the rows whose envelope reaches i.
+  last_.assign(n_, 0);
+  for (int i = 0; i < n_; ++i) last_[i] = i;
+  for (int k = 0; k < n_; ++k)
+    for (int j = first_[k]; j < k; ++j) last_[j] = std::max(last_[j], k);
+  ustart_.assign(n_ + 1, 0);
+  for (int i = 0; i < n_; ++i) ustart_[i + 1] = ustart_[i] + static_cast<std::size_t>(last_[i] - i);
+  upper_.assign(ustart_[n_], 0.0);
+  for (int k = 0; k < n_; ++k)
+    for (int j = first_[k]; j < k; ++j) upper_[ustart_[j] + (k - j - 1)] = unit_[start_[k] + (j - first_[k])];
   message_.clear();
   return true;
 }
 
-SkylineView SkylineCholesky::view() const { return {n_, first_.data(), start_.data(), unit_.data(), inv_d_.data()}; }
+SkylineView SkylineCholesky::view() const {
+  return {n_, first_.data(), start_.data(), unit_.data(), last_.data(), ustart_.data(), upper_.data(), inv_d_.data()};
+}
 
 void SkylineCholesky::solve_in_place(double* x, std::size_t lanes) const {
   const SkylineView v = view();

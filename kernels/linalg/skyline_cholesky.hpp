@@ -47,6 +47,9 @@ class SkylineCholesky {
   std::vector<int> first_;           // f_i
   std::vector<std::size_t> start_;   // offset of row i (column f_i) in unit_
   std::vector<double> unit_;         // L' = L diag(L)^{-1}: unit diagonal, stored as 1
+  std::vector<int> last_;            // last row of column i's envelope
+  std::vector<std::size_t> ustart_;  // offset of column i (row i + 1) in upper_
+  std::vector<double> upper_;        // L'^T by rows (column i of L' from row i + 1 to last_[i])
   std::vector<double> inv_d_;        // 1 / D_ii = 1 / L_ii^2
   std::string message_;
 };

@@ -25,7 +25,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 
 #ifndef DRIVEBY_LANE_ISA
 #error "compile with DRIVEBY_LANE_ISA=sse2|avx2|avx512 (kernels/CMakeLists.txt)"
@@ -458,7 +457,8 @@ void correct_structure(Problem& p, const double* pu, const double* pv, const dou
 }
 
 /// The time loop with packs of type Pack, in the scratch of scratch_sizes:
-/// five structure vectors, then the blocks' data.
+/// five structure vectors (the zero row of y and un stays zero), then the
+/// blocks' data.
 template <class Pack>
 void run_with(Problem& p) {
   constexpr std::size_t w = Lanes<Pack>::width;
@@ -477,14 +477,12 @@ void run_with(Problem& p) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       couple_block(p, b, step, pu, pv, r);
     }
-    std::memcpy(y, r, n * sizeof(double));
-    linalg::ldlt_solve<Pack, kFused>(p.factor, y, p.Lp);
+    linalg::ldlt_solve<Pack, kFused>(p.factor, y, p.Lp, r);  // y = A^{-1} r
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       woodbury_block(p, b, y, r);
     }
-    linalg::ldlt_solve<Pack, kFused>(p.factor, r, p.Lp);
-    std::memcpy(un, r, n * sizeof(double));
+    linalg::ldlt_solve<Pack, kFused>(p.factor, un, p.Lp, r);  // a_new = A^{-1} r
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       correct_vehicle(p, b, un);
