@@ -276,6 +276,8 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
   p.kc_col = kc_col_.data();
   p.kc_k = kc_k_.data();
   p.kc_c = kc_c_.data();
+  p.kc_offset.resize(kc_col_.size());
+  for (std::size_t k = 0; k < kc_col_.size(); ++k) p.kc_offset[k] = static_cast<std::int64_t>(kc_col_[k]) * static_cast<std::int64_t>(Lp);
   p.P = P_.data();
   p.nc = nc_;
   p.coupled = coupled_index_.data();

@@ -100,24 +100,38 @@ Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, s
   return Lanes<Pack>::load(x.data() + item * Lp + l0);
 }
 
-/// Newmark predictors of the structure and r = -(K_ss u~ + C_ss v~), all lanes.
+/// Newmark predictors of the structure from its state (all lanes):
+/// u~ = u + dt v + pred_a a, v~ = v + pred_v a.
 template <class Pack>
-void predict_structure(Problem& p, double* pu, double* pv, double* r) {
+void predict_structure(const Problem& p, double* __restrict pu, double* __restrict pv) {
   using T = Lanes<Pack>;
-  const std::size_t ns = p.ns, Lp = p.Lp;
+  const double* __restrict u = p.u.data();
+  const double* __restrict v = p.v.data();
+  const double* __restrict a = p.a.data();
   const Pack dt(p.dt), ca(p.pred_a), cv(p.pred_v);
-  for (std::size_t k = 0; k < (ns + 1) * Lp; k += T::width) {
-    const Pack uu = T::load(&p.u[k]), vv = T::load(&p.v[k]), aa = T::load(&p.a[k]);
+  for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
+    const Pack uu = T::load(&u[k]), vv = T::load(&v[k]), aa = T::load(&a[k]);
     T::store(&pu[k], madd<kFused>(ca, aa, madd<kFused>(dt, vv, uu)));
     T::store(&pv[k], madd<kFused>(cv, aa, vv));
   }
+}
+
+/// r = -(K_ss u~ + C_ss v~), all lanes.
+template <class Pack>
+void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
+  using T = Lanes<Pack>;
+  const std::size_t ns = p.ns, Lp = p.Lp;
+  const int* __restrict start = p.kc_start;
+  const std::int64_t* __restrict at = p.kc_offset.data();
+  const double* __restrict kk = p.kc_k;
+  const double* __restrict cc = p.kc_c;
   for (std::size_t i = 0; i < ns; ++i)
     for (std::size_t l0 = 0; l0 < Lp; l0 += T::width) {
       Pack ku(0.0), cvv(0.0);  // two independent chains
-      for (int k = p.kc_start[i]; k < p.kc_start[i + 1]; ++k) {
-        const std::size_t j = static_cast<std::size_t>(p.kc_col[k]) * Lp + l0;
-        ku = madd<kFused>(Pack(p.kc_k[k]), T::load(&pu[j]), ku);
-        cvv = madd<kFused>(Pack(p.kc_c[k]), T::load(&pv[j]), cvv);
+      for (int k = start[i]; k < start[i + 1]; ++k) {
+        const std::size_t j = static_cast<std::size_t>(at[k]) + l0;
+        ku = madd<kFused>(Pack(kk[k]), T::load(&pu[j]), ku);
+        cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[j]), cvv);
       }
       T::store(&r[i * Lp + l0], Pack(0.0) - (ku + cvv));
     }
@@ -444,15 +458,23 @@ void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
   }
 }
 
-/// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a.
+/// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a; and,
+/// while the state is at hand, the next step's predictors in place of u~, v~.
 template <class Pack>
-void correct_structure(Problem& p, const double* pu, const double* pv, const double* un) {
+void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv, const double* __restrict un) {
   using T = Lanes<Pack>;
+  double* __restrict u = p.u.data();
+  double* __restrict v = p.v.data();
+  double* __restrict a = p.a.data();
+  const Pack cK(p.cK), cC(p.cC), dt(p.dt), ca(p.pred_a), cv(p.pred_v);
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
     const Pack an = T::load(&un[k]);
-    T::store(&p.u[k], madd<kFused>(Pack(p.cK), an, T::load(&pu[k])));
-    T::store(&p.v[k], madd<kFused>(Pack(p.cC), an, T::load(&pv[k])));
-    T::store(&p.a[k], an);
+    const Pack uu = madd<kFused>(cK, an, T::load(&pu[k])), vv = madd<kFused>(cC, an, T::load(&pv[k]));
+    T::store(&u[k], uu);
+    T::store(&v[k], vv);
+    T::store(&a[k], an);
+    T::store(&pu[k], madd<kFused>(ca, an, madd<kFused>(dt, vv, uu)));
+    T::store(&pv[k], madd<kFused>(cv, an, vv));
   }
 }
 
@@ -471,8 +493,9 @@ void run_with(Problem& p) {
   double* r = pv + n;
   double* y = r + n;
   double* un = y + n;
+  predict_structure<Pack>(p, pu, pv);
   for (long step = 1; step <= p.max_steps; ++step) {
-    predict_structure<Pack>(p, pu, pv, r);
+    structure_forces<Pack>(p, pu, pv, r);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       couple_block(p, b, step, pu, pv, r);

@@ -42,6 +42,7 @@ struct Problem {
   const int* kc_col = nullptr;
   const double* kc_k = nullptr;
   const double* kc_c = nullptr;
+  std::vector<std::int64_t> kc_offset;               // kc_col * Lp
   const double* P = nullptr;                         // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
   std::size_t nc = 0;
   const std::int64_t* coupled = nullptr;             // structure DOF -> row of P (ns + 1 entries; zero row -> 0)
