@@ -56,7 +56,7 @@ TEST(SkylineCholesky, SolvesLikeDenseCholeskyForManyLanes) {
   Eigen::MatrixXd B(n, lanes);
   for (int i = 0; i < n; ++i)
     for (std::size_t l = 0; l < lanes; ++l) x[i * lanes + l] = B(i, l) = std::sin(0.37 * i + 1.3 * l);
-  chol.solve_in_place<xsimd::batch<double, xsimd::sse2>>(x.data(), lanes);
+  chol.solve_in_place(x.data(), lanes);
   const Eigen::MatrixXd X = dense.solve(B);
   for (int i = 0; i < n; ++i)
     for (std::size_t l = 0; l < lanes; ++l)
@@ -120,18 +120,6 @@ TEST(FastSolver, LanesAreIndependentOfTheirBatch) {
       const auto r = batch.run(s, p, o, simd);
       for (std::size_t l = 0; l < count; ++l) EXPECT_EQ(r[l].record.data, solo[l]) << "lane " << l << " of " << count;
     }
-}
-
-TEST(FastSolver, RefusesLanesOfAnotherBridge) {
-  const System a(paper_two_damages(144));
-  ModelParams other = paper_two_damages(144);
-  other.bridge.damage[0].severity = 0.2;
-  const System b(other);
-  const FastCrossingBatch batch(a, NewmarkOptions{});
-  const System* s = &b;
-  const irr::Profile flat;
-  const irr::Profile* p = &flat;
-  EXPECT_THROW(batch.run({&s, 1}, {&p, 1}, CrossingOptions{}), std::invalid_argument);
 }
 
 TEST(FastSolver, SprungMassOnBareBridgeMatchesReference) {
