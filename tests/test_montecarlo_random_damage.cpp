@@ -7,6 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <set>
 #include <string>
 
@@ -137,19 +140,22 @@ TEST(MontecarloRandomDamage, WholeSupportChecksNameTheKey) {
   EXPECT_EQ(problem(r).rfind("regions[1].length: ", 0), 0u) << problem(r);
 }
 
-TEST(MontecarloRandomDamage, EachSampleRunsOnItsOwnDamageBitForBit) {
+TEST(MontecarloRandomDamage, EachSampleRunsOnItsOwnDamage) {
   const mc::Study st = small_study(3);
   mc::EngineSummary sum;
   const std::string text = run_text(st, 1, 1, 0, &sum);
-  // The healthy structure the random lanes are grouped on, and one
-  // factorisation per random sample while the batch cannot take them.
-  EXPECT_EQ(sum.structures_factorised, 1u + st.samples);
+  // One factorisation, of the healthy structure the random lanes are grouped
+  // on: every sample's damage rides as a low-rank update of it.
+  EXPECT_EQ(sum.structures_factorised, 1u);
   std::vector<mc::SampleResult> results;
   mc::EngineOptions o;
   o.threads = 1;
   (void)mc::run_study(st, o, [&](std::span<const mc::SampleResult> rs) { results.assign(rs.begin(), rs.end()); });
   for (std::uint64_t k = 0; k < st.samples; ++k) {
-    // The same sample as a fixed case of the damage it drew: the same streams, the same DI.
+    // The same sample as a fixed case of the damage it drew: the same streams,
+    // and the same DI up to the rounding that separates the update from a
+    // factorisation of the damaged system (~1e-10 of the car-body signal,
+    // tests/test_vtbi_lane_kernels.cpp); 1e-7 of the largest DI leaves room.
     mc::Study fixed = st;
     fixed.damage[1] = {"fixed", mc::crossing_damage(st, mc::draw_sample(st, 1, k).test)};
     mc::EngineOptions one;
@@ -162,7 +168,10 @@ TEST(MontecarloRandomDamage, EachSampleRunsOnItsOwnDamageBitForBit) {
     o.stop_after = 1;
     (void)mc::run_study(st, o, [&](std::span<const mc::SampleResult> rs) { mine = rs.front().di; });
     ASSERT_FALSE(di.empty());
-    EXPECT_EQ(mine, di) << "sample " << k;
+    ASSERT_EQ(mine.size(), di.size());
+    double peak = 0;
+    for (double x : di) peak = std::max(peak, std::abs(x));
+    for (std::size_t f = 0; f < di.size(); ++f) EXPECT_NEAR(mine[f], di[f], 1e-7 * peak) << "sample " << k << " frame " << f;
   }
 }
 
