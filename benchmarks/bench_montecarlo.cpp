@@ -12,8 +12,9 @@
 // central 80 % of the span, drawn per sample: every sample's test crossings
 // on a damage of their own), at equal lanes and threads. The ratio of the
 // two crossings_per_s is what the fast solver's damage update must keep
-// high (the random case factorises a structure per sample while the batch
-// does not accept damaged lanes).
+// high: the random case runs every sample's damage as a low-rank update of
+// the one healthy factorisation (two more columns per damaged element in
+// each lane's capacitance), the fixed case on a factorisation of its own.
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
 
@@ -97,7 +98,7 @@ BENCHMARK(BM_StudyCrossings)
     ->UseRealTime();
 
 BENCHMARK(BM_StudyDamage)
-    ->ArgsProduct({{4}, {1, 2}, {0, 1}})
+    ->ArgsProduct({{8}, {1, 2}, {0, 1}})
     ->ArgNames({"lanes", "threads", "random"})
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
