@@ -228,23 +228,27 @@ TEST(LaneKernels, FusedKernelsAgreeBitForBitAndSse2WithinItsBound) {
     CrossingOptions o;
     o.instruction_set = isa;
     const FastCrossingBatch batch(s, o.newmark);
-    const System* sp = &s;
-    const irr::Profile* pp = &profile;
-    by_isa.push_back(std::move(batch.run({&sp, 1}, {&pp, 1}, o).front()));
+    // Eight lanes, so that the widest packs run (one lane takes the scalar path).
+    const std::vector<const System*> sp(8, &s);
+    const std::vector<const irr::Profile*> pp(8, &profile);
+    by_isa.push_back(std::move(batch.run(sp, pp, o).front()));
     ASSERT_TRUE(by_isa.back().status.ok);
     ran.push_back(isa);
   }
-  for (std::size_t i = 1; i < ran.size(); ++i) {
-    const bool both_fused = simd::fused_multiply_add(ran[0]) == simd::fused_multiply_add(ran[i]);
-    double worst = 0;
-    for (std::size_t c = 2; c < by_isa[0].record.columns(); ++c) {
-      const double d = relative_difference(by_isa[0].record, by_isa[i].record, c);
-      worst = std::max(worst, d);
-      if (!both_fused) EXPECT_LT(d, rounding_bound(by_isa[0].record.names[c])) << by_isa[0].record.names[c];
+  for (std::size_t i = 0; i < ran.size(); ++i)
+    for (std::size_t j = i + 1; j < ran.size(); ++j) {
+      const CrossingRecord& x = by_isa[i].record;
+      const CrossingRecord& y = by_isa[j].record;
+      const bool alike = simd::fused_multiply_add(ran[i]) == simd::fused_multiply_add(ran[j]);
+      double worst = 0;
+      for (std::size_t c = 2; c < x.columns(); ++c) {
+        const double d = relative_difference(x, y, c);
+        worst = std::max(worst, d);
+        if (!alike) EXPECT_LT(d, rounding_bound(x.names[c])) << x.names[c];
+      }
+      if (alike) EXPECT_EQ(x.data, y.data) << simd::name(ran[i]) << " vs " << simd::name(ran[j]);
+      else EXPECT_GT(worst, 0.0) << "one of " << simd::name(ran[i]) << ", " << simd::name(ran[j]) << " must fuse";
+      std::printf("%s vs %s: worst channel %.2e\n", std::string(simd::name(ran[i])).c_str(),
+                  std::string(simd::name(ran[j])).c_str(), worst);
     }
-    if (both_fused) EXPECT_EQ(by_isa[0].record.data, by_isa[i].record.data) << simd::name(ran[0]) << " vs " << simd::name(ran[i]);
-    else EXPECT_GT(worst, 0.0) << simd::name(ran[i]) << " must fuse where " << simd::name(ran[0]) << " does not";
-    std::printf("%s vs %s: worst channel %.2e\n", std::string(simd::name(ran[0])).c_str(),
-                std::string(simd::name(ran[i])).c_str(), worst);
-  }
 }
