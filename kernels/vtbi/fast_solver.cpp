@@ -193,6 +193,13 @@ FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptio
   coupled_index_[n_s_] = 0;  // the zero row: its columns always carry weight 0
   for (auto& c : coupled_index_) c = std::max<std::int64_t>(c, 0);
   nc_ = coupled.size();
+  if (nc_ > kMaxCoupledDofs) {
+    status_ = {false, "fast solver: " + std::to_string(nc_) + " rail and bridge DOFs would need a " +
+                          std::to_string(nc_ * nc_ * sizeof(double) >> 20) + " MiB inverse block (at most " +
+                          std::to_string(kMaxCoupledDofs) + " DOFs, 512 MiB): coarsen track.rail_mesh or bridge.mesh, "
+                          "shorten the track, or use simulation.solver = \"reference\""};
+    return;
+  }
   P_.assign(nc_ * nc_, 0.0);
   constexpr std::size_t B = 8;  // right-hand sides per batched solve
   std::vector<double> x(static_cast<std::size_t>(n_s_) * B);

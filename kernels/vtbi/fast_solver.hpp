@@ -71,6 +71,9 @@ class FastCrossingBatch {
   static std::size_t simd_width();
 
   int structure_size() const { return n_s_; }
+  /// Most DOFs on the contact beam and the bridge together: the precomputed
+  /// A_ss^{-1} block between them is their square (8192 -> 512 MiB).
+  static constexpr std::size_t kMaxCoupledDofs = 8192;
   /// Floating-point operations of one step per lane with W wheels on the
   /// beam (counted from the factor's envelope and the mat-vec pattern; the
   /// coupling part assumes 4 distinct DOFs per wheel).
