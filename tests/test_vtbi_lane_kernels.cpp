@@ -252,3 +252,17 @@ TEST(LaneKernels, FusedKernelsAgreeBitForBitAndSse2WithinItsBound) {
                   std::string(simd::name(ran[j])).c_str(), worst);
     }
 }
+
+TEST(LaneKernels, ATrackTooFineForTheInverseBlockFailsWithAMessage) {
+  ModelParams p;
+  p.track.rail_mesh = 0.025;  // (40 + 45 + 40) m / 0.025 m: ~5,000 rail nodes, ~10,000 DOFs
+  const System s(p);
+  const FastCrossingBatch batch(s, NewmarkOptions{});
+  EXPECT_FALSE(batch.status().ok);
+  EXPECT_NE(batch.status().message.find("MiB inverse block"), std::string::npos) << batch.status().message;
+  const System* sp = &s;
+  const irr::Profile flat;
+  const irr::Profile* pp = &flat;
+  const auto r = batch.run({&sp, 1}, {&pp, 1}, CrossingOptions{});
+  EXPECT_FALSE(r[0].status.ok);
+}
