@@ -225,7 +225,7 @@ int run_study_command(const Args& a) {
   }
   const std::uint64_t total = mc::total_samples(st);
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t lanes = a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::simd_width());
+  const std::size_t lanes = a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::default_lanes());
 
   nlohmann::json meta;
   meta["driveby_version"] = DRIVEBY_VERSION;

@@ -519,7 +519,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
   EngineSummary sum;
   sum.total = total_samples(st);
   sum.next = std::min(opt.first, sum.total);
-  sum.lanes = opt.lanes > 0 ? opt.lanes : vtbi::FastCrossingBatch::simd_width();
+  sum.lanes = opt.lanes > 0 ? opt.lanes : vtbi::FastCrossingBatch::default_lanes();
   const int threads = std::max(1, opt.threads);
   Context ctx(st, sum.lanes);
   auto stop_requested = [&] { return opt.stop && opt.stop->load(); };

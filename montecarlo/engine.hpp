@@ -68,7 +68,7 @@ struct Progress {
 
 struct EngineOptions {
   int threads = 1;
-  std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::simd_width()
+  std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::default_lanes()
   std::uint64_t first = 0;               ///< first global sample index to compute (resume)
   std::uint64_t stop_after = std::numeric_limits<std::uint64_t>::max();  ///< test hook: stop after this many committed in this run
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT): schedule no more chunks

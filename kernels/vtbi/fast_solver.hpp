@@ -69,6 +69,10 @@ class FastCrossingBatch {
 
   /// Lanes per pack of the instruction set this process uses (simd::active()).
   static std::size_t simd_width();
+  /// Lanes per batch a caller should use by default: two packs, since the
+  /// triangular sweeps run two packs in one pass and so hide each other's
+  /// latency (1.5x per lane-step at 16 lanes against 8 with AVX-512).
+  static std::size_t default_lanes() { return 2 * simd_width(); }
 
   int structure_size() const { return n_s_; }
   /// Most DOFs on the contact beam and the bridge together: the precomputed
