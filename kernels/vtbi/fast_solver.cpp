@@ -398,6 +398,23 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
       p.a_v[static_cast<std::size_t>(j) * Lp + l] = init.a[n_s_ + j];
     }
   }
+  // The lanes' common patterns of the vehicle matrices and of G.
+  auto pattern = [&](std::size_t n, std::initializer_list<const std::vector<double>*> ms, std::vector<int>& start,
+                     std::vector<int>& col) {
+    start.assign(n + 1, 0);
+    col.clear();
+    for (std::size_t j = 0; j < n; ++j) {
+      for (std::size_t k = 0; k < n; ++k) {
+        bool any = false;
+        for (const std::vector<double>* m : ms)
+          for (std::size_t l = 0; l < Lp && !any; ++l) any = (*m)[(j * n + k) * Lp + l] != 0.0;
+        if (any) col.push_back(static_cast<int>(k));
+      }
+      start[j + 1] = static_cast<int>(col.size());
+    }
+  };
+  pattern(nv, {&p.K_vv, &p.C_vv, &p.A_vv_inv}, p.vehicle_start, p.vehicle_col);
+  pattern(W, {&p.G}, p.g_start, p.g_col);
   std::size_t doubles = 0, indices = 0;
   lanes::scratch_sizes(isa, p, doubles, indices);
   p.scratch.assign(doubles, 0.0);

@@ -138,7 +138,8 @@ void structure_forces(const Problem& p, const double* __restrict pu, const doubl
   for (std::size_t l = 0; l < Lp; ++l) r[ns * Lp + l] = 0.0;
 }
 
-/// y = M x for the lanes' dense nv x nv matrices (lane-innermost) and packed x.
+/// y = M x (or y -= M x) for the lanes' nv x nv matrices (lane-innermost,
+/// on their common pattern vehicle_start/col) and packed x.
 template <class Pack>
 void vehicle_matvec(const Problem& p, const std::vector<double>& M, std::size_t l0, const double* x, double* y,
                     bool subtract) {
@@ -146,7 +147,8 @@ void vehicle_matvec(const Problem& p, const std::vector<double>& M, std::size_t 
   const int nv = p.nv;
   for (int j = 0; j < nv; ++j) {
     Pack s = subtract ? T::load(y + j * T::width) : Pack(0.0);
-    for (int k = 0; k < nv; ++k) {
+    for (int e = p.vehicle_start[j]; e < p.vehicle_start[j + 1]; ++e) {
+      const int k = p.vehicle_col[e];
       const Pack m = lane_load<Pack>(M, static_cast<std::size_t>(j) * nv + k, p.Lp, l0);
       s = subtract ? nmadd<kFused>(m, T::load(x + k * T::width), s) : madd<kFused>(m, T::load(x + k * T::width), s);
     }
@@ -337,9 +339,11 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
       Pack x = b.get(L.cap, at);
       if (c1 < W) {
         Pack g(0.0);
-        for (int c = 0; c < W; ++c)
+        for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
+          const int c = p.g_col[e];
           g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + c, Lp, l0),
                            b.get(L.ymat, static_cast<std::size_t>(c) * RR + c2), g);
+        }
         x = nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c1)), g, x);
       }
       b.set(L.cap, at, c1 == c2 ? x + Pack(1.0) : x);
@@ -410,9 +414,11 @@ void woodbury_block(Problem& p, const Block<Pack>& b, const double* y, double* r
   }
   for (int c = 0; c < W; ++c) {
     Pack g(0.0);
-    for (int c2 = 0; c2 < W; ++c2)
+    for (int e = p.g_start[c]; e < p.g_start[c + 1]; ++e) {
+      const int c2 = p.g_col[e];
       g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c) * W + c2, p.Lp, b.l0),
                        b.get(L.yb, static_cast<std::size_t>(c2)), g);
+    }
     b.set(L.s, static_cast<std::size_t>(c),
           nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c)), g, b.get(L.s, static_cast<std::size_t>(c))));
   }

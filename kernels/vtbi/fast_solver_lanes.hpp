@@ -62,6 +62,10 @@ struct Problem {
   std::vector<std::int64_t> damage_dof;               // (R - W) x 4 x Lp: structure DOF (ns = none)
   std::vector<double> damage_phi, damage_lambda;      // (R - W) x 4 x Lp, (R - W) x Lp
   std::vector<double> K_vv, C_vv, A_vv_inv, F_v;      // nv x nv (F_v: nv) x Lp; padding rows zero
+  // Where any lane's K_vv, C_vv, A_vv^{-1} (vehicle_*) or G (g_*) is not zero,
+  // by rows (CSR): the cars are independent, so both are block-diagonal and
+  // the kernel skips the zeros (their terms would add exact zeros).
+  std::vector<int> vehicle_start, vehicle_col, g_start, g_col;
 
   // ---- state: written by the set-up, advanced by the kernel ----
   std::vector<double> u, v, a;     // (ns + 1) x Lp
