@@ -9,6 +9,7 @@
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
+#include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
@@ -135,6 +136,23 @@ std::string duration_text(double s) {
   return buf;
 }
 
+/// study.json's "scores": the resolved [scores] and what the engine keeps.
+nlohmann::json scores_meta(const StudyConfig& cfg) {
+  nlohmann::json j = cfg.resolved["scores"];
+  const mc::Study& st = cfg.study;
+  if (!st.scores.enabled()) return j;
+  j["columns"] = nlohmann::json::array();
+  for (mc::ScoreKind k : st.scores.kinds) j["columns"].push_back(mc::to_string(k));
+  j["training"] =
+      std::to_string(st.scores.training_crossings) +
+      " healthy crossings per (speed, track class), drawn like test crossings from the stream purpose 'training' "
+      "(scenario = speed_index * track_classes + track_index); at n crossings per assessment the training vectors are "
+      "the means of disjoint groups of n (N / n vectors); the detectors are learned per frame (docs/novelty.md)";
+  j["covariates"] = "regressed: mean speed (km/h) and mean measured payload (payload + payload_error_sd x N(0, 1)) "
+                    "of the assessment's crossings";
+  return j;
+}
+
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -227,6 +245,7 @@ int run_study_command(const Args& a) {
   meta["feature_variants"] = nlohmann::json::array();
   for (const auto& v : mc::feature_variants(st)) meta["feature_variants"].push_back(v.name);
   meta["assessment"] = cfg.resolved["assessment"];
+  if (cfg.resolved.contains("scores")) meta["scores"] = scores_meta(cfg);
   meta["reference"] = {
       {"mode", st.reference == mc::ReferenceMode::baseline ? "baseline" : "fresh"},
       {"description", st.reference == mc::ReferenceMode::baseline
@@ -310,6 +329,7 @@ int run_study_command(const Args& a) {
   eo.lanes = lanes;
   eo.first = scan.samples_done;
   eo.stop = &g_stop;
+  if (st.scores.enabled()) eo.learner = novelty_learner();
   if (const char* s = std::getenv("DRIVEBY_STUDY_STOP_AFTER")) eo.stop_after = std::strtoull(s, nullptr, 10);
   const bool tty = isatty(STDERR_FILENO);
   auto last = std::make_shared<double>(-1e9);
@@ -342,6 +362,11 @@ int run_study_command(const Args& a) {
   this_run["crossings_per_second"] = sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0;
   this_run["structures_factorised"] = sum.structures_factorised;
   this_run["failed_samples"] = sum.failures;
+  if (st.scores.enabled()) {
+    this_run["training_crossings"] = sum.training_crossings;
+    this_run["training_seconds"] = sum.training_seconds;
+    this_run["scoring_seconds"] = sum.scoring_seconds;
+  }
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;

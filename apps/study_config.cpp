@@ -99,6 +99,48 @@ mc::Distribution read_distribution(const toml::value* v, const std::string& key,
   return d;
 }
 
+/// [scores]: the novelty scores beside the DI (docs/novelty.md). Absent: no
+/// key in the resolved study, so the hash of a study without it is unchanged.
+void read_scores(const toml::value& root, const std::string& file, mc::Study& st, nlohmann::json& res) {
+  if (!root.is_table() || !root.as_table().count("scores")) return;
+  toml::value t = table_copy(root, "scores");
+  res["scores"] = nlohmann::json::object();
+  std::optional<toml::value> store;
+  std::vector<std::string> allowed{"di"};
+  for (mc::ScoreKind k : mc::kScoreKinds) allowed.emplace_back(mc::to_string(k));
+  std::vector<std::string> names = allowed;  // default: every score
+  if (const toml::value* k = take(t, "kinds", store)) {
+    const std::string list = "di, mahalanobis, pca, regressed";
+    if (!k->is_array() || k->as_array().empty())
+      key_fail(file, "scores.kinds", k, "must be a non-empty array of score names from: " + list);
+    names.clear();
+    for (const auto& e : k->as_array()) {
+      if (!e.is_string()) key_fail(file, "scores.kinds", k, "entries must be strings from: " + list);
+      const std::string n = e.as_string();
+      if (std::find(allowed.begin(), allowed.end(), n) == allowed.end())
+        key_fail(file, "scores.kinds", k, "unknown score '" + n + "'; allowed: " + list);
+      if (std::find(names.begin(), names.end(), n) != names.end())
+        key_fail(file, "scores.kinds", k, "'" + n + "' is listed twice");
+      names.push_back(n);
+    }
+  }
+  res["scores"]["kinds"] = names;
+  // samples.csv's score columns follow the kinds' fixed order, whatever the listing's.
+  for (mc::ScoreKind k : mc::kScoreKinds)
+    if (std::find(names.begin(), names.end(), mc::to_string(k)) != names.end()) st.scores.kinds.push_back(k);
+  TableReader r(&t, "scores", file, res["scores"]);
+  const bool learned = !st.scores.kinds.empty();
+  st.scores.training_crossings = static_cast<std::uint64_t>(r.integer(
+      "training_crossings", learned ? 64 : 0, learned ? 1 : 0, static_cast<long>(mc::kMaxTrainingCrossings)));
+  st.scores.pca_variance = r.number("pca_variance", 0.99, 0.0, 1.0, /*open_lo=*/true);
+  st.scores.payload_error_sd = r.number("payload_error_sd", 0.0, 0.0, 1.0);
+  r.finish();
+  if (const std::string p = st.scores.problem(st.assessment); !p.empty()) {
+    const std::string key = p.substr(0, p.find(':'));
+    fail_at_key(root, file, "scores." + key, p.substr(p.find(':') + 2));
+  }
+}
+
 }  // namespace
 
 std::string fnv1a_hex(const std::string& text) {
@@ -124,7 +166,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
   toml::value sections = root;
   sections.as_table().erase("features");
   const DocumentReader doc(sections, file,
-                           {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge"});
+                           {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge", "scores"});
 
   // [study]
   {
@@ -391,6 +433,8 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
         r.choice("average", "mfcc", {"mfcc", "energy"}) == "energy" ? mc::AverageKind::energy : mc::AverageKind::mfcc;
     r.finish();
   }
+
+  read_scores(root, file, st, res);
 
   try {
     mc::check_study(st);

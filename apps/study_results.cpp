@@ -3,6 +3,7 @@
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <utility>
@@ -15,6 +16,13 @@ using nlohmann::json;
 
 std::string Condition::label() const { return format_number(speed) + "kmh_" + track; }
 std::string Condition::text() const { return format_number(speed) + " km/h, track " + track; }
+
+const std::vector<double>* StudyResults::values(const std::string& name) const {
+  if (name == "di") return &di;
+  for (std::size_t k = 0; k < score_names.size(); ++k)
+    if (score_names[k] == name) return &score_values[k];
+  return nullptr;
+}
 
 StudyResults read_study(const fs::path& dir) {
   std::error_code ec;
@@ -60,7 +68,7 @@ StudyResults read_study(const fs::path& dir) {
     s.condition_of.push_back(it->second);
   }
 
-  mc::SamplesLayout layout{s.scenarios.size(), per, s.frames};
+  mc::SamplesLayout layout{s.scenarios.size(), per, s.frames, {"default"}, {1}, {}};
   // The study's variants and n (absent in a study without them: default, 1).
   if (s.meta.contains("feature_variants")) {
     const json& v = s.meta["feature_variants"];
@@ -85,6 +93,22 @@ StudyResults read_study(const fs::path& dir) {
       layout.crossings.push_back(x.get<std::uint64_t>());
     }
   }
+  // The score columns ([scores]), each read like the DI.
+  std::vector<mc::ScoreKind> kinds;
+  if (s.meta.contains("scores") && s.meta["scores"].contains("columns")) {
+    const json& c = s.meta["scores"]["columns"];
+    std::vector<std::string> known;
+    for (mc::ScoreKind k : mc::kScoreKinds) known.emplace_back(mc::to_string(k));
+    if (!c.is_array()) throw InputError(sj.string() + ": scores.columns must be an array of score names");
+    for (const auto& x : c) {
+      if (!x.is_string() || std::find(known.begin(), known.end(), x.get<std::string>()) == known.end())
+        throw InputError(sj.string() + ": scores.columns: " + x.dump() + " is not a score (mahalanobis, pca, regressed)");
+      layout.scores.push_back(x.get<std::string>());
+      kinds.push_back(mc::kScoreKinds[std::find(known.begin(), known.end(), layout.scores.back()) - known.begin()]);
+    }
+  }
+  s.score_names = layout.scores;
+  s.score_values.resize(layout.scores.size());
   s.features = layout.variants;
   s.labelled = layout.variants.size() > 1 || layout.variants.front() != "default" ||
                layout.crossings != std::vector<std::uint64_t>{1};
@@ -102,6 +126,8 @@ StudyResults read_study(const fs::path& dir) {
       for (const auto& r : v.rows) {
         s.position.push_back(r.position);
         s.di.push_back(r.di);
+        for (std::size_t k = 0; k < s.score_names.size(); ++k)
+          s.score_values[k].push_back(mc::score_of(r, kinds[k]));
       }
     });
   } catch (const mc::ResultsError& e) {

@@ -42,6 +42,12 @@ struct StudyResults {
   /// default, or crossings != [1]): samples.csv, and so every analyze table, carries them.
   bool labelled = false;
   std::vector<double> position, di;  ///< samples x frames, row-major
+  /// The score columns of a study with [scores] (study.json scores.columns),
+  /// each samples x frames like `di`.
+  std::vector<std::string> score_names;
+  std::vector<std::vector<double>> score_values;
+  /// The values of score `name` ("di" or a score column); null if the study has none.
+  const std::vector<double>* values(const std::string& name) const;
   std::size_t failed = 0;
   std::vector<std::string> warnings;
   std::size_t samples() const { return sample_id.size(); }  ///< assessments

@@ -6,6 +6,7 @@
 #include "kernels/vtbi/fast_solver.hpp"
 #include "kernels/vtbi/system.hpp"
 
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 #include <tbb/task_group.h>
@@ -299,10 +300,109 @@ Reference make_reference(const Study& st, const Context& ctx, std::span<const Cr
   return r;
 }
 
+/// The detectors of one (variant, n, speed, track class): per score kind,
+/// per frame.
+struct Trained {
+  bool ok = true;
+  std::string message;
+  std::vector<std::vector<std::unique_ptr<const FrameScorer>>> models;  // [kind][frame]
+};
+
+/// Covariates of an assessment of crossings cs: mean speed and mean measured
+/// payload, summed in crossing order.
+Eigen::Vector2d covariates(std::span<const Crossing> cs) {
+  Eigen::Vector2d z = Eigen::Vector2d::Zero();
+  for (const Crossing& c : cs) z += Eigen::Vector2d(c.draw.speed_kmh, c.draw.measured_payload);
+  return z / static_cast<double>(cs.size());
+}
+
+/// Learns the detectors of variant v at n from the training crossings of one
+/// (speed, track class): training vector i is the mean of crossings
+/// [i n, (i + 1) n) (a group with a failed crossing is left out).
+Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, std::span<const Crossing> set,
+              std::size_t v, std::uint64_t n) {
+  Trained t;
+  const std::uint64_t groups = set.size() / n;
+  std::vector<Eigen::MatrixXd> vectors;
+  std::vector<Eigen::Vector2d> z;
+  std::string failed;
+  try {
+    for (std::uint64_t i = 0; i < groups; ++i) {
+      const std::span<const Crossing> g = set.subspan(i * n, n);
+      const auto bad = std::find_if(g.begin(), g.end(), [](const Crossing& c) { return !c.ok; });
+      if (bad != g.end()) {
+        if (failed.empty()) failed = bad->message;
+        continue;
+      }
+      Mean m;
+      for (const Crossing& c : g) m.add(c, v);
+      vectors.emplace_back();
+      m.coefficients(st, ctx.pipeline(v), vectors.back());
+      z.push_back(covariates(g));
+    }
+  } catch (const std::exception& e) {
+    t.ok = false;
+    t.message = std::string("training: ") + e.what();
+    return t;
+  }
+  if (vectors.size() < st.scores.min_vectors()) {
+    t.ok = false;
+    t.message = "training: " + std::to_string(vectors.size()) + " of " + std::to_string(groups) +
+                " training vectors at n = " + std::to_string(n) + ", the scores need " +
+                std::to_string(st.scores.min_vectors()) + (failed.empty() ? "" : " (a training crossing: " + failed + ")");
+    return t;
+  }
+  const Eigen::Index F = vectors.front().rows(), K = vectors.front().cols();
+  const Eigen::Index m = static_cast<Eigen::Index>(vectors.size());
+  Eigen::MatrixXd zs(m, 2), x(m, K);
+  for (Eigen::Index i = 0; i < m; ++i) zs.row(i) = z[static_cast<std::size_t>(i)].transpose();
+  t.models.resize(st.scores.kinds.size());
+  for (std::size_t k = 0; k < st.scores.kinds.size(); ++k)
+    for (Eigen::Index j = 0; j < F; ++j) {
+      for (Eigen::Index i = 0; i < m; ++i) x.row(i) = vectors[static_cast<std::size_t>(i)].row(j);
+      try {
+        t.models[k].push_back(learner(st.scores.kinds[k], x, zs, st.scores));
+      } catch (const std::exception& e) {
+        t.ok = false;
+        t.message = std::string("training ") + to_string(st.scores.kinds[k]) + ", frame " + std::to_string(j) +
+                    " (n = " + std::to_string(n) + "): " + e.what();
+        t.models.clear();
+        return t;
+      }
+    }
+  return t;
+}
+
+/// Every score of one assessment (coefficients F x K of its n crossings
+/// `cs`); false with `why` when a model is missing or a score not finite.
+bool score_assessment(const Study& st, const Trained& t, const Eigen::MatrixXd& test, std::span<const Crossing> cs,
+                      std::vector<std::vector<double>>& out, std::string& why) {
+  if (!t.ok) {
+    why = t.message;
+    return false;
+  }
+  const Eigen::Vector2d z = covariates(cs);
+  out.assign(st.scores.kinds.size(), std::vector<double>(static_cast<std::size_t>(test.rows())));
+  for (std::size_t k = 0; k < out.size(); ++k)
+    for (Eigen::Index j = 0; j < test.rows(); ++j) {
+      const double s = t.models[k].at(static_cast<std::size_t>(j))->score(test.row(j).transpose(), z);
+      if (!std::isfinite(s)) {
+        why = std::string("score ") + to_string(st.scores.kinds[k]) + " is not finite at frame " + std::to_string(j);
+        out.clear();
+        return false;
+      }
+      out[k][static_cast<std::size_t>(j)] = s;
+    }
+  return true;
+}
+
 /// One DI per frame for every (variant, n) from the sample's first n test
-/// crossings (nested: one running sum per variant).
+/// crossings (nested: one running sum per variant); with [scores], every
+/// score beside it from `trained` (this sample's (speed, track class), by
+/// variant x n index).
 SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, const SampleDraw& d,
-                    const Reference& ref, std::span<const Crossing> tests) {
+                    const Reference& ref, std::span<const Crossing> tests, const Trained* trained = nullptr,
+                    std::atomic<std::int64_t>* scoring_ns = nullptr) {
   SampleResult r;
   r.index = index;
   r.draw = d;
@@ -313,7 +413,8 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
     Mean m;
     std::string failed;  // the first failed test crossing fails every n that needs it
     std::size_t k = 0;
-    for (const std::uint64_t n : ns) {
+    for (std::size_t ni = 0; ni < ns.size(); ++ni) {
+      const std::uint64_t n = ns[ni];
       AssessmentResult a;
       a.variant = v;
       a.crossings = n;
@@ -333,6 +434,16 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
           const Eigen::VectorXd di = signal::FeaturePipeline::damage_index(ref.coefficients[v], test);
           a.di.assign(di.data(), di.data() + di.size());
           a.position = tests[0].position[v];
+          if (trained) {
+            const auto t0 = Clock::now();
+            std::string why;
+            if (!score_assessment(st, trained[v * ns.size() + ni], test, tests.first(n), a.scores, why)) {
+              a.ok = false;
+              a.message = why;
+            }
+            if (scoring_ns)
+              scoring_ns->fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count());
+          }
         } catch (const std::exception& e) {
           a.ok = false;
           a.message = std::string("damage index: ") + e.what();
@@ -351,6 +462,7 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
     AssessmentResult& a = r.assessments.front();
     r.di = std::move(a.di);
     r.position = std::move(a.position);
+    r.scores = std::move(a.scores);
     r.assessments.clear();
   }
   return r;
@@ -373,6 +485,7 @@ double profile_end(const Study& study) {
 void check_study(const Study& st) {
   if (st.samples == 0) throw std::invalid_argument("study.samples: must be at least 1");
   if (const std::string p = st.assessment.problem(); !p.empty()) throw std::invalid_argument("assessment." + p);
+  if (const std::string p = st.scores.problem(st.assessment); !p.empty()) throw std::invalid_argument("scores." + p);
   for (const FeatureVariant& fv : st.variants)
     if (fv.options.frames != st.features.frames)
       throw std::invalid_argument("features." + fv.name + ".frames: every variant needs the same number of frames (" +
@@ -472,6 +585,37 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
         baselines.push_back(make_reference(st, ctx, std::span<const Crossing>(set.data() + g * R, R)));
     }
 
+    // The novelty detectors, per (speed, track class) x variant x n: the N
+    // training crossings of one group are simulated at once, reduced to
+    // training vectors and models, and dropped before the next group.
+    const std::size_t V = ctx.variants().size(), A = st.assessment.crossings.size();
+    std::vector<Trained> trained;
+    std::atomic<std::int64_t> scoring_ns{0};
+    if (st.scores.enabled() && sum.next < sum.total) {
+      if (!opt.learner) throw std::invalid_argument("scores: the engine needs a score learner (EngineOptions::learner)");
+      const auto t0 = Clock::now();
+      const std::uint64_t before = ctx.crossings();
+      const std::uint64_t N = st.scores.training_crossings;
+      trained.resize(st.speeds_kmh.size() * st.track_classes.size() * V * A);
+      for (std::size_t sv = 0; sv < st.speeds_kmh.size(); ++sv)
+        for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
+          std::vector<Crossing> set(N);
+          std::vector<Crossing*> ptrs;
+          for (std::uint64_t j = 0; j < N; ++j) {
+            set[j].draw = training_crossing(st, sv, tc, static_cast<std::uint32_t>(j));
+            set[j].role = Role::reference;  // own noise, whatever the variant's pairing
+            ptrs.push_back(&set[j]);
+          }
+          ctx.run(ptrs);
+          const std::size_t g = baseline_group(st, sv, tc);
+          tbb::parallel_for(std::size_t{0}, V * A, [&](std::size_t i) {
+            trained[g * V * A + i] = train(st, ctx, opt.learner, set, i / A, st.assessment.crossings[i % A]);
+          });
+        }
+      sum.training_crossings = ctx.crossings() - before;
+      sum.training_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    }
+
     // A chunk holds about 4 x lanes crossings (2 x lanes samples of the
     // paper's pairing), fewer samples when a sample has many crossings.
     const std::uint64_t per_sample = maxn + (st.reference == ReferenceMode::fresh ? R : 0);
@@ -528,8 +672,11 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
                     Reference own;
                     if (fresh) own = make_reference(st, ctx, std::span<const Crossing>(refs.data() + i * R, R));
                     const Reference& ref = fresh ? own : baselines[baseline_group(st, sc.speed, sc.track)];
+                    const Trained* tr =
+                        trained.empty() ? nullptr : trained.data() + baseline_group(st, sc.speed, sc.track) * V * A;
                     c->results.push_back(assess(st, ctx, c->begin + i, draws[i], ref,
-                                                std::span<const Crossing>(tests.data() + i * maxn, maxn)));
+                                                std::span<const Crossing>(tests.data() + i * maxn, maxn), tr,
+                                                &scoring_ns));
                   }
                   return c;
                 }) &
@@ -550,6 +697,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
                   }
                 }));
     sum.committed = committed;
+    sum.scoring_seconds = static_cast<double>(scoring_ns.load()) * 1e-9;
   });
   sum.crossings = ctx.crossings();
   sum.structures_factorised = ctx.factorised();

@@ -22,15 +22,37 @@
 // on threads, lanes or execution order.
 #include "montecarlo/study.hpp"
 
+#include <Eigen/Core>
+
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
 namespace driveby::montecarlo {
+
+/// A learned novelty detector of one frame of one (variant, n, speed, track
+/// class). The learner comes from the caller (apps/ wires stats/novelty):
+/// the montecarlo layer does not depend on stats.
+class FrameScorer {
+ public:
+  virtual ~FrameScorer() = default;
+  /// Score of one assessment's coefficient vector of that frame, given its
+  /// covariates (mean speed in km/h, mean measured payload factor).
+  virtual double score(const Eigen::Ref<const Eigen::VectorXd>& x,
+                       const Eigen::Ref<const Eigen::VectorXd>& covariates) const = 0;
+};
+
+/// Learns `kind` from the training vectors of one frame (m x K, one per
+/// disjoint group of n training crossings) and their covariates (m x 2:
+/// speed in km/h, measured payload factor); throws std::invalid_argument
+/// when it cannot.
+using ScoreLearner = std::function<std::unique_ptr<const FrameScorer>(
+    ScoreKind kind, const Eigen::MatrixXd& training, const Eigen::MatrixXd& covariates, const Scores& scores)>;
 
 /// The DI of one (feature variant, n) of a sample.
 struct AssessmentResult {
@@ -40,6 +62,8 @@ struct AssessmentResult {
   std::string message;
   std::vector<double> di;
   std::vector<double> position;
+  /// Per study.scores.kinds (in order), per frame; empty without [scores].
+  std::vector<std::vector<double>> scores;
 };
 
 struct SampleResult {
@@ -49,6 +73,7 @@ struct SampleResult {
   std::string message;         ///< why not ok
   std::vector<double> di;      ///< per frame
   std::vector<double> position;///< frame positions on the bridge [m]
+  std::vector<std::vector<double>> scores;  ///< as AssessmentResult::scores, for the one assessment
   /// Several (variant, n): one entry each, variants in study order, n
   /// ascending (then ok/di/position above are unused). Empty: the one
   /// assessment is ok/di/position.
@@ -70,6 +95,8 @@ struct EngineOptions {
   std::uint64_t stop_after = std::numeric_limits<std::uint64_t>::max();  ///< test hook: stop after this many committed in this run
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT): schedule no more chunks
   std::function<void(const Progress&)> progress;  ///< after every commit, on the committing thread
+  /// Required when study.scores.enabled(): learns the detectors.
+  ScoreLearner learner;
 };
 
 /// Receives finished samples, in global order, one call at a time.
@@ -85,6 +112,9 @@ struct EngineSummary {
   bool interrupted = false;
   std::size_t lanes = 0;
   std::size_t structures_factorised = 0;
+  std::uint64_t training_crossings = 0;  ///< of the novelty scores (in `crossings` too)
+  double training_seconds = 0.0;         ///< simulating them and learning the detectors
+  double scoring_seconds = 0.0;          ///< scoring every assessment, summed over threads
 };
 
 /// Runs samples [options.first, total) of the study.

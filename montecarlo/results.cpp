@@ -94,6 +94,34 @@ constexpr std::size_t kAbsent = ~std::size_t{0};
 /// Columns a file may lack (the assessment columns of a single-assessment study).
 bool optional_column(std::string_view name) { return name == "feature" || name == "crossings"; }
 
+/// The score columns of samples.csv: present for the study's score kinds only.
+bool score_column(std::string_view name) {
+  for (ScoreKind k : kScoreKinds)
+    if (name == to_string(k)) return true;
+  return false;
+}
+
+/// Whether a file written with these options carries column `name`.
+bool written(std::string_view name, bool optional_columns, const std::vector<std::string>* scores) {
+  if (score_column(name)) return scores && std::find(scores->begin(), scores->end(), name) != scores->end();
+  return optional_columns || !optional_column(name);
+}
+
+std::vector<std::string> score_names(const Study& study) {
+  std::vector<std::string> out;
+  for (ScoreKind k : study.scores.kinds) out.emplace_back(to_string(k));
+  return out;
+}
+
+double& score_cell(SampleRow& row, ScoreKind k) {
+  switch (k) {
+    case ScoreKind::mahalanobis: return row.mahalanobis;
+    case ScoreKind::pca: return row.pca;
+    case ScoreKind::regressed: break;
+  }
+  return row.regressed;
+}
+
 /// Positions of a file's columns (the X-macro's order) in its header;
 /// kAbsent for a missing optional column.
 template <std::size_t N>
@@ -102,7 +130,7 @@ std::array<std::size_t, N> locate_columns(const std::vector<std::string_view>& h
   std::array<std::size_t, N> at{};
   for (std::size_t k = 0; k < N; ++k) {
     const auto it = std::find(header.begin(), header.end(), std::string_view(names[k]));
-    if (it == header.end() && optional_column(names[k])) {
+    if (it == header.end() && (optional_column(names[k]) || score_column(names[k]))) {
       at[k] = kAbsent;
       continue;
     }
@@ -124,10 +152,11 @@ constexpr std::array kCrossingColumns{DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_NAME)};
 #undef DRIVEBY_NAME
 
 template <std::size_t N>
-std::string header_of(const std::array<const char*, N>& names, bool optional_columns = true) {
+std::string header_of(const std::array<const char*, N>& names, bool optional_columns = true,
+                      const std::vector<std::string>* scores = nullptr) {
   std::string h;
   for (std::size_t k = 0; k < N; ++k)
-    if (optional_columns || !optional_column(names[k])) h += (h.empty() ? "" : ",") + std::string(names[k]);
+    if (written(names[k], optional_columns, scores)) h += (h.empty() ? "" : ",") + std::string(names[k]);
   return h + "\n";
 }
 
@@ -161,10 +190,11 @@ void parse_row(const std::vector<std::string_view>& cells, const std::array<std:
 }
 
 template <class Row>
-void put_row(std::string& out, const Row& row, bool optional_columns = true) {
+void put_row(std::string& out, const Row& row, bool optional_columns = true,
+             const std::vector<std::string>* scores = nullptr) {
   bool first = true;
   for_each_cell(row, [&](const char* name, const auto& cell) {
-    if (!optional_columns && optional_column(name)) return;
+    if (!written(name, optional_columns, scores)) return;
     if (!first) out += ',';
     first = false;
     put(out, cell);
@@ -222,12 +252,16 @@ std::string describe(const SamplesLayout& layout, std::uint64_t scenario, std::u
 }
 
 void append_assessment(std::string& out, SampleRow& row, bool columns, bool ok, const std::vector<double>& di,
-                       const std::vector<double>& position) {
-  if (!ok || di.empty()) {
+                       const std::vector<double>& position, const Study& study,
+                       const std::vector<std::vector<double>>& scores) {
+  const std::vector<std::string> names = score_names(study);
+  const std::vector<std::string>* with = names.empty() ? nullptr : &names;
+  if (!ok || di.empty() || scores.size() != study.scores.kinds.size()) {
     row.ok = false;
     row.frame = -1;
     row.position = row.di = row.di_max = row.di_max_position = kNaN;
-    put_row(out, row, columns);
+    for (ScoreKind k : study.scores.kinds) score_cell(row, k) = kNaN;
+    put_row(out, row, columns, with);
     return;
   }
   std::size_t jmax = 0;
@@ -240,23 +274,30 @@ void append_assessment(std::string& out, SampleRow& row, bool columns, bool ok, 
     row.frame = static_cast<std::int64_t>(j);
     row.position = position[j];
     row.di = di[j];
-    put_row(out, row, columns);
+    for (std::size_t k = 0; k < scores.size(); ++k) score_cell(row, study.scores.kinds[k]) = scores[k][j];
+    put_row(out, row, columns, with);
   }
 }
 
 }  // namespace
 
+double score_of(const SampleRow& row, ScoreKind k) { return score_cell(const_cast<SampleRow&>(row), k); }
+
 std::string samples_header() { return header_of(kSampleColumns, false); }
-std::string samples_header(const Study& study) { return header_of(kSampleColumns, multi_assessment(study)); }
+std::string samples_header(const Study& study) {
+  const std::vector<std::string> names = score_names(study);
+  return header_of(kSampleColumns, multi_assessment(study), &names);
+}
 
 void append_row(std::string& out, const SampleRow& row, bool assessment_columns) {
   put_row(out, row, assessment_columns);
 }
 
 SamplesLayout samples_layout(const Study& study) {
-  SamplesLayout l{static_cast<std::uint64_t>(scenarios(study).size()), study.samples, study.features.frames, {}, {}};
+  SamplesLayout l{static_cast<std::uint64_t>(scenarios(study).size()), study.samples, study.features.frames, {}, {}, {}};
   for (const auto& v : feature_variants(study)) l.variants.push_back(v.name);
   l.crossings = study.assessment.crossings;
+  l.scores = score_names(study);
   return l;
 }
 
@@ -270,14 +311,14 @@ void append_sample_rows(std::string& out, const Study& study, const SampleResult
            row.ref_profile_sample, row.ref_profile_substream);
   const bool columns = multi_assessment(study);
   if (r.assessments.empty()) {
-    append_assessment(out, row, columns, r.ok, r.di, r.position);
+    append_assessment(out, row, columns, r.ok, r.di, r.position, study, r.scores);
     return;
   }
   const std::vector<FeatureVariant> variants = feature_variants(study);
   for (const AssessmentResult& a : r.assessments) {
     row.feature = variants.at(a.variant).name;
     row.crossings = a.crossings;
-    append_assessment(out, row, columns, a.ok, a.di, a.position);
+    append_assessment(out, row, columns, a.ok, a.di, a.position, study, a.scores);
   }
 }
 
@@ -311,6 +352,15 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
           for (std::uint64_t j = 0; j < study.assessment.reference_crossings; ++j) {
             const auto j32 = static_cast<std::uint32_t>(j);
             CrossingRow r = crossing_row("baseline", baseline_reference(study, v, t, j32), j32);
+            r.group = baseline_group(study, v, t);
+            put_row(out, r);
+          }
+    if (study.scores.enabled())  // the novelty scores' training crossings
+      for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
+        for (std::size_t t = 0; t < study.track_classes.size(); ++t)
+          for (std::uint64_t j = 0; j < study.scores.training_crossings; ++j) {
+            const auto j32 = static_cast<std::uint32_t>(j);
+            CrossingRow r = crossing_row("training", training_crossing(study, v, t, j32), j32);
             r.group = baseline_group(study, v, t);
             put_row(out, r);
           }
@@ -462,6 +512,11 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
       header_names.assign(cells.begin(), cells.end());
       const std::vector<std::string_view> names(header_names.begin(), header_names.end());
       at = locate_columns(names, kSampleColumns, file);
+      for (std::size_t k = 0; k < kSampleColumns.size(); ++k)
+        if (at[k] == kAbsent && std::find(layout.scores.begin(), layout.scores.end(), kSampleColumns[k]) !=
+                                    layout.scores.end())
+          throw ResultsError(file + ": malformed: no column '" + kSampleColumns[k] +
+                             "' although study.json lists that score");
       header_cells = names.size();
       have_header = true;
       sum.valid_bytes = end_byte;
@@ -480,6 +535,14 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
                            (std::isnan(r.di) ? std::string(" (the cell is empty)") : ""));
       if (!std::isnan(r.di_max) && !good(r.di_max))
         throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0");
+      for (ScoreKind k : kScoreKinds) {
+        const std::string name = to_string(k);
+        if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
+        const double v = score_cell(r, k);
+        if (!(v >= 0.0 && std::isfinite(v)))
+          throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" +
+                             (std::isnan(v) ? std::string(" (the cell is empty)") : ""));
+      }
     }
     const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
     if (vit == layout.variants.end())

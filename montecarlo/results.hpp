@@ -27,7 +27,9 @@ namespace driveby::montecarlo {
 // empty cell; Index = signed integer; Flag = 0/1; Real = double, empty = NaN;
 // Text = raw text (no commas). `feature` and `crossings` are the assessment
 // columns: written only when multi_assessment(study), read as "default" and 1
-// when a file has neither.
+// when a file has neither. The score columns (mahalanobis, pca, regressed:
+// per frame, like di) are written for the kinds of study.scores only, and
+// read as NaN when a file lacks them.
 #define DRIVEBY_SAMPLES_COLUMNS(X) \
   X(scenario, Count)               \
   X(sample, Count)                 \
@@ -50,7 +52,10 @@ namespace driveby::montecarlo {
   X(position, Real)                \
   X(di, Real)                      \
   X(di_max, Real)                  \
-  X(di_max_position, Real)
+  X(di_max_position, Real)         \
+  X(mahalanobis, Real)             \
+  X(pca, Real)                     \
+  X(regressed, Real)
 
 #define DRIVEBY_SCENARIOS_COLUMNS(X) \
   X(scenario, Count)                 \
@@ -106,6 +111,9 @@ struct SampleRow {
 #undef DRIVEBY_FIELD
   SampleRow() : feature("default"), crossings(1) {}
 };
+
+/// The score column of kind `k` of a row (NaN when the file has none).
+double score_of(const SampleRow& row, ScoreKind k);
 
 /// One row of scenarios.csv.
 struct ScenarioRow {
@@ -166,6 +174,9 @@ struct SamplesLayout {
   std::size_t frames = 0;
   std::vector<std::string> variants{"default"};  ///< feature variant names, study order
   std::vector<std::uint64_t> crossings{1};       ///< n of the assessments, ascending
+  /// Score columns the study writes (study.scores.kinds names); each must be
+  /// present, and finite and >= 0 on every ok row.
+  std::vector<std::string> scores;
 };
 
 /// The layout study.json and scenarios.csv declare for this study.

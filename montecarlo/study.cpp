@@ -97,6 +97,7 @@ void draw_conditions(const Study& st, double nominal_kmh, const random::StreamId
   d.speed_kmh = nominal_kmh + st.speed_jitter_kmh.draw(s, 0);
   d.payload = st.payload.draw(s, 1);
   d.ei_factor = st.stiffness.draw(s, 2);
+  d.measured_payload = d.payload + st.scores.payload_error_sd * s.normal(6);  // block 3
 }
 
 std::uint32_t reference_of(const Study& st, std::uint32_t k) {
@@ -117,6 +118,50 @@ std::string Assessment::problem() const {
   }
   if (reference_crossings < 1 || reference_crossings > kMaxAssessmentCrossings)
     return "reference_crossings: " + std::to_string(reference_crossings) + " is outside " + bound;
+  return "";
+}
+
+const char* to_string(ScoreKind k) {
+  switch (k) {
+    case ScoreKind::mahalanobis: return "mahalanobis";
+    case ScoreKind::pca: return "pca";
+    case ScoreKind::regressed: return "regressed";
+  }
+  return "?";
+}
+
+bool Scores::has(ScoreKind k) const { return std::find(kinds.begin(), kinds.end(), k) != kinds.end(); }
+
+std::uint64_t Scores::min_vectors() const {
+  // Must match stats/novelty.hpp (kMinMahalanobisVectors, kMinPcaVectors,
+  // min_regression_vectors(2)); the montecarlo layer cannot include stats.
+  std::uint64_t m = 0;
+  if (has(ScoreKind::mahalanobis)) m = std::max<std::uint64_t>(m, 3);
+  if (has(ScoreKind::pca)) m = std::max<std::uint64_t>(m, 2);
+  if (has(ScoreKind::regressed)) m = std::max<std::uint64_t>(m, 2 + 1 + 3);
+  return m;
+}
+
+std::string Scores::problem(const Assessment& a) const {
+  if (!enabled()) return "";
+  if (!(pca_variance > 0.0 && pca_variance <= 1.0))
+    return "pca_variance: " + readable_number(pca_variance) + " is outside (0, 1]";
+  if (!(payload_error_sd >= 0.0) || !std::isfinite(payload_error_sd))
+    return "payload_error_sd: " + readable_number(payload_error_sd) + " must be finite and >= 0";
+  if (training_crossings < 1 || training_crossings > kMaxTrainingCrossings)
+    return "training_crossings: " + std::to_string(training_crossings) + " is outside [1, " +
+           std::to_string(kMaxTrainingCrossings) + "]";
+  const std::uint64_t need = min_vectors();
+  for (const std::uint64_t n : a.crossings)
+    if (training_crossings / n < need) {
+      std::string which;
+      for (ScoreKind k : kinds) which += (which.empty() ? "" : ", ") + std::string(to_string(k));
+      return "training_crossings: " + std::to_string(training_crossings) + " crossings give " +
+             std::to_string(training_crossings / n) + " training vectors (disjoint groups) at n = " +
+             std::to_string(n) + " crossings per assessment; the scores " + which + " need at least " +
+             std::to_string(need) + " (mahalanobis 3, pca 2, regressed 6), so at least " +
+             std::to_string(need * a.crossings.back()) + " training crossings";
+    }
   return "";
 }
 
@@ -188,6 +233,19 @@ CrossingDraw baseline_reference(const Study& st, std::size_t speed, std::size_t 
   r.noise = stream(st, P::measurement_noise, g, kBaselineSample, 0, k);
   r.paired_noise = r.noise;
   return r;
+}
+
+CrossingDraw training_crossing(const Study& st, std::size_t speed, std::size_t track, std::uint32_t k) {
+  using P = random::Purpose;
+  const std::uint64_t g = baseline_group(st, speed, track);
+  CrossingDraw d;
+  d.track = st.track_classes[track];
+  d.damage = -1;
+  draw_conditions(st, st.speeds_kmh[speed], stream(st, P::training, g, 0, 0, k), d);
+  d.noise = stream(st, P::training, g, 0, 1, k);
+  d.paired_noise = d.noise;
+  d.profile = st.share_profile ? baseline_reference(st, speed, track, 0).profile : stream(st, P::training, g, 0, 2, k);
+  return d;
 }
 
 vtbi::ModelParams crossing_model(const Study& st, const CrossingDraw& d) {

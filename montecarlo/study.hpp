@@ -109,6 +109,31 @@ struct Assessment {
   std::string problem() const;
 };
 
+/// The novelty scores written beside the DI (docs/novelty.md).
+enum class ScoreKind { mahalanobis, pca, regressed };
+inline constexpr ScoreKind kScoreKinds[] = {ScoreKind::mahalanobis, ScoreKind::pca, ScoreKind::regressed};
+const char* to_string(ScoreKind k);
+
+/// Most training crossings per (speed, track class): they are simulated and
+/// held at once (N x F x K doubles per feature variant, M filters instead of
+/// K for an energy average) before they are reduced to training vectors.
+inline constexpr std::uint64_t kMaxTrainingCrossings = 4096;
+
+/// [scores]: detectors learned from healthy training crossings. Absent
+/// (kinds empty): no training crossings, no score columns.
+struct Scores {
+  std::vector<ScoreKind> kinds;        ///< in samples.csv column order; empty = none
+  std::uint64_t training_crossings = 0;  ///< N per (speed, track class)
+  double pca_variance = 0.99;          ///< variance fraction of the removed components, (0, 1]
+  double payload_error_sd = 0.0;       ///< sd of the on-board payload measurement (absolute, factor units)
+  bool enabled() const { return !kinds.empty(); }
+  bool has(ScoreKind k) const;
+  /// Fewest training vectors (N / n for an assessment of n crossings) the kinds need.
+  std::uint64_t min_vectors() const;
+  /// Empty string if valid for `assessment`, else "<key>: <what is wrong>".
+  std::string problem(const Assessment& assessment) const;
+};
+
 struct Study {
   std::uint64_t seed = 1;
   std::uint64_t samples = 1;  ///< per scenario
@@ -127,6 +152,7 @@ struct Study {
   FeatureSpec features;           ///< the options of the single variant when `variants` is empty
   std::vector<FeatureVariant> variants;  ///< empty = one variant 'default' with `features`, independent noise
   Assessment assessment;
+  Scores scores;
 };
 
 /// The study's feature variants in study-file order (never empty).
@@ -158,6 +184,10 @@ struct CrossingDraw {
   /// takes reference crossing (k mod reference_crossings)'s noise stream.
   random::StreamId paired_noise;
   int damage = -1;           ///< index into Study::damage, -1 = healthy
+  /// The payload factor an on-board axle-load estimate reports: payload +
+  /// scores.payload_error_sd x a normal draw (block 3 of the crossing's
+  /// operating-condition stream). A covariate of the regressed score only.
+  double measured_payload = 1.0;
 };
 
 enum class Role { reference, test };
@@ -174,6 +204,12 @@ SampleDraw draw_sample(const Study& study, std::uint64_t scenario_id, std::uint6
 CrossingDraw draw_crossing(const Study& study, std::uint64_t scenario_id, std::uint64_t sample, Role role,
                            std::uint32_t index);
 CrossingDraw baseline_reference(const Study& study, std::size_t speed, std::size_t track, std::uint32_t index = 0);
+/// Training crossing `index` of (speed, track class): healthy, drawn like a
+/// test crossing (speed jitter, payload, EI factor, noise) from the streams
+/// of purpose `training` (scenario = baseline_group, sample 0, substream 0),
+/// so it never coincides with a test or reference crossing. Its profile:
+/// the baseline reference's with profile = shared, its own otherwise.
+CrossingDraw training_crossing(const Study& study, std::size_t speed, std::size_t track, std::uint32_t index);
 inline std::uint64_t baseline_group(const Study& study, std::size_t speed, std::size_t track) {
   return speed * study.track_classes.size() + track;
 }

@@ -24,6 +24,7 @@ enum class Purpose : std::uint64_t {
   operating_condition = 3, ///< speed jitter, payload, temperature, ...
   damage_state = 4,        ///< sampled damage position / severity
   bootstrap = 5,           ///< resampling in the statistics layer
+  training = 6,            ///< healthy training crossings of the novelty scores
 };
 
 /// Identifies one independent stream of uniforms/normals.
