@@ -365,6 +365,7 @@ struct FrontierRow {
   double threshold;
   const st::AnalysisOptions& o;
   Label lab;
+  std::string score;  ///< [scores]: the score this row summarises
   const st::Detection& det() const { return *d.detection; }
 };
 
@@ -466,13 +467,20 @@ std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisC
     if (cr.pod->has_estimates)
       for (const auto& p : cr.pod->fit.curve) podc.add({cd, p, lab});
   }
-  Table<FrontierRow> front{kFrontier};
-  for (const auto& fs : r.frontier)
-    for (std::size_t k : fs.damaged) {
-      const auto& d = r.damaged[k];
-      front.add({scen[fs.scenario], d, fs, r.conditions[group_of(c, r, d.scenario)].threshold_value(), c.options,
-                 label_of(c, r.cell_variant(d.scenario))});
-    }
+  Fields<FrontierRow> front_fields = kFrontier;
+  if (!c.frontier_scores.empty())
+    front_fields.insert(front_fields.begin(), {"score", [](const FrontierRow& x) { return CsvCell(x.score); }});
+  Table<FrontierRow> front{front_fields};
+  auto add_frontier = [&](const st::AnalysisResult& res, const std::string& score) {
+    for (const auto& fs : res.frontier)
+      for (std::size_t k : fs.damaged) {
+        const auto& d = res.damaged[k];
+        front.add({scen[fs.scenario], d, fs, res.conditions[group_of(c, res, d.scenario)].threshold_value(), c.options,
+                   label_of(c, res.cell_variant(d.scenario)), score});
+      }
+  };
+  if (c.frontier_scores.empty()) add_frontier(r, "");
+  for (const auto& [score, res] : c.frontier_scores) add_frontier(*res, score);
   return {{"roc.csv", roc.text},           {"auc.csv", auc.text},         {"thresholds.csv", thr.text},
           {"pod.csv", pod.text},           {"pod_curve.csv", podc.text},  {"pod_data.csv", podd.text},
           {"localisation.csv", loc.text},  {"crossings.csv", crossings.text}, {"distributions.csv", dist.text},
@@ -543,6 +551,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                       {"pod_link", st::to_string(o.pod_link)},
                       {"pod_level", o.pod_level}};
   report["inputs"]["pod"] = o.frontier_pod;
+  if (!c.frontier_scores.empty() || c.score != "di") report["inputs"]["score"] = c.score;
   const auto& scen = c.study.scenarios;
   const bool show = show_labels(c, r);
   // The variant keys lead an entry when the study has variants to tell apart.
@@ -811,7 +820,8 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
   }
   if (show_labels(c, r)) {
     t += "frontier (crossings needed for a detection rate whose " + num(o.confidence) + " lower bound reaches " +
-         num(o.frontier_pod) + " at FAR " + num(o.far) + "):\n";
+         num(o.frontier_pod) + " at FAR " + num(o.far) +
+         (c.frontier_scores.empty() ? std::string() : ", score " + c.score) + "):\n";
     for (const auto& fs : r.frontier) {
       const Scenario& sc = scen[fs.scenario];
       t += "  " + format_number(sc.speed_kmh) + " km/h, track " + sc.track_class + ", feature " +

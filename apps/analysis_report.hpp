@@ -24,6 +24,10 @@ struct AnalysisContext {
   std::string summary, summary_axis;  ///< the --summary text and its axis label
   bool no_figures = false;
   std::vector<std::string> extra_warnings;  ///< appended to analysis_warnings
+  std::string score = "di";                 ///< the --score summarised
+  /// A study with [scores]: every score's analysis (the chosen one among
+  /// them), for frontier.csv's score column; empty: the one result, no column.
+  std::vector<std::pair<std::string, const stats::AnalysisResult*>> frontier_scores;
 };
 
 /// The CSV files, by name, in the order they are listed in report.json.

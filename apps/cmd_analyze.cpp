@@ -1,4 +1,4 @@
-// `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--tolerance M]
+// `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed] [--tolerance M]
 // [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--out DIR2] [--no-figures]`: detection
 // statistics of a finished (or interrupted) study (docs/analysis.md). Reads
 // the study (apps/study_results), maps its samples to stats records, runs
@@ -36,7 +36,7 @@ namespace st = driveby::stats;
 namespace {
 
 struct Args {
-  std::string dir, out, summary = "max";
+  std::string dir, out, summary = "max", score = "di";
   double far = 0.01, confidence = 0.95, tolerance = 0.0, pod = 0.9;
   const CLI::Option* tolerance_option = nullptr;  ///< given or not: no value stands for "default"
   std::size_t bootstrap = 2000;
@@ -142,20 +142,10 @@ FigureResult make_figures(const fs::path& out) {
   return fr;
 }
 
-// ---------------------------------------------------------------- the analysis
-int run_analyze(const Args& a) {
-  st::AnalysisOptions opt;
-  opt.far = a.far;
-  opt.confidence = a.confidence;
-  if (a.tolerance_option && a.tolerance_option->count() > 0) opt.tolerance = a.tolerance;
-  opt.bootstrap_replicates = a.bootstrap;
-  opt.frontier_pod = a.pod;
-  if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
-  const SummaryParsed summary = parse_summary(a.summary);
-  const fs::path dir = a.dir;
-  const StudyResults s = read_study(dir);
-  opt.seed = s.meta["seed"].get<std::uint64_t>();
-
+/// The study's assessments as stats records of one score (`values`:
+/// samples x frames, the DI or a score column): one summary per assessment.
+st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& values, const SummaryParsed& summary,
+                             const Args& a, const fs::path& dir, std::vector<std::string>* warnings) {
   // The study's samples as stats records: one summary DI per sample.
   st::AnalysisInput in;
   in.conditions = s.conditions.size();
@@ -164,13 +154,13 @@ int run_analyze(const Args& a) {
     in.scenarios.push_back({s.condition_of[k], s.scenarios[k].severity, s.scenarios[k].position});
   in.frames = s.frames;
   in.frame_position = s.position;
-  in.frame_di = s.di;
+  in.frame_di = values;
   in.features = s.features;
   in.records.reserve(s.samples());
   std::size_t n_healthy = 0;
   for (std::size_t i = 0; i < s.samples(); ++i) {
     const std::span<const double> x(s.position.data() + i * s.frames, s.frames);
-    const std::span<const double> di(s.di.data() + i * s.frames, s.frames);
+    const std::span<const double> di(values.data() + i * s.frames, s.frames);
     st::CrossingStatistic c;
     try {
       c = st::summarise_crossing(x, di, summary.rule);
@@ -192,7 +182,6 @@ int run_analyze(const Args& a) {
                                     "threshold or an ROC against: add a damage case without regions (e.g. "
                                     "[[grid.damage]] name = \"healthy\") to the study");
 
-  std::vector<std::string> extra_warnings;
   if (summary.zmax) {
     st::ZmaxResult z;
     try {
@@ -208,9 +197,35 @@ int run_analyze(const Args& a) {
       r.peak_position = z.records[i].peak_position;
     }
     if (z.skipped_frames > 0)
-      extra_warnings.push_back("--summary zmax: " + std::to_string(z.skipped_frames) +
-                               " (sample, frame) pairs left out: the healthy DI does not vary there (sd 0)");
+      warnings->push_back("--summary zmax: " + std::to_string(z.skipped_frames) +
+                          " (sample, frame) pairs left out: the healthy DI does not vary there (sd 0)");
   }
+  return in;
+}
+
+// ---------------------------------------------------------------- the analysis
+int run_analyze(const Args& a) {
+  st::AnalysisOptions opt;
+  opt.far = a.far;
+  opt.confidence = a.confidence;
+  if (a.tolerance_option && a.tolerance_option->count() > 0) opt.tolerance = a.tolerance;
+  opt.bootstrap_replicates = a.bootstrap;
+  opt.frontier_pod = a.pod;
+  if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
+  const SummaryParsed summary = parse_summary(a.summary);
+  const fs::path dir = a.dir;
+  const StudyResults s = read_study(dir);
+  opt.seed = s.meta["seed"].get<std::uint64_t>();
+
+  const std::vector<double>* chosen = s.values(a.score);
+  if (!chosen) {
+    std::string have = "di";
+    for (const auto& n : s.score_names) have += ", " + n;
+    throw InputError("--score " + a.score + ": " + dir.string() + " has no such score (it has: " + have +
+                     (s.score_names.empty() ? "; the other scores need a [scores] table in the study" : "") + ")");
+  }
+  std::vector<std::string> extra_warnings;
+  const st::AnalysisInput in = records_of(s, *chosen, summary, a, dir, &extra_warnings);
 
   const fs::path out = a.out.empty() ? dir : fs::path(a.out);
   std::error_code ec;
@@ -218,7 +233,29 @@ int run_analyze(const Args& a) {
   if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
 
   const st::AnalysisResult result = st::analyze(in, opt);
-  const AnalysisContext ctx{s, in, opt, dir.string(), summary.text, summary.axis, a.no_figures, extra_warnings};
+  // [scores]: frontier.csv lists every score, each analysed like the chosen
+  // one (without the AUC bootstrap, which frontier.csv does not use).
+  std::vector<st::AnalysisResult> others;
+  std::vector<std::pair<std::string, const st::AnalysisResult*>> frontier_scores;
+  if (!s.score_names.empty()) {
+    std::vector<std::string> names{"di"};
+    names.insert(names.end(), s.score_names.begin(), s.score_names.end());
+    others.reserve(names.size());
+    for (const std::string& name : names) {
+      if (name == a.score) {
+        frontier_scores.emplace_back(name, &result);
+        continue;
+      }
+      std::vector<std::string> ignored;  // the same frames and samples as the chosen score's
+      st::AnalysisOptions o = opt;
+      o.bootstrap_replicates = 0;
+      others.push_back(st::analyze(records_of(s, *s.values(name), summary, a, dir, &ignored), o));
+      frontier_scores.emplace_back(name, &others.back());
+    }
+  }
+  const std::string axis = a.score == "di" ? summary.axis : a.score + ", " + summary.axis;
+  const AnalysisContext ctx{s,          in,          opt,           dir.string(), summary.text, axis, a.no_figures,
+                            extra_warnings, a.score, frontier_scores};
   auto files = analysis_tables(ctx, result);
   std::vector<std::string> outputs;
   for (const auto& f : files) outputs.push_back(f.first);
@@ -259,6 +296,9 @@ void register_analyze_command(CLI::App& app) {
   cmd->add_option("--summary", a->summary,
                   "Per-crossing DI statistic: max (over frames, default), mean (over the span), at:POS (DI at POS m), "
                   "zmax (largest DI standardised per frame by the healthy samples, leave-one-out)");
+  cmd->add_option("--score", a->score,
+                  "Which per-frame score is summarised: di (Eq. 9, default) or a score column of a study with [scores] "
+                  "(mahalanobis, pca, regressed); frontier.csv lists every score either way");
   a->tolerance_option = cmd->add_option(
       "--tolerance", a->tolerance,
       "Localisation tolerance, m: |peak - true position| <= M counts as located (default: frame spacing)");
