@@ -190,22 +190,24 @@ TEST(Novelty, ShiftOrthogonalToTheNuisance) {
   const Eigen::VectorXd mean = x.colwise().mean().transpose();
   const nv::MahalanobisModel maha = nv::learn_mahalanobis(x);
   const nv::PcaModel pca = nv::learn_pca(x, nv::PcaOptions{0.99});
-  EXPECT_EQ(pca.components.cols(), 1);
+  ASSERT_EQ(pca.components.cols(), 1);
   EXPECT_NEAR(std::abs(pca.components.col(0).dot(u)), 1.0, 1e-3);
   const nv::RegressionModel reg = nv::learn_regressed(x, z);
-  std::vector<double> di[2], sm[2], sp[2], sr[2];
+  std::vector<double> di[2], se[2], sm[2], sp[2], sr[2];
   for (int k = 0; k < 2 * test; ++k) {
     const bool damaged = k % 2 == 1;
     double c = 0.0;
     const Eigen::VectorXd v = vector(damaged, c);
     di[damaged].push_back(driveby::signal::damage_index(std::span<const double>(mean.data(), p),
                                                         std::span<const double>(v.data(), p)));
+    se[damaged].push_back((v - mean).squaredNorm());  // the nuisance left in
     sm[damaged].push_back(nv::score(maha, v));
     sp[damaged].push_back(nv::score(pca, v));
     sr[damaged].push_back(nv::score(reg, v, Eigen::VectorXd::Constant(1, 144.0 + c)));
   }
   namespace st = driveby::stats;
   EXPECT_LT(st::auc_mann_whitney(di[1], di[0]), 0.6);
+  EXPECT_LT(st::auc_mann_whitney(se[1], se[0]), 0.6);
   // Shrinkage towards mu I (mu ~ the nuisance variance / 6) inflates the
   // small noise variances, so the Mahalanobis score gains less than the others.
   EXPECT_GT(maha.shrinkage, 0.0);
