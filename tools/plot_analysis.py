@@ -134,6 +134,9 @@ def main(argv):
 
 def plot_frontier(rows, inputs, out, written):
     far, conf, target = inputs["far"], inputs["confidence"], inputs.get("pod", 0.9)
+    score = inputs.get("score")
+    if rows and "score" in rows[0]:  # a study with [scores]: the figure shows the --score analysed
+        rows = [r for r in rows if r["score"] == score]
     conds = []
     for r in rows:
         k = (r["speed_kmh"], r["track_class"])
@@ -176,7 +179,8 @@ def plot_frontier(rows, inputs, out, written):
             ax.set_ylim(-0.02, 1.02)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7.5)
-        fig.suptitle("Detectability frontier, %s km/h, track %s" % (fmt(float(speed)), track))
+        fig.suptitle("Detectability frontier, %s km/h, track %s%s" % (fmt(float(speed)), track,
+                                                                   ", score %s" % score if score else ""))
         fig.tight_layout()
         save(fig, os.path.join(out, "frontier_%skmh_%s.png" % (fmt(float(speed), 12), track)), written)
 
