@@ -324,6 +324,9 @@ int run_study_command(const Args& a) {
     std::fprintf(stderr, "driveby study: %zu scenarios x %ju samples = %ju samples, %d threads, %zu lanes (SIMD width %zu)\n",
                  mc::scenarios(st).size(), st.samples, total, threads, lanes, vtbi::FastCrossingBatch::simd_width());
 
+  if (!a.quiet && st.scores.enabled() && scan.samples_done < total)
+    std::fprintf(stderr, "driveby study: first %ju training crossings per (speed, track class) for the scores\n",
+                 st.scores.training_crossings);
   mc::EngineOptions eo;
   eo.threads = threads;
   eo.lanes = lanes;

@@ -346,24 +346,20 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) throw ResultsError(tmp.string() + ": cannot be written");
     std::string out = crossings_header();
+    // Crossings of a (speed, track class) group, shared by its samples.
+    auto put_groups = [&](const char* role, std::uint64_t count, auto draw) {
+      for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
+        for (std::size_t t = 0; t < study.track_classes.size(); ++t)
+          for (std::uint64_t j = 0; j < count; ++j) {
+            const auto j32 = static_cast<std::uint32_t>(j);
+            CrossingRow r = crossing_row(role, draw(study, v, t, j32), j32);
+            r.group = baseline_group(study, v, t);
+            put_row(out, r);
+          }
+    };
     if (study.reference == ReferenceMode::baseline)
-      for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
-        for (std::size_t t = 0; t < study.track_classes.size(); ++t)
-          for (std::uint64_t j = 0; j < study.assessment.reference_crossings; ++j) {
-            const auto j32 = static_cast<std::uint32_t>(j);
-            CrossingRow r = crossing_row("baseline", baseline_reference(study, v, t, j32), j32);
-            r.group = baseline_group(study, v, t);
-            put_row(out, r);
-          }
-    if (study.scores.enabled())  // the novelty scores' training crossings
-      for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
-        for (std::size_t t = 0; t < study.track_classes.size(); ++t)
-          for (std::uint64_t j = 0; j < study.scores.training_crossings; ++j) {
-            const auto j32 = static_cast<std::uint32_t>(j);
-            CrossingRow r = crossing_row("training", training_crossing(study, v, t, j32), j32);
-            r.group = baseline_group(study, v, t);
-            put_row(out, r);
-          }
+      put_groups("baseline", study.assessment.reference_crossings, baseline_reference);
+    if (study.scores.enabled()) put_groups("training", study.scores.training_crossings, training_crossing);
     for (std::uint64_t g = 0; g < samples_done; ++g) {
       append_crossing_rows(out, study, g);
       if (out.size() > (1u << 20)) {
