@@ -68,29 +68,9 @@ std::string without_columns(const std::string& text, const std::vector<std::stri
   return out;
 }
 
-class StudyScores : public driveby::test::ScratchDirTest {
+class StudyScores : public driveby::test::StudyCliTest {
  protected:
-  StudyScores() : ScratchDirTest("scores_") {}
-  CommandResult run(const std::string& args, const std::string& env = "") {
-    return driveby::test::run_driveby("study " + args + " --quiet", dir_, env);
-  }
-  std::string samples(const std::string& text, const std::string& name, const std::string& opts = "--threads 2") {
-    const fs::path cfg = write(name + ".toml", text);
-    const fs::path out = dir_ / name;
-    const CommandResult r = run(cfg.string() + " --out " + out.string() + " " + opts);
-    EXPECT_EQ(r.code, 0) << r.err;
-    return slurp(out / "samples.csv");
-  }
-  void expect_bad(const std::string& text, const std::string& key, const std::string& what) {
-    const fs::path cfg = write("bad.toml", text);
-    const fs::path out = dir_ / "bad_out";
-    const CommandResult r = run(cfg.string() + " --out " + out.string());
-    EXPECT_EQ(r.code, 2) << r.err;
-    EXPECT_NE(r.err.find(cfg.string()), std::string::npos) << "must name the file: " << r.err;
-    EXPECT_NE(r.err.find(key), std::string::npos) << "must name '" << key << "': " << r.err;
-    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(out)) << "nothing may be written for a bad file";
-  }
+  StudyScores() : StudyCliTest("scores_") {}
 };
 
 }  // namespace
