@@ -369,11 +369,15 @@ int run_study_command(const Args& a) {
     this_run["training_crossings"] = sum.training_crossings;
     this_run["training_seconds"] = sum.training_seconds;
     this_run["scoring_seconds"] = sum.scoring_seconds;
+    if (!sum.training_failures.empty()) this_run["training_failures"] = sum.training_failures;
   }
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
   write_meta(complete ? "complete" : "interrupted", this_run);
+  for (const std::string& w : sum.training_failures)
+    std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
+                         "runs[].training_failures): %s\n", w.c_str());
   if (sum.failures > 0)
     std::fprintf(stderr, "driveby study: warning: %ju samples failed (ok = 0 in samples.csv)\n", sum.failures);
   if (!complete) {

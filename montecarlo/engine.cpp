@@ -1,5 +1,6 @@
 #include "montecarlo/engine.hpp"
 
+#include "kernels/common/format.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "kernels/vtbi/crossing_framing.hpp"
@@ -364,8 +365,8 @@ Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, 
         t.models[k].push_back(learner(st.scores.kinds[k], x, zs, st.scores));
       } catch (const std::exception& e) {
         t.ok = false;
-        t.message = std::string("training ") + to_string(st.scores.kinds[k]) + ", frame " + std::to_string(j) +
-                    " (n = " + std::to_string(n) + "): " + e.what();
+        t.message = std::string("training ") + to_string(st.scores.kinds[k]) + ", frame " + std::to_string(j) + ": " +
+                    e.what();
         t.models.clear();
         return t;
       }
@@ -611,6 +612,14 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
           tbb::parallel_for(std::size_t{0}, V * A, [&](std::size_t i) {
             trained[g * V * A + i] = train(st, ctx, opt.learner, set, i / A, st.assessment.crossings[i % A]);
           });
+        }
+      for (std::size_t i = 0; i < trained.size(); ++i)
+        if (!trained[i].ok) {
+          const std::size_t g = i / (V * A), sv = g / st.track_classes.size(), tc = g % st.track_classes.size();
+          sum.training_failures.push_back("speed " + readable_number(st.speeds_kmh[sv]) + " km/h, track " +
+                                          to_string(st.track_classes[tc]) + ", feature " +
+                                          ctx.variants()[i / A % V].name + ", n = " +
+                                          std::to_string(st.assessment.crossings[i % A]) + ": " + trained[i].message);
         }
       sum.training_crossings = ctx.crossings() - before;
       sum.training_seconds = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -115,6 +115,9 @@ struct EngineSummary {
   std::uint64_t training_crossings = 0;  ///< of the novelty scores (in `crossings` too)
   double training_seconds = 0.0;         ///< simulating them and learning the detectors
   double scoring_seconds = 0.0;          ///< scoring every assessment, summed over threads
+  /// Detectors that could not be learned ("speed 144 km/h, track low,
+  /// feature f, n = 4: why"): their assessments fail (ok = 0), never NaN.
+  std::vector<std::string> training_failures;
 };
 
 /// Runs samples [options.first, total) of the study.

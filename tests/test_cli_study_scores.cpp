@@ -157,6 +157,37 @@ TEST_F(StudyScores, BadKeysExitTwoNamingTheKey) {
   expect_bad(study("[scores]\ntraining_crossings = 5000\n"), "scores.training_crossings", "4096");
 }
 
+// Noise-free crossings under nominal conditions are all equal: no covariance
+// to learn. The assessments fail (ok = 0, empty cells), never a NaN score,
+// and the reason is written into study.json and printed.
+TEST_F(StudyScores, UnlearnableDetectorsFailTheirAssessments) {
+  std::string text = study("[scores]\ntraining_crossings = 8\nkinds = [\"mahalanobis\"]\n");
+  text.replace(text.find("[variability]"), text.find("[[features]]") - text.find("[variability]"), "");
+  for (std::size_t at = text.find("noise = 0.05"); at != std::string::npos; at = text.find("noise = 0.05"))
+    text.replace(at, 12, "noise = 0.0");
+  const fs::path cfg = write("flat.toml", text);
+  const fs::path out = dir_ / "flat";
+  const CommandResult r = driveby::test::run_driveby("study " + cfg.string() + " --out " + out.string(), dir_);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("scores not learned"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("all equal"), std::string::npos) << r.err;
+  const std::string csv = slurp(out / "samples.csv");
+  EXPECT_EQ(csv.find("nan"), std::string::npos);
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    const auto c = split(line);
+    EXPECT_EQ(c.at(16), "0") << line;  // ok
+    EXPECT_EQ(c.back(), "") << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 8u * 2 * 2);  // one failed row per (sample, variant, n)
+  const auto meta = nlohmann::json::parse(slurp(out / "study.json"));
+  EXPECT_EQ(meta["runs"][0]["training_failures"].size(), 4u);  // 2 variants x 2 n
+}
+
 TEST_F(StudyScores, AnalyzeChoosesTheScore) {
   const std::string text = study(kScores, 6);
   (void)samples(text, "s");
