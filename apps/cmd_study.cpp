@@ -9,6 +9,7 @@
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
+#include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
 #include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
@@ -137,6 +138,23 @@ std::string duration_text(double s) {
   return buf;
 }
 
+/// study.json's "scores": the resolved [scores] and what the engine keeps.
+nlohmann::json scores_meta(const StudyConfig& cfg) {
+  nlohmann::json j = cfg.resolved["scores"];
+  const mc::Study& st = cfg.study;
+  if (!st.scores.enabled()) return j;
+  j["columns"] = nlohmann::json::array();
+  for (mc::ScoreKind k : st.scores.kinds) j["columns"].push_back(mc::to_string(k));
+  j["training"] =
+      std::to_string(st.scores.training_crossings) +
+      " healthy crossings per (speed, track class), drawn like test crossings from the stream purpose 'training' "
+      "(scenario = speed_index * track_classes + track_index); at n crossings per assessment the training vectors are "
+      "the means of disjoint groups of n (N / n vectors); the detectors are learned per frame (docs/novelty.md)";
+  j["covariates"] = "regressed: mean speed (km/h) and mean measured payload (payload + payload_error_sd x N(0, 1)) "
+                    "of the assessment's crossings";
+  return j;
+}
+
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
   char buf[32];
@@ -240,6 +258,7 @@ int run_study_command(const Args& a) {
   meta["feature_variants"] = nlohmann::json::array();
   for (const auto& v : mc::feature_variants(st)) meta["feature_variants"].push_back(v.name);
   meta["assessment"] = cfg.resolved["assessment"];
+  if (cfg.resolved.contains("scores")) meta["scores"] = scores_meta(cfg);
   meta["reference"] = {
       {"mode", st.reference == mc::ReferenceMode::baseline ? "baseline" : "fresh"},
       {"description", st.reference == mc::ReferenceMode::baseline
@@ -319,11 +338,15 @@ int run_study_command(const Args& a) {
     std::fprintf(stderr, "driveby study: %zu scenarios x %ju samples = %ju samples, %d threads, %zu lanes, %s\n",
                  mc::scenarios(st).size(), st.samples, total, threads, lanes, instruction_set_summary().c_str());
 
+  if (!a.quiet && st.scores.enabled() && scan.samples_done < total)
+    std::fprintf(stderr, "driveby study: first %ju training crossings per (speed, track class) for the scores\n",
+                 st.scores.training_crossings);
   mc::EngineOptions eo;
   eo.threads = threads;
   eo.lanes = lanes;
   eo.first = scan.samples_done;
   eo.stop = &g_stop;
+  if (st.scores.enabled()) eo.learner = novelty_learner();
   if (const char* s = std::getenv("DRIVEBY_STUDY_STOP_AFTER")) eo.stop_after = std::strtoull(s, nullptr, 10);
   const bool tty = isatty(STDERR_FILENO);
   auto last = std::make_shared<double>(-1e9);
@@ -356,10 +379,19 @@ int run_study_command(const Args& a) {
   this_run["crossings_per_second"] = sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0;
   this_run["structures_factorised"] = sum.structures_factorised;
   this_run["failed_samples"] = sum.failures;
+  if (st.scores.enabled()) {
+    this_run["training_crossings"] = sum.training_crossings;
+    this_run["training_seconds"] = sum.training_seconds;
+    this_run["scoring_seconds"] = sum.scoring_seconds;
+    if (!sum.training_failures.empty()) this_run["training_failures"] = sum.training_failures;
+  }
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
   write_meta(complete ? "complete" : "interrupted", this_run);
+  for (const std::string& w : sum.training_failures)
+    std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
+                         "runs[].training_failures): %s\n", w.c_str());
   if (sum.failures > 0)
     std::fprintf(stderr, "driveby study: warning: %ju samples failed (ok = 0 in samples.csv)\n", sum.failures);
   if (!complete) {

@@ -47,6 +47,12 @@ struct StudyResults {
   std::vector<bool> scenario_random;  ///< by scenario id: a random damage case
   bool random_damage() const;
   std::vector<double> position, di;  ///< samples x frames, row-major
+  /// The score columns of a study with [scores] (study.json scores.columns),
+  /// each samples x frames like `di`.
+  std::vector<std::string> score_names;
+  std::vector<std::vector<double>> score_values;
+  /// The values of score `name` ("di" or a score column); null if the study has none.
+  const std::vector<double>* values(const std::string& name) const;
   std::size_t failed = 0;
   std::vector<std::string> warnings;
   std::size_t samples() const { return sample_id.size(); }  ///< assessments

@@ -96,6 +96,43 @@ bool optional_column(std::string_view name) { return name == "feature" || name =
 /// Columns of a study with a random damage case only.
 bool damage_column(std::string_view name) { return name.starts_with("damage_"); }
 
+/// The score columns of samples.csv: present for the study's score kinds only.
+bool score_column(std::string_view name) {
+  for (ScoreKind k : kScoreKinds)
+    if (name == to_string(k)) return true;
+  return false;
+}
+
+/// Which optional column groups a file has: the assessment columns, the
+/// drawn-damage columns, the score columns of these kinds (none if null).
+struct Columns {
+  bool optional = true;
+  bool damage = false;
+  const std::vector<std::string>* scores = nullptr;
+};
+
+/// Whether a file written with these columns carries column `name`.
+bool written(std::string_view name, const Columns& c) {
+  if (score_column(name)) return c.scores && std::find(c.scores->begin(), c.scores->end(), name) != c.scores->end();
+  if (damage_column(name)) return c.damage;
+  return c.optional || !optional_column(name);
+}
+
+std::vector<std::string> score_names(const Study& study) {
+  std::vector<std::string> out;
+  for (ScoreKind k : study.scores.kinds) out.emplace_back(to_string(k));
+  return out;
+}
+
+double& score_cell(SampleRow& row, ScoreKind k) {
+  switch (k) {
+    case ScoreKind::mahalanobis: return row.mahalanobis;
+    case ScoreKind::pca: return row.pca;
+    case ScoreKind::regressed: break;
+  }
+  return row.regressed;
+}
+
 /// Positions of a file's columns (the X-macro's order) in its header;
 /// kAbsent for a missing optional column.
 template <std::size_t N>
@@ -104,7 +141,7 @@ std::array<std::size_t, N> locate_columns(const std::vector<std::string_view>& h
   std::array<std::size_t, N> at{};
   for (std::size_t k = 0; k < N; ++k) {
     const auto it = std::find(header.begin(), header.end(), std::string_view(names[k]));
-    if (it == header.end() && (optional_column(names[k]) || damage_column(names[k]))) {
+    if (it == header.end() && (optional_column(names[k]) || damage_column(names[k]) || score_column(names[k]))) {
       at[k] = kAbsent;
       continue;
     }
@@ -126,12 +163,10 @@ constexpr std::array kCrossingColumns{DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_NAME)};
 #undef DRIVEBY_NAME
 
 template <std::size_t N>
-std::string header_of(const std::array<const char*, N>& names, bool optional_columns = true,
-                      bool damage_columns = false) {
+std::string header_of(const std::array<const char*, N>& names, const Columns& columns = {}) {
   std::string h;
   for (std::size_t k = 0; k < N; ++k)
-    if ((optional_columns || !optional_column(names[k])) && (damage_columns || !damage_column(names[k])))
-      h += (h.empty() ? "" : ",") + std::string(names[k]);
+    if (written(names[k], columns)) h += (h.empty() ? "" : ",") + std::string(names[k]);
   return h + "\n";
 }
 
@@ -165,11 +200,10 @@ void parse_row(const std::vector<std::string_view>& cells, const std::array<std:
 }
 
 template <class Row>
-void put_row(std::string& out, const Row& row, bool optional_columns = true, bool damage_columns = false) {
+void put_row(std::string& out, const Row& row, const Columns& columns = {}) {
   bool first = true;
   for_each_cell(row, [&](const char* name, const auto& cell) {
-    if (!optional_columns && optional_column(name)) return;
-    if (!damage_columns && damage_column(name)) return;
+    if (!written(name, columns)) return;
     if (!first) out += ',';
     first = false;
     put(out, cell);
@@ -226,13 +260,15 @@ std::string describe(const SamplesLayout& layout, std::uint64_t scenario, std::u
   return s;
 }
 
-void append_assessment(std::string& out, SampleRow& row, bool columns, bool damage, bool ok,
-                       const std::vector<double>& di, const std::vector<double>& position) {
-  if (!ok || di.empty()) {
+void append_assessment(std::string& out, SampleRow& row, const Columns& columns, bool ok, const std::vector<double>& di,
+                       const std::vector<double>& position, const Study& study,
+                       const std::vector<std::vector<double>>& scores) {
+  if (!ok || di.empty() || scores.size() != study.scores.kinds.size()) {
     row.ok = false;
     row.frame = -1;
     row.position = row.di = row.di_max = row.di_max_position = kNaN;
-    put_row(out, row, columns, damage);
+    for (ScoreKind k : study.scores.kinds) score_cell(row, k) = kNaN;
+    put_row(out, row, columns);
     return;
   }
   std::size_t jmax = 0;
@@ -245,19 +281,23 @@ void append_assessment(std::string& out, SampleRow& row, bool columns, bool dama
     row.frame = static_cast<std::int64_t>(j);
     row.position = position[j];
     row.di = di[j];
-    put_row(out, row, columns, damage);
+    for (std::size_t k = 0; k < scores.size(); ++k) score_cell(row, study.scores.kinds[k]) = scores[k][j];
+    put_row(out, row, columns);
   }
 }
 
 }  // namespace
 
-std::string samples_header() { return header_of(kSampleColumns, false); }
+double score_of(const SampleRow& row, ScoreKind k) { return score_cell(const_cast<SampleRow&>(row), k); }
+
+std::string samples_header() { return header_of(kSampleColumns, Columns{false}); }
 std::string samples_header(const Study& study) {
-  return header_of(kSampleColumns, multi_assessment(study), random_damage(study));
+  const std::vector<std::string> names = score_names(study);
+  return header_of(kSampleColumns, Columns{multi_assessment(study), random_damage(study), &names});
 }
 
 void append_row(std::string& out, const SampleRow& row, bool assessment_columns, bool damage_columns) {
-  put_row(out, row, assessment_columns, damage_columns);
+  put_row(out, row, Columns{assessment_columns, damage_columns});
 }
 
 void set_damage(const std::vector<vtbi::DamageRegion>& regions, cell::Text& cell_regions, cell::OptCount& count,
@@ -280,9 +320,10 @@ void set_damage(const std::vector<vtbi::DamageRegion>& regions, cell::Text& cell
 }
 
 SamplesLayout samples_layout(const Study& study) {
-  SamplesLayout l{static_cast<std::uint64_t>(scenarios(study).size()), study.samples, study.features.frames, {}, {}};
+  SamplesLayout l{static_cast<std::uint64_t>(scenarios(study).size()), study.samples, study.features.frames, {}, {}, {}};
   for (const auto& v : feature_variants(study)) l.variants.push_back(v.name);
   l.crossings = study.assessment.crossings;
+  l.scores = score_names(study);
   return l;
 }
 
@@ -294,25 +335,28 @@ void append_sample_rows(std::string& out, const Study& study, const SampleResult
            row.profile_substream);
   set_draw(r.draw.reference, row.ref_speed_kmh, row.ref_payload, row.ref_ei_factor, row.ref_profile_scenario,
            row.ref_profile_sample, row.ref_profile_substream);
-  const bool columns = multi_assessment(study);
   const bool damage = random_damage(study);
+  const std::vector<std::string> names = score_names(study);
+  const Columns with{multi_assessment(study), damage, &names};
   if (damage)
     set_damage(crossing_damage(study, r.draw.test), row.damage_regions, row.damage_count, row.damage_severity,
                row.damage_position, row.damage_length);
   if (r.assessments.empty()) {
-    append_assessment(out, row, columns, damage, r.ok, r.di, r.position);
+    append_assessment(out, row, with, r.ok, r.di, r.position, study, r.scores);
     return;
   }
   const std::vector<FeatureVariant> variants = feature_variants(study);
   for (const AssessmentResult& a : r.assessments) {
     row.feature = variants.at(a.variant).name;
     row.crossings = a.crossings;
-    append_assessment(out, row, columns, damage, a.ok, a.di, a.position);
+    append_assessment(out, row, with, a.ok, a.di, a.position, study, a.scores);
   }
 }
 
 std::string crossings_header() { return header_of(kCrossingColumns); }
-std::string crossings_header(const Study& study) { return header_of(kCrossingColumns, true, random_damage(study)); }
+std::string crossings_header(const Study& study) {
+  return header_of(kCrossingColumns, Columns{true, random_damage(study)});
+}
 
 void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index) {
   const std::uint64_t scenario = index / study.samples, sample = index % study.samples;
@@ -327,7 +371,7 @@ void append_crossing_rows(std::string& out, const Study& study, std::uint64_t in
       if (damage)
         set_damage(crossing_damage(study, d), r.damage_regions, r.damage_count, r.damage_severity, r.damage_position,
                    r.damage_length);
-      put_row(out, r, true, damage);
+      put_row(out, r, Columns{true, damage});
     }
   };
   if (study.reference == ReferenceMode::fresh) put_role(Role::reference, "reference", study.assessment.reference_crossings);
@@ -342,17 +386,22 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
     if (!f) throw ResultsError(tmp.string() + ": cannot be written");
     std::string out = crossings_header(study);
     const bool damage = random_damage(study);
-    if (study.reference == ReferenceMode::baseline)
+    // Crossings of a (speed, track class) group, shared by its samples.
+    auto put_groups = [&](const char* role, std::uint64_t count, auto draw) {
       for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
         for (std::size_t t = 0; t < study.track_classes.size(); ++t)
-          for (std::uint64_t j = 0; j < study.assessment.reference_crossings; ++j) {
+          for (std::uint64_t j = 0; j < count; ++j) {
             const auto j32 = static_cast<std::uint32_t>(j);
-            CrossingRow r = crossing_row("baseline", baseline_reference(study, v, t, j32), j32);
+            CrossingRow r = crossing_row(role, draw(study, v, t, j32), j32);
             r.group = baseline_group(study, v, t);
             if (damage)
               set_damage({}, r.damage_regions, r.damage_count, r.damage_severity, r.damage_position, r.damage_length);
-            put_row(out, r, true, damage);
+            put_row(out, r, Columns{true, damage});
           }
+    };
+    if (study.reference == ReferenceMode::baseline)
+      put_groups("baseline", study.assessment.reference_crossings, baseline_reference);
+    if (study.scores.enabled()) put_groups("training", study.scores.training_crossings, training_crossing);
     for (std::uint64_t g = 0; g < samples_done; ++g) {
       append_crossing_rows(out, study, g);
       if (out.size() > (1u << 20)) {
@@ -520,6 +569,11 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
       header_names.assign(cells.begin(), cells.end());
       const std::vector<std::string_view> names(header_names.begin(), header_names.end());
       at = locate_columns(names, kSampleColumns, file);
+      for (std::size_t k = 0; k < kSampleColumns.size(); ++k)
+        if (at[k] == kAbsent && std::find(layout.scores.begin(), layout.scores.end(), kSampleColumns[k]) !=
+                                    layout.scores.end())
+          throw ResultsError(file + ": malformed: no column '" + kSampleColumns[k] +
+                             "' although study.json lists that score");
       header_cells = names.size();
       have_header = true;
       sum.valid_bytes = end_byte;
@@ -538,6 +592,14 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
                            (std::isnan(r.di) ? std::string(" (the cell is empty)") : ""));
       if (!std::isnan(r.di_max) && !good(r.di_max))
         throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0");
+      for (ScoreKind k : kScoreKinds) {
+        const std::string name = to_string(k);
+        if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
+        const double v = score_cell(r, k);
+        if (!(v >= 0.0 && std::isfinite(v)))
+          throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" +
+                             (std::isnan(v) ? std::string(" (the cell is empty)") : ""));
+      }
     }
     const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
     if (vit == layout.variants.end())

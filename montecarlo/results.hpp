@@ -32,6 +32,9 @@ namespace driveby::montecarlo {
 // ';' between regions; the most severe region's values beside it) are
 // written only when the study has a random damage case (random_damage),
 // read as empty when a file lacks them.
+// The score columns (mahalanobis, pca, regressed: per frame, like di) are
+// written for the kinds of study.scores only, and read as NaN when a file
+// lacks them.
 #define DRIVEBY_SAMPLES_COLUMNS(X) \
   X(scenario, Count)               \
   X(sample, Count)                 \
@@ -59,7 +62,10 @@ namespace driveby::montecarlo {
   X(position, Real)                \
   X(di, Real)                      \
   X(di_max, Real)                  \
-  X(di_max_position, Real)
+  X(di_max_position, Real)         \
+  X(mahalanobis, Real)             \
+  X(pca, Real)                     \
+  X(regressed, Real)
 
 #define DRIVEBY_SCENARIOS_COLUMNS(X) \
   X(scenario, Count)                 \
@@ -120,6 +126,9 @@ struct SampleRow {
 #undef DRIVEBY_FIELD
   SampleRow() : feature("default"), crossings(1) {}
 };
+
+/// The score column of kind `k` of a row (NaN when the file has none).
+double score_of(const SampleRow& row, ScoreKind k);
 
 /// One row of scenarios.csv.
 struct ScenarioRow {
@@ -185,6 +194,9 @@ struct SamplesLayout {
   std::size_t frames = 0;
   std::vector<std::string> variants{"default"};  ///< feature variant names, study order
   std::vector<std::uint64_t> crossings{1};       ///< n of the assessments, ascending
+  /// Score columns the study writes (study.scores.kinds names); each must be
+  /// present, and finite and >= 0 on every ok row.
+  std::vector<std::string> scores;
 };
 
 /// The layout study.json and scenarios.csv declare for this study.

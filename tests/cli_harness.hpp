@@ -91,4 +91,25 @@ class ScratchDirTest : public ::testing::Test {
   std::string prefix_;
 };
 
+/// Fixture of the `driveby study` tests: run() a study quietly, samples()
+/// of a study file's text, expect_bad() for a file that must exit 2 naming
+/// the file and the key and leave nothing behind.
+class StudyCliTest : public ScratchDirTest {
+ protected:
+  explicit StudyCliTest(std::string prefix) : ScratchDirTest(std::move(prefix)) {}
+  CommandResult run(const std::string& args, const std::string& env = "") {
+    return run_driveby("study " + args + " --quiet", dir_, env);
+  }
+  std::string samples(const std::string& text, const std::string& name, const std::string& opts = "--threads 2") {
+    const fs::path cfg = write(name + ".toml", text);
+    const fs::path out = dir_ / name;
+    const CommandResult r = run(cfg.string() + " --out " + out.string() + " " + opts);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return slurp(out / "samples.csv");
+  }
+  void expect_bad(const std::string& text, const std::string& key, const std::string& what) {
+    expect_study_refused(dir_, text, key, what);
+  }
+};
+
 }  // namespace driveby::test

@@ -77,22 +77,9 @@ std::vector<std::vector<std::string>> rows_of(const std::vector<std::vector<std:
   return out;
 }
 
-class StudyAssessments : public driveby::test::ScratchDirTest {
+class StudyAssessments : public driveby::test::StudyCliTest {
  protected:
-  StudyAssessments() : ScratchDirTest("assess_") {}
-  CommandResult run(const std::string& args, const std::string& env = "") {
-    return driveby::test::run_driveby("study " + args + " --quiet", dir_, env);
-  }
-  std::string samples(const std::string& text, const std::string& name, const std::string& opts = "--threads 2") {
-    const fs::path cfg = write(name + ".toml", text);
-    const fs::path out = dir_ / name;
-    const CommandResult r = run(cfg.string() + " --out " + out.string() + " " + opts);
-    EXPECT_EQ(r.code, 0) << r.err;
-    return slurp(out / "samples.csv");
-  }
-  void expect_bad(const std::string& text, const std::string& key, const std::string& what) {
-    driveby::test::expect_study_refused(dir_, text, key, what);
-  }
+  StudyAssessments() : StudyCliTest("assess_") {}
 };
 
 }  // namespace
