@@ -91,14 +91,14 @@ void BM_StudyCrossings(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_StudyCrossings)
-    ->ArgsProduct({{1, 2, 4, 8}, {1, 2}})
+    ->ArgsProduct({{1, 2, 4, 8, 16}, {1, 2}})
     ->ArgNames({"lanes", "threads"})
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
 
 BENCHMARK(BM_StudyDamage)
-    ->ArgsProduct({{8}, {1, 2}, {0, 1}})
+    ->ArgsProduct({{16}, {1, 2}, {0, 1}})
     ->ArgNames({"lanes", "threads", "random"})
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
