@@ -159,6 +159,23 @@ void vehicle_matvec(const Problem& p, const std::vector<double>& M, std::size_t 
 template <class Pack>
 void factor_capacitance(Problem& p, const Block<Pack>& b);
 
+/// r_v += E f (or -= with subtract), f the wheels' forces in the block's fv,
+/// then z = A_vv^{-1} r_v.
+template <class Pack>
+void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtract) {
+  const BlockLayout& L = *b.at;
+  const int W = p.W, nv = p.nv;
+  for (int j = 0; j < nv; ++j) {
+    Pack s = b.get(L.rv, j);
+    for (int i = 0; i < W; ++i) {
+      const Pack e = lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, p.Lp, b.l0);
+      s = subtract ? nmadd<kFused>(e, b.get(L.fv, i), s) : madd<kFused>(e, b.get(L.fv, i), s);
+    }
+    b.set(L.rv, j, s);
+  }
+  vehicle_matvec<Pack>(p, p.A_vv_inv, b.l0, b.D(L.rv, 0), b.D(L.z, 0), false);
+}
+
 /// The moving coupling of one block at `time`: wheel kinematics and terms,
 /// their part of r, the vehicle eliminated, the damage's part of r, and the
 /// capacitance cap = I + V^T A^{-1} U factorised.
@@ -250,13 +267,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
       b.set(L.bw, 4 * wi + a, p.cC * tm.cv_row[a] + p.cK * tm.kv_row[a]);
     }
   }
-  for (int j = 0; j < nv; ++j) {
-    Pack s = b.get(L.rv, j);
-    for (int i = 0; i < W; ++i)
-      s = madd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, Lp, l0), b.get(L.fv, i), s);
-    b.set(L.rv, j, s);
-  }
-  vehicle_matvec<Pack>(p, p.A_vv_inv, l0, b.D(L.rv, 0), b.D(L.z, 0), false);
+  wheel_forces_on_vehicle(p, b, false);
   // r[d] += N (beam - kappa e^T z)
   for (int i = 0; i < W; ++i) {
     const std::size_t wi = static_cast<std::size_t>(i);
@@ -449,13 +460,7 @@ void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
                         T::gather(un, b.I(L.idx, 4 * static_cast<std::size_t>(i) + a)), bu);
     b.set(L.fv, static_cast<std::size_t>(i), bu);
   }
-  for (int j = 0; j < nv; ++j) {
-    Pack s = b.get(L.rv, j);
-    for (int i = 0; i < W; ++i)
-      s = nmadd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, Lp, l0), b.get(L.fv, i), s);
-    b.set(L.rv, j, s);
-  }
-  vehicle_matvec<Pack>(p, p.A_vv_inv, l0, b.D(L.rv, 0), b.D(L.z, 0), false);
+  wheel_forces_on_vehicle(p, b, true);
   for (int j = 0; j < nv; ++j) {
     const Pack an = b.get(L.z, j);
     T::store(&p.a_v[static_cast<std::size_t>(j) * Lp + l0], an);
