@@ -483,7 +483,7 @@ std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisC
   for (const auto& [score, res] : c.frontier_scores) add_frontier(*res, score);
   return {{"roc.csv", roc.text},           {"auc.csv", auc.text},         {"thresholds.csv", thr.text},
           {"pod.csv", pod.text},           {"pod_curve.csv", podc.text},  {"pod_data.csv", podd.text},
-          {"localisation.csv", loc.text},  {"crossings.csv", crossings.text}, {"distributions.csv", dist.text},
+          {"localisation.csv", loc.text},  {"assessments.csv", crossings.text}, {"distributions.csv", dist.text},
           {"span.csv", span.text},         {"frontier.csv", front.text}};
 }
 

@@ -3,7 +3,7 @@
 // statistics of a finished (or interrupted) study (docs/analysis.md). Reads
 // the study (apps/study_results), maps its samples to stats records, runs
 // stats::analyze and writes roc.csv, auc.csv, thresholds.csv, pod.csv
-// (+ pod_curve.csv, pod_data.csv), localisation.csv, crossings.csv,
+// (+ pod_curve.csv, pod_data.csv), localisation.csv, assessments.csv,
 // distributions.csv, span.csv, frontier.csv and report.json all or nothing
 // (apps/analysis_report), then, through /usr/bin/python3 with matplotlib,
 // PNG figures in figures/.

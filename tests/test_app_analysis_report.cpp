@@ -79,12 +79,12 @@ TEST(AppAnalysisReport, VariantColumnsBlocksAndText) {
   const st::AnalysisResult r = st::analyze(fx.in, o);
   const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}};
   const auto files = app::analysis_tables(c, r);
-  for (const char* f : {"auc.csv", "thresholds.csv", "roc.csv", "localisation.csv", "crossings.csv",
+  for (const char* f : {"auc.csv", "thresholds.csv", "roc.csv", "localisation.csv", "assessments.csv",
                         "distributions.csv", "span.csv", "pod.csv", "pod_curve.csv", "pod_data.csv"})
     EXPECT_EQ(header(files, f).rfind("feature,crossings,", 0), 0u) << f << ": " << header(files, f);
   EXPECT_EQ(rows(files, "thresholds.csv"), 3u);
   EXPECT_EQ(rows(files, "auc.csv"), 3u);
-  EXPECT_EQ(rows(files, "crossings.csv"), 48u);
+  EXPECT_EQ(rows(files, "assessments.csv"), 48u);
   EXPECT_EQ(rows(files, "frontier.csv"), 3u);
   const std::string summary = app::analysis_summary(c, r, app::analysis_warnings(c, r), "out");
   EXPECT_NE(summary.find("144 km/h, track low, feature paper, n = 4: null n = 8"), std::string::npos) << summary;
@@ -106,10 +106,10 @@ TEST(AppAnalysisReport, OneDefaultVariantHasNoVariantColumns) {
   const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}};
   const auto files = app::analysis_tables(c, r);
   EXPECT_EQ(header(files, "auc.csv").rfind("scenario,damage,", 0), 0u);
-  EXPECT_EQ(header(files, "crossings.csv"), "scenario,sample,severity,di,peak_position");
+  EXPECT_EQ(header(files, "assessments.csv"), "scenario,sample,severity,di,peak_position");
   // One variant not named default, or n != 1: the columns are there.
   Fixture one({{"default", 4}});
   const st::AnalysisResult r4 = st::analyze(one.in, o);
   const app::AnalysisContext c4{one.study, one.in, o, "dir", "max", "max over frames", true, {}};
-  EXPECT_EQ(header(app::analysis_tables(c4, r4), "crossings.csv").rfind("feature,crossings,", 0), 0u);
+  EXPECT_EQ(header(app::analysis_tables(c4, r4), "assessments.csv").rfind("feature,crossings,", 0), 0u);
 }

@@ -122,7 +122,7 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
        "rmse,max_abs_error,abs_error_q50,abs_error_q90,abs_error_q95,within,p_within,wilson_lower,wilson_upper,"
        "exact_lower,exact_upper,detected_n,detected_within,detected_p_within,detected_wilson_lower,"
        "detected_wilson_upper"},
-      {"crossings.csv", "scenario,sample,severity,di,peak_position"},
+      {"assessments.csv", "scenario,sample,severity,di,peak_position"},
       {"distributions.csv", "scenario,x,density,bandwidth"},
       {"span.csv", "scenario,frame,position,n,mean,sd,q05,q25,q50,q75,q95"}};
   for (const auto& [file, header] : headers) {

@@ -152,7 +152,7 @@ TEST_F(Frontier, DefaultStudyFrontierCsv) {
   // 20/40: lower bound 0.34, none; 40/40: 0.912 >= 0.9 at n = 1.
   check_frontier(root_ / "a", d, per, {{{1, "default"}, ""}, {{2, "default"}, "1"}});
   // A default study's other tables carry no feature/crossings columns.
-  EXPECT_EQ(slurp(root_ / "a" / "crossings.csv").substr(0, 34), "scenario,sample,severity,di,peak_p");
+  EXPECT_EQ(slurp(root_ / "a" / "assessments.csv").substr(0, 34), "scenario,sample,severity,di,peak_p");
   // --pod 0.95: 40/40 no longer suffices.
   ASSERT_EQ(analyze(s.string() + " --out " + (root_ / "b").string() + " --no-figures --bootstrap 0 --pod 0.95").code, 0);
   const auto rows = read_rows(root_ / "b" / "frontier.csv");
@@ -169,7 +169,7 @@ TEST_F(Frontier, ZmaxMatchesLeaveOneOutByHand) {
   const CommandResult r =
       analyze(s.string() + " --out " + (root_ / "a").string() + " --no-figures --bootstrap 0 --summary zmax");
   ASSERT_EQ(r.code, 0) << r.out << r.err;
-  const auto rows = read_rows(root_ / "a" / "crossings.csv");
+  const auto rows = read_rows(root_ / "a" / "assessments.csv");
   ASSERT_EQ(rows.size(), 3 * per);
   for (const auto& row : rows) {
     const std::size_t sc = std::stoul(row.at("scenario")), k = std::stoul(row.at("sample"));
@@ -237,12 +237,12 @@ TEST_F(Frontier, VariantsAndCrossingsFromSamplesCsv) {
   check_frontier(root_ / "a", d, per,
                  {{{1, "paper"}, ""}, {{2, "paper"}, "4"}, {{1, "matched"}, "1"}, {{2, "matched"}, "1"}});
   // Every table leads with the variant's columns; one threshold per variant.
-  for (const char* f : {"auc.csv", "thresholds.csv", "localisation.csv", "crossings.csv", "roc.csv", "span.csv"})
+  for (const char* f : {"auc.csv", "thresholds.csv", "localisation.csv", "assessments.csv", "roc.csv", "span.csv"})
     EXPECT_EQ(slurp(root_ / "a" / f).rfind("feature,crossings,", 0), 0u) << f;
   const auto thr = read_rows(root_ / "a" / "thresholds.csv");
   ASSERT_EQ(thr.size(), 6u);
   for (const auto& t : thr) EXPECT_EQ(t.at("n_null"), std::to_string(per));
-  EXPECT_EQ(read_rows(root_ / "a" / "crossings.csv").size(), 3 * per * 6);
+  EXPECT_EQ(read_rows(root_ / "a" / "assessments.csv").size(), 3 * per * 6);
   const auto rep = nlohmann::json::parse(slurp(root_ / "a" / "report.json"));
   ASSERT_EQ(rep["frontier"].size(), 4u);
   EXPECT_EQ(rep["frontier"][1]["crossings_needed"], 4);

@@ -148,3 +148,31 @@ TEST_F(RandomDamageStudy, BadDistributionsAreRefusedNamingTheKey) {
   expect_bad(random_study(std::string(kRandomRegion) + kRandomRegion, "count = 2\n"), "grid.damage[2].count",
              "exactly one");
 }
+
+TEST_F(RandomDamageStudy, WithNoveltyScoresBothColumnGroupsAndTheSameBytesForAnyLanes) {
+  // Random damage and [scores] together: the drawn-damage columns and the
+  // score columns both in samples.csv, the training crossings (healthy) in
+  // crossings.csv beside the drawn damage, and the bytes independent of
+  // threads and lanes; analyze reads it with another score.
+  const fs::path cfg = write("s.toml", random_study() + "[scores]\ntraining_crossings = 8\n");
+  const fs::path a = dir_ / "a", b = dir_ / "b";
+  ASSERT_EQ(run(cfg.string() + " --out " + a.string() + " --threads 1 --lanes 1").code, 0);
+  ASSERT_EQ(run(cfg.string() + " --out " + b.string() + " --threads 2 --lanes 5").code, 0);
+  const std::string samples = slurp(a / "samples.csv");
+  EXPECT_EQ(slurp(b / "samples.csv"), samples);
+  EXPECT_EQ(slurp(b / "crossings.csv"), slurp(a / "crossings.csv"));
+  const std::string header = samples.substr(0, samples.find('\n'));
+  EXPECT_NE(header.find("damage_regions,damage_count,damage_severity"), std::string::npos) << header;
+  EXPECT_NE(header.find("mahalanobis,pca,regressed"), std::string::npos) << header;
+  EXPECT_FALSE(column(samples, "mahalanobis", 4 * 12).empty());
+  EXPECT_NE(slurp(a / "crossings.csv").find("\ntraining,"), std::string::npos);
+  const auto j = nlohmann::json::parse(slurp(a / "study.json"));
+  EXPECT_EQ(j["runs"][0]["structures_factorised"], 1) << "random damage and training crossings on one factorisation";
+  const CommandResult an =
+      driveby::test::run_driveby("analyze " + a.string() + " --no-figures --bootstrap 0 --score pca", dir_);
+  EXPECT_EQ(an.code, 0) << an.err;
+  EXPECT_TRUE(fs::exists(a / "ahat.csv"));
+  // analyze wrote into the study directory and left the study's files alone.
+  EXPECT_EQ(slurp(a / "crossings.csv"), slurp(b / "crossings.csv"));
+  EXPECT_EQ(slurp(a / "samples.csv"), samples);
+}

@@ -3,7 +3,7 @@
 
     /usr/bin/python3 tools/plot_analysis.py ANALYSIS_DIR
 
-reads ANALYSIS_DIR/report.json, crossings.csv, distributions.csv, roc.csv,
+reads ANALYSIS_DIR/report.json, assessments.csv, distributions.csv, roc.csv,
 thresholds.csv, pod.csv, pod_curve.csv, pod_data.csv, span.csv and
 frontier.csv, and writes per condition (speed, track class) into
 ANALYSIS_DIR/figures/ (with several (feature, crossings) variants, <cond> is
@@ -117,7 +117,7 @@ def main(argv):
     far = inputs["far"]
     conf = inputs["confidence"]
     tables = {name: read_csv(os.path.join(d, name + ".csv"))
-              for name in ("crossings", "distributions", "roc", "auc", "thresholds", "pod", "pod_curve", "pod_data",
+              for name in ("assessments", "distributions", "roc", "auc", "thresholds", "pod", "pod_curve", "pod_data",
                            "span")}
     out = os.path.join(d, "figures")
     os.makedirs(out, exist_ok=True)
@@ -330,7 +330,7 @@ def plot_variant(tables, scenarios, inputs, axis, suffix, out, written):
     far = inputs["far"]
     conf = inputs["confidence"]
     report = {"scenarios": scenarios}
-    crossings = tables["crossings"]
+    crossings = tables["assessments"]
     dist = tables["distributions"]
     roc = tables["roc"]
     auc = {int(r["scenario"]): r for r in tables["auc"]}
