@@ -860,6 +860,14 @@ struct RandomBinRow {
   Label lab;
   double loc(double st::LocalisationSummary::*m) const { return b.localisation ? (*b.localisation).*m : kNaN; }
 };
+struct SeverityFrontierRow {
+  const Condition& cd;
+  const st::SeverityBand& b;
+  double pod;                            // the frontier's target detection rate
+  std::optional<std::uint64_t> needed;   // over the groups of this feature and condition
+  Label lab;
+  double det(double st::Proportion::*m) const { return b.detection ? (*b.detection).*m : kNaN; }
+};
 struct RandomDataRow {
   const Condition& cd;
   const Scenario& sc;
@@ -935,6 +943,19 @@ const Fields<RandomBinRow> kRandomBins = condition_fields<RandomBinRow>({
      [](const RandomBinRow& x) { return CsvCell(x.b.localisation ? x.b.localisation->within_tolerance.exact_upper : kNaN); }},
 });
 
+const Fields<SeverityFrontierRow> kSeverityFrontier = condition_fields<SeverityFrontierRow>({
+    {"severity_lo", [](const SeverityFrontierRow& x) { return CsvCell(x.b.lo); }},
+    {"severity_hi", [](const SeverityFrontierRow& x) { return CsvCell(x.b.hi); }},
+    {"n", [](const SeverityFrontierRow& x) { return CsvCell(x.b.detection ? x.b.detection->trials : 0); }},
+    {"hits", [](const SeverityFrontierRow& x) { return CsvCell(x.b.detection ? x.b.detection->successes : 0); }},
+    {"detection", [](const SeverityFrontierRow& x) { return CsvCell(x.det(&st::Proportion::estimate)); }},
+    {"detection_lower", [](const SeverityFrontierRow& x) { return CsvCell(x.det(&st::Proportion::exact_lower)); }},
+    {"detection_upper", [](const SeverityFrontierRow& x) { return CsvCell(x.det(&st::Proportion::exact_upper)); }},
+    {"pod", [](const SeverityFrontierRow& x) { return CsvCell(x.pod); }},
+    {"crossings_needed",
+     [](const SeverityFrontierRow& x) { return x.needed ? CsvCell(*x.needed) : CsvCell(std::string()); }},
+});
+
 const Fields<RandomDataRow> kRandomData = condition_fields<RandomDataRow>({
     {"scenario", [](const RandomDataRow& x) { return CsvCell(x.sc.scenario); }},
     {"damage", [](const RandomDataRow& x) { return CsvCell(x.sc.damage); }},
@@ -957,6 +978,25 @@ std::vector<std::pair<std::string, std::string>> random_damage_tables(const Anal
   Table<RandomCurveRow> curve{labelled(kRandomCurve, show)};
   Table<RandomBinRow> bins{labelled(kRandomBins, show)};
   Table<RandomDataRow> data{labelled(kRandomData, show)};
+  Table<SeverityFrontierRow> frontier{labelled(kSeverityFrontier, show)};
+  for (const auto& g : d.groups) {
+    // The frontier per band: the smallest n, among this feature's groups
+    // of this condition, whose band's lower bound reaches the target.
+    const std::size_t cond = r.group_condition(g.group);
+    const Label lab = label_of(c, r.group_variant(g.group));
+    for (std::size_t b = 0; b < g.bands.size(); ++b) {
+      std::vector<std::pair<std::uint64_t, st::Proportion>> points;
+      for (const auto& h : d.groups) {
+        const Label hl = label_of(c, r.group_variant(h.group));
+        if (r.group_condition(h.group) == cond && hl.feature == lab.feature && b < h.bands.size() &&
+            h.bands[b].detection)
+          points.push_back({hl.crossings, *h.bands[b].detection});
+      }
+      std::sort(points.begin(), points.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      frontier.add({c.study.conditions[cond], g.bands[b], c.options.frontier_pod,
+                    st::crossings_needed(points, c.options.frontier_pod), lab});
+    }
+  }
   for (const auto& g : d.groups) {
     const Condition& cd = c.study.conditions[r.group_condition(g.group)];
     const Label lab = label_of(c, r.group_variant(g.group));
@@ -977,7 +1017,8 @@ std::vector<std::pair<std::string, std::string>> random_damage_tables(const Anal
           {"pod_severity_curve.csv", curve.text},
           {"ahat.csv", ahat.text},
           {"localisation_position.csv", bins.text},
-          {"random_damage_data.csv", data.text}};
+          {"random_damage_data.csv", data.text},
+          {"frontier_severity.csv", frontier.text}};
 }
 
 json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r, const RandomDamageContext& d) {

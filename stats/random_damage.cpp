@@ -13,6 +13,7 @@ std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, co
   if (severity.size() != in.records.size() || position.size() != in.records.size())
     throw std::invalid_argument("random damage: one drawn severity and position per record");
   if (ro.position_bins < 1) throw std::invalid_argument("random damage: position_bins must be >= 1");
+  if (ro.severity_bands < 1) throw std::invalid_argument("random damage: severity_bands must be >= 1");
   std::vector<std::size_t> of_record;
   (void)record_variants(in.records, &of_record);
   const std::size_t C = std::max<std::size_t>(1, in.conditions);
@@ -53,6 +54,24 @@ std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, co
       }
     if (fa.size() < a.size())
       G.warnings.push_back(std::to_string(a.size() - fa.size()) + " records drew severity 0: left out of the fits");
+    if (!fa.empty()) {
+      const double lo_a = *std::min_element(fa.begin(), fa.end()), hi_a = *std::max_element(fa.begin(), fa.end());
+      const std::size_t B = hi_a > lo_a ? ro.severity_bands : 1;
+      const double w = (hi_a - lo_a) / static_cast<double>(B);
+      for (std::size_t b = 0; b < B; ++b) {
+        SeverityBand band;
+        band.lo = lo_a + w * static_cast<double>(b);
+        band.hi = b + 1 == B ? hi_a : lo_a + w * static_cast<double>(b + 1);
+        std::size_t n = 0, hits = 0;
+        for (std::size_t k = 0; k < fa.size(); ++k) {
+          if ((w > 0.0 ? std::min(B - 1, static_cast<std::size_t>((fa[k] - lo_a) / w)) : 0) != b) continue;
+          ++n;
+          if (fs[k] > G.threshold) ++hits;
+        }
+        if (n > 0 && std::isfinite(G.threshold)) band.detection = proportion_interval(hits, n, o.confidence);
+        G.bands.push_back(band);
+      }
+    }
     if (!std::isfinite(G.threshold)) {
       G.warnings.push_back("no threshold (no healthy records in this group): no POD or a-hat fit");
     } else if (!fa.empty()) {

@@ -19,6 +19,16 @@ namespace driveby::stats {
 
 struct RandomDamageOptions {
   std::size_t position_bins = 6;  ///< equal-width bins over the drawn positions, >= 1
+  std::size_t severity_bands = 5; ///< equal-width bands over the drawn severities, >= 1
+};
+
+/// Detection in one band of drawn severity: hits = summary > the group's
+/// threshold. Across the groups of one feature and condition (one per n),
+/// the bands give the frontier per severity: the smallest n whose
+/// Clopper-Pearson lower bound reaches the target (crossings_needed).
+struct SeverityBand {
+  double lo = 0.0, hi = 0.0;            ///< [lo, hi) of the drawn severity (the last band includes hi)
+  std::optional<Proportion> detection;  ///< when the band holds records and the group has a threshold
 };
 
 struct PositionBin {
@@ -36,6 +46,7 @@ struct RandomDamageGroup {
   std::vector<std::string> warnings;  ///< why a fit is missing, and the fits' own
   std::optional<LocalisationSummary> localisation;  ///< over every record of the group
   std::vector<PositionBin> bins;
+  std::vector<SeverityBand> bands;    ///< over the severities > 0 the group drew
 };
 
 /// The random-damage statistics of every group with such records.

@@ -115,7 +115,7 @@ TEST_F(RandomDamageStudy, DrawnDamageInTheOutputsIdenticalForThreadsLanesAndResu
   const CommandResult an = driveby::test::run_driveby("analyze " + a.string() + " --no-figures --bootstrap 0", dir_);
   EXPECT_EQ(an.code, 0) << an.err;
   for (const char* f : {"pod_severity.csv", "pod_severity_curve.csv", "ahat.csv", "localisation_position.csv",
-                        "random_damage_data.csv"})
+                        "random_damage_data.csv", "frontier_severity.csv"})
     EXPECT_TRUE(fs::exists(a / f)) << f;
   const std::string data = slurp(a / "random_damage_data.csv");
   EXPECT_EQ(std::count(data.begin(), data.end(), '\n'), 1 + 4);

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -160,4 +161,31 @@ TEST(StatsRandomDamage, PodFromDrawnSeveritiesMatchesKnownLogisticModel) {
   }
   EXPECT_EQ(total, n);
   EXPECT_NEAR(g.localisation->within_tolerance.estimate, static_cast<double>(f.n_hits) / static_cast<double>(n), 1e-12);
+  // Severity bands: five equal bands over the drawn range, hits counted
+  // here by hand from the records, and the detection rate near the model's
+  // mean POD over each band (3000 records: ~600 a band, sd of a rate <= 0.02).
+  ASSERT_EQ(g.bands.size(), 5u);
+  const double lo_a = *std::min_element(severity.begin() + 2000, severity.end());
+  const double hi_a = *std::max_element(severity.begin() + 2000, severity.end());
+  std::size_t banded = 0;
+  for (std::size_t b = 0; b < 5; ++b) {
+    const SeverityBand& band = g.bands[b];
+    ASSERT_TRUE(band.detection.has_value());
+    std::size_t count = 0, hits = 0;
+    double mean_pod = 0;
+    for (std::size_t i = 2000; i < in.records.size(); ++i) {
+      const std::size_t at = std::min<std::size_t>(4, static_cast<std::size_t>((severity[i] - lo_a) / ((hi_a - lo_a) / 5)));
+      if (at != b) continue;
+      ++count;
+      if (in.records[i].di > g.threshold) ++hits;
+      mean_pod += 1.0 / (1.0 + std::exp(-(b0 + b1 * std::log(severity[i]))));
+    }
+    EXPECT_EQ(band.detection->trials, count);
+    EXPECT_EQ(band.detection->successes, hits);
+    EXPECT_NEAR(band.detection->estimate, mean_pod / static_cast<double>(count), 0.06) << "band " << b;
+    EXPECT_LE(band.detection->exact_lower, band.detection->estimate);
+    banded += count;
+  }
+  EXPECT_EQ(banded, n);
+  EXPECT_LT(g.bands.front().detection->estimate, g.bands.back().detection->estimate);
 }
