@@ -77,7 +77,7 @@ TEST(AppAnalysisReport, VariantColumnsBlocksAndText) {
   st::AnalysisOptions o;
   o.bootstrap_replicates = 0;
   const st::AnalysisResult r = st::analyze(fx.in, o);
-  const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}};
+  const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}, "di", {}};
   const auto files = app::analysis_tables(c, r);
   for (const char* f : {"auc.csv", "thresholds.csv", "roc.csv", "localisation.csv", "assessments.csv",
                         "distributions.csv", "span.csv", "pod.csv", "pod_curve.csv", "pod_data.csv"})
@@ -103,13 +103,13 @@ TEST(AppAnalysisReport, OneDefaultVariantHasNoVariantColumns) {
   st::AnalysisOptions o;
   o.bootstrap_replicates = 0;
   const st::AnalysisResult r = st::analyze(fx.in, o);
-  const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}};
+  const app::AnalysisContext c{fx.study, fx.in, o, "dir", "max", "max over frames", true, {}, "di", {}};
   const auto files = app::analysis_tables(c, r);
   EXPECT_EQ(header(files, "auc.csv").rfind("scenario,damage,", 0), 0u);
   EXPECT_EQ(header(files, "assessments.csv"), "scenario,sample,severity,di,peak_position");
   // One variant not named default, or n != 1: the columns are there.
   Fixture one({{"default", 4}});
   const st::AnalysisResult r4 = st::analyze(one.in, o);
-  const app::AnalysisContext c4{one.study, one.in, o, "dir", "max", "max over frames", true, {}};
+  const app::AnalysisContext c4{one.study, one.in, o, "dir", "max", "max over frames", true, {}, "di", {}};
   EXPECT_EQ(header(app::analysis_tables(c4, r4), "assessments.csv").rfind("feature,crossings,", 0), 0u);
 }
