@@ -61,7 +61,8 @@ void isa_args(benchmark::internal::Benchmark* b, std::initializer_list<long> lan
 }
 
 /// Peak double-precision rate of one core with the kernel's multiply-adds at
-/// its widest pack (12 independent accumulators hide the latency).
+/// its widest pack (12 independent accumulators hide the latency). The fused
+/// sets only: SSE2's unfused loop is folded by the compiler into nothing.
 void BM_PeakFmaFlops(benchmark::State& state) {
   if (skip_unsupported(state)) return;
   const long reps = 1 << 20;
@@ -73,7 +74,7 @@ void BM_PeakFmaFlops(benchmark::State& state) {
   state.counters["flops"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["width"] = double(vtbi::lanes::pack_width(isa_of(state), 64));
 }
-BENCHMARK(BM_PeakFmaFlops)->DenseRange(0, 2)->ArgName("isa");
+BENCHMARK(BM_PeakFmaFlops)->DenseRange(1, 2)->ArgName("isa");
 
 /// Two triangular sweeps of the track-bridge factor for L lanes.
 void BM_SkylineSolve(benchmark::State& state) {
