@@ -82,6 +82,15 @@ class Study : public driveby::test::ScratchDirTest {
     }
     return pid;
   }
+  /// Stops `pid` (SIGSTOP) and returns once it has stopped: the signal is
+  /// delivered asynchronously, and a study still running for a moment after
+  /// kill() returned could write another row.
+  static void stop(pid_t pid) {
+    ASSERT_EQ(::kill(pid, SIGSTOP), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, WUNTRACED), pid);
+    ASSERT_TRUE(WIFSTOPPED(status));
+  }
   /// Exit code, or 128 + signal for a process killed by a signal.
   static int wait_for(pid_t pid) {
     int status = 0;
@@ -118,7 +127,7 @@ TEST(StudyDraws, PureFunctionsOfTheIds) {
   st.share_profile = false;
   st.speeds_kmh = {144, 200};
   st.track_classes = {mc::TrackClass::low};
-  st.damage = {{"h", {}}, {"d", {{22.5, 1.2, 0.2}}}};
+  st.damage = {{"h", {}, {}, {}}, {"d", {{22.5, 1.2, 0.2}}, {}, {}}};
   st.speed_jitter_kmh = {mc::DistributionKind::normal, 0.0, 2.0, 0.0};
   st.payload = {mc::DistributionKind::uniform, 0.9, 1.1, 0.0};
   st.stiffness = {mc::DistributionKind::uniform, 0.98, 1.02, 0.01};
@@ -284,7 +293,7 @@ TEST_F(Study, SecondWriterOnTheSameDirectoryIsRefused) {
   const fs::path out = dir_ / "out";
   const pid_t first = start_study(cfg, out);
   // Frozen mid-run, the first study still holds the lock.
-  ASSERT_EQ(::kill(first, SIGSTOP), 0);
+  stop(first);
   const std::string csv = slurp(out / "samples.csv"), meta = slurp(out / "study.json");
   for (const std::string opts : {"", " --resume"}) {
     const CommandResult r = run(cfg.string() + " --out " + out.string() + opts);
@@ -338,7 +347,7 @@ TEST_F(Study, SigtermAndASecondSignalLeaveTheStudyInterrupted) {
     // delivered): the second quits at once, still not leaving "running".
     const fs::path out = dir_ / "twice";
     const pid_t pid = start_study(cfg, out);
-    ASSERT_EQ(::kill(pid, SIGSTOP), 0);
+    stop(pid);
     ASSERT_EQ(::kill(pid, SIGINT), 0);
     ASSERT_EQ(::kill(pid, SIGTERM), 0);
     ASSERT_EQ(::kill(pid, SIGCONT), 0);

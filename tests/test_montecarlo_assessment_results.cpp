@@ -24,7 +24,7 @@ Study two_variant_study() {
   st.samples = 3;
   st.speeds_kmh = {144.0};
   st.track_classes = {TrackClass::none};
-  st.damage = {DamageCase{"healthy", {}}};
+  st.damage = {DamageCase{"healthy", {}, {}, {}}};
   st.features.frames = kFrames;
   FeatureVariant a, b;
   a.name = "paper";
@@ -131,7 +131,7 @@ TEST_F(AssessmentResults, AFileWithoutTheColumnsReadsAsDefaultAndOne) {
   plain.samples = 1;
   plain.speeds_kmh = {144.0};
   plain.track_classes = {TrackClass::none};
-  plain.damage = {DamageCase{"healthy", {}}};
+  plain.damage = {DamageCase{"healthy", {}, {}, {}}};
   plain.features.frames = 1;
   SampleResult r;
   r.di = {0.5};

@@ -33,7 +33,7 @@ mc::Study small_study(mc::AverageKind average) {
   st.model.bridge.span = 15.0;
   st.speeds_kmh = {144.0};
   st.track_classes = {mc::TrackClass::none};
-  st.damage = {{"d25", {{7.5, 1.2, 0.25}}}};
+  st.damage = {{"d25", {{7.5, 1.2, 0.25}}, {}, {}}};
   st.speed_jitter_kmh = {mc::DistributionKind::normal, 0.0, 1.0, 0.0};
   st.features.frames = 4;
   mc::FeatureVariant a, b;

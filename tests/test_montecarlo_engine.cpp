@@ -23,7 +23,7 @@ mc::Study small_study() {
   st.model.track.model = driveby::vtbi::TrackModel::none;
   st.speeds_kmh = {140, 150, 160, 170, 180, 190};
   st.track_classes = {mc::TrackClass::none};
-  st.damage = {{"healthy", {}}, {"d25", {{22.5, 1.2, 0.25}}}};
+  st.damage = {{"healthy", {}, {}, {}}, {"d25", {{22.5, 1.2, 0.25}}, {}, {}}};
   st.features.noise = 0.0;
   return st;
 }

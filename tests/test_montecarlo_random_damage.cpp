@@ -38,7 +38,7 @@ mc::Study small_study(std::uint64_t samples = 3) {
   st.model.track.model = driveby::vtbi::TrackModel::none;
   st.speeds_kmh = {160};
   st.track_classes = {mc::TrackClass::none};
-  st.damage = {{"healthy", {}}, random_case()};
+  st.damage = {{"healthy", {}, {}, {}}, random_case()};
   st.features.noise = 0.01;
   return st;
 }

@@ -69,7 +69,7 @@ class Results : public ::testing::Test {
   }
 };
 
-const SamplesLayout kLayout{2, 3, kFrames};
+const SamplesLayout kLayout{2, 3, kFrames, {"default"}, {1}, {}};
 
 }  // namespace
 
@@ -136,7 +136,7 @@ TEST_F(Results, ResumeScanSharesTheChecks) {
   study.samples = 3;
   study.speeds_kmh = {144.0};
   study.track_classes = {TrackClass::low};
-  study.damage = {DamageCase{"healthy", {}}, DamageCase{"d", {}}};
+  study.damage = {DamageCase{"healthy", {}, {}, {}}, DamageCase{"d", {}, {}, {}}};
   study.features.frames = kFrames;
   ASSERT_EQ(scenarios(study).size(), 2u);
   const std::string header = samples_header();

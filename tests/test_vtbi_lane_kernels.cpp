@@ -244,10 +244,15 @@ TEST(LaneKernels, FusedKernelsAgreeBitForBitAndSse2WithinItsBound) {
       for (std::size_t c = 2; c < x.columns(); ++c) {
         const double d = relative_difference(x, y, c);
         worst = std::max(worst, d);
-        if (!alike) EXPECT_LT(d, rounding_bound(x.names[c])) << x.names[c];
+        if (!alike) {
+          EXPECT_LT(d, rounding_bound(x.names[c])) << x.names[c];
+        }
       }
-      if (alike) EXPECT_EQ(x.data, y.data) << simd::name(ran[i]) << " vs " << simd::name(ran[j]);
-      else EXPECT_GT(worst, 0.0) << "one of " << simd::name(ran[i]) << ", " << simd::name(ran[j]) << " must fuse";
+      if (alike) {
+        EXPECT_EQ(x.data, y.data) << simd::name(ran[i]) << " vs " << simd::name(ran[j]);
+      } else {
+        EXPECT_GT(worst, 0.0) << "one of " << simd::name(ran[i]) << ", " << simd::name(ran[j]) << " must fuse";
+      }
       std::printf("%s vs %s: worst channel %.2e\n", std::string(simd::name(ran[i])).c_str(),
                   std::string(simd::name(ran[j])).c_str(), worst);
     }
