@@ -160,7 +160,7 @@ struct Records {
 
 }  // namespace
 
-std::size_t FastCrossingBatch::simd_width() { return lanes::pack_width(simd::active(), 1 << 20); }
+std::size_t FastCrossingBatch::simd_width() { return lanes::pack_width(simd::active(), /*lanes=*/2); }
 
 FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptions& newmark)
     : track_(structure.params().track),
@@ -271,7 +271,8 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
     p.W = std::max(p.W, static_cast<int>(s.wheels().size()));
     p.nv = std::max(p.nv, s.vehicle_size());
     damage[l] = damage_columns(s, element_factor_);
-    check_damage(s, damage[l], K_ss_);
+    // A lane of the factorised bridge is assembled from the same parameters.
+    if (!(s.params().bridge == bridge_)) check_damage(s, damage[l], K_ss_);
   }
   int D = 0;
   for (const auto& d : damage) D = std::max(D, static_cast<int>(d.size()));
@@ -302,6 +303,7 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
   p.beam_theta = beam.theta_dof.data();
   p.profile.resize(Lp);
   p.speed.assign(Lp, 0.0);
+  p.gravity.assign(Lp, 0.0);
   for (std::vector<double>* x : {&p.wheel_offset, &p.wheel_mass, &p.wheel_k, &p.wheel_c, &p.wheel_force, &p.wheel_exists})
     x->assign(W * Lp, 0.0);
   p.E.assign(nv * W * Lp, 0.0);
@@ -323,13 +325,14 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
   rec.steps.assign(Lp, 0);
   rec.results.resize(L);
   rec.failed.assign(L, 0);
+  InitialState first;  // lane 0's equilibrium (two sparse LUs), reused by the padding lanes
   for (std::size_t l = 0; l < Lp; ++l) {
     const std::size_t from = lane_of(l);
     const System& s = *systems[from];
     rec.sys[l] = &s;
     p.profile[l] = profiles[from];
     p.speed[l] = s.speed();
-    p.gravity = s.params().vehicle.gravity;
+    p.gravity[l] = s.params().vehicle.gravity;
     const long steps = crossing_steps(s, options);
     rec.steps[l] = steps;
     p.max_steps = std::max(p.max_steps, steps);
@@ -379,7 +382,10 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
       rec.results[l].record.names = record_names(s);
       rec.results[l].record.data.reserve(static_cast<std::size_t>(steps + 1) * rec.results[l].record.names.size());
     }
-    const InitialState init = initial_state(s, *profiles[from]);
+    InitialState own;
+    if (l < L) own = initial_state(s, *profiles[from]);
+    if (l == 0) first = own;
+    const InitialState& init = l < L ? own : first;
     if (!init.status.ok) {
       if (l < L) {
         rec.failed[l] = 1;

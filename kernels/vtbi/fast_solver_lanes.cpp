@@ -100,19 +100,26 @@ Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, s
   return Lanes<Pack>::load(x.data() + item * Lp + l0);
 }
 
-/// Newmark predictors of the structure from its state (all lanes):
-/// u~ = u + dt v + pred_a a, v~ = v + pred_v a.
+/// The Newmark predictors of one pack of state: u~ = u + dt v + pred_a a,
+/// v~ = v + pred_v a (structure and vehicle alike).
+template <class Pack>
+void predict(const Problem& p, const Pack& u, const Pack& v, const Pack& a, Pack& u_pred, Pack& v_pred) {
+  u_pred = madd<kFused>(Pack(p.pred_a), a, madd<kFused>(Pack(p.dt), v, u));
+  v_pred = madd<kFused>(Pack(p.pred_v), a, v);
+}
+
+/// Newmark predictors of the structure from its state, all lanes.
 template <class Pack>
 void predict_structure(const Problem& p, double* __restrict pu, double* __restrict pv) {
   using T = Lanes<Pack>;
   const double* __restrict u = p.u.data();
   const double* __restrict v = p.v.data();
   const double* __restrict a = p.a.data();
-  const Pack dt(p.dt), ca(p.pred_a), cv(p.pred_v);
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
-    const Pack uu = T::load(&u[k]), vv = T::load(&v[k]), aa = T::load(&a[k]);
-    T::store(&pu[k], madd<kFused>(ca, aa, madd<kFused>(dt, vv, uu)));
-    T::store(&pv[k], madd<kFused>(cv, aa, vv));
+    Pack up, vp;
+    predict(p, T::load(&u[k]), T::load(&v[k]), T::load(&a[k]), up, vp);
+    T::store(&pu[k], up);
+    T::store(&pv[k], vp);
   }
 }
 
@@ -220,10 +227,11 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
   // ---- wheel terms, all lanes at once ----
   const Pack v = lane_load<Pack>(p.speed, 0, Lp, l0);
   for (int j = 0; j < nv; ++j) {  // vehicle predictors
-    const Pack uu = lane_load<Pack>(p.u_v, j, Lp, l0), vv = lane_load<Pack>(p.v_v, j, Lp, l0);
-    const Pack aa = lane_load<Pack>(p.a_v, j, Lp, l0);
-    b.set(L.pv, j, madd<kFused>(Pack(p.pred_a), aa, madd<kFused>(Pack(p.dt), vv, uu)));
-    b.set(L.qv, j, madd<kFused>(Pack(p.pred_v), aa, vv));
+    Pack up, vp;
+    predict(p, lane_load<Pack>(p.u_v, j, Lp, l0), lane_load<Pack>(p.v_v, j, Lp, l0), lane_load<Pack>(p.a_v, j, Lp, l0),
+            up, vp);
+    b.set(L.pv, j, up);
+    b.set(L.qv, j, vp);
   }
   // r_v = F_v - K_vv p_v - C_vv q_v (+ the wheels' forces below)
   for (int j = 0; j < nv; ++j) b.set(L.rv, j, lane_load<Pack>(p.F_v, j, Lp, l0));
@@ -241,7 +249,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
     const WheelTermsOf<Pack> tm =
         wheel_terms(lane_load<Pack>(p.wheel_mass, wi, Lp, l0), lane_load<Pack>(p.wheel_k, wi, Lp, l0),
                     lane_load<Pack>(p.wheel_c, wi, Lp, l0), lane_load<Pack>(p.wheel_force, wi, Lp, l0), v,
-                    p.gravity, shape, b.get(L.r, wi), b.get(L.dr, wi), b.get(L.ddr, wi));
+                    lane_load<Pack>(p.gravity, 0, Lp, l0), shape, b.get(L.r, wi), b.get(L.dr, wi), b.get(L.ddr, wi));
     // Moving parts of F - C v~ - K u~ (P = u~, Q = v~).
     Pack ku(0.0), cv(0.0), kvu(0.0), cvv(0.0), eu(0.0), ev(0.0);
     for (int a = 0; a < 4; ++a) {
@@ -477,15 +485,17 @@ void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv,
   double* __restrict u = p.u.data();
   double* __restrict v = p.v.data();
   double* __restrict a = p.a.data();
-  const Pack cK(p.cK), cC(p.cC), dt(p.dt), ca(p.pred_a), cv(p.pred_v);
+  const Pack cK(p.cK), cC(p.cC);
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
     const Pack an = T::load(&un[k]);
     const Pack uu = madd<kFused>(cK, an, T::load(&pu[k])), vv = madd<kFused>(cC, an, T::load(&pv[k]));
     T::store(&u[k], uu);
     T::store(&v[k], vv);
     T::store(&a[k], an);
-    T::store(&pu[k], madd<kFused>(ca, an, madd<kFused>(dt, vv, uu)));
-    T::store(&pv[k], madd<kFused>(cv, an, vv));
+    Pack up, vp;
+    predict(p, uu, vv, an, up, vp);
+    T::store(&pu[k], up);
+    T::store(&pv[k], vp);
   }
 }
 

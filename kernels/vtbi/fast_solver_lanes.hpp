@@ -47,7 +47,7 @@ struct Problem {
   std::size_t nc = 0;
   const std::int64_t* coupled = nullptr;             // structure DOF -> row of P (ns + 1 entries; zero row -> 0)
   double dt = 0, pred_a = 0, pred_v = 0;             // u~ = u + dt v + pred_a a, v~ = v + pred_v a
-  double cM = 1, cC = 0, cK = 0, gravity = 9.81;
+  double cM = 1, cC = 0, cK = 0;
   double beam_x0 = 0, beam_h = 1;                    // contact beam
   int beam_elements = 0;
   const int* beam_w = nullptr;                       // per node, -1 constrained
@@ -55,7 +55,7 @@ struct Problem {
 
   // ---- per lane ----
   std::vector<const irregularity::Profile*> profile;  // Lp
-  std::vector<double> speed;                          // Lp
+  std::vector<double> speed, gravity;                 // Lp each (the vehicles may differ)
   std::vector<double> wheel_offset, wheel_mass, wheel_k, wheel_c, wheel_force, wheel_exists;  // W x Lp
   std::vector<double> E;                              // nv x W: vehicle attachment of each wheel
   std::vector<double> G;                              // W x W: E^T A_vv^{-1} E

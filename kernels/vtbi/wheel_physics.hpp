@@ -46,7 +46,7 @@ struct WheelTermsOf {
 
 template <class T>
 [[gnu::always_inline]] inline WheelTermsOf<T> wheel_terms(const T& m, const T& k, const T& c, const T& f_ext,
-                                                          const T& v, double g, const HermiteShapeOf<T>& s,
+                                                          const T& v, const T& g, const HermiteShapeOf<T>& s,
                                                           const T& r, const T& dr, const T& ddr) {
   WheelTermsOf<T> t;
   // The suspension force from the irregularity acts on the vehicle wherever the wheel is.
