@@ -32,7 +32,7 @@ mc::Study paper_study(std::uint64_t samples) {
   st.share_profile = false;
   st.speeds_kmh = {144.0};
   st.track_classes = {mc::TrackClass::low};
-  st.damage = {{"healthy", {}}};
+  st.damage = {{"healthy", {}, {}, {}}};
   st.speed_jitter_kmh = {mc::DistributionKind::normal, 0.0, 1.0, 0.0};
   return st;
 }

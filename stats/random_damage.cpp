@@ -6,6 +6,27 @@
 
 namespace driveby::stats {
 
+namespace {
+
+/// `count` equal-width bins over [lo, hi] of some drawn values (one bin when
+/// they are all equal); the last bin includes hi.
+struct EqualBins {
+  double lo = 0.0, hi = 0.0, width = 0.0;
+  std::size_t count = 1;
+  EqualBins(std::span<const double> x, std::size_t bins)
+      : lo(*std::min_element(x.begin(), x.end())), hi(*std::max_element(x.begin(), x.end())) {
+    count = hi > lo ? bins : 1;
+    width = (hi - lo) / static_cast<double>(count);
+  }
+  double lower(std::size_t b) const { return lo + width * static_cast<double>(b); }
+  double upper(std::size_t b) const { return b + 1 == count ? hi : lower(b + 1); }
+  std::size_t of(double v) const {
+    return width > 0.0 ? std::min(count - 1, static_cast<std::size_t>((v - lo) / width)) : 0;
+  }
+};
+
+}  // namespace
+
 std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, const AnalysisResult& res,
                                                      std::span<const double> severity,
                                                      std::span<const double> position,
@@ -55,16 +76,14 @@ std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, co
     if (fa.size() < a.size())
       G.warnings.push_back(std::to_string(a.size() - fa.size()) + " records drew severity 0: left out of the fits");
     if (!fa.empty()) {
-      const double lo_a = *std::min_element(fa.begin(), fa.end()), hi_a = *std::max_element(fa.begin(), fa.end());
-      const std::size_t B = hi_a > lo_a ? ro.severity_bands : 1;
-      const double w = (hi_a - lo_a) / static_cast<double>(B);
-      for (std::size_t b = 0; b < B; ++b) {
+      const EqualBins bands(fa, ro.severity_bands);
+      for (std::size_t b = 0; b < bands.count; ++b) {
         SeverityBand band;
-        band.lo = lo_a + w * static_cast<double>(b);
-        band.hi = b + 1 == B ? hi_a : lo_a + w * static_cast<double>(b + 1);
+        band.lo = bands.lower(b);
+        band.hi = bands.upper(b);
         std::size_t n = 0, hits = 0;
         for (std::size_t k = 0; k < fa.size(); ++k) {
-          if ((w > 0.0 ? std::min(B - 1, static_cast<std::size_t>((fa[k] - lo_a) / w)) : 0) != b) continue;
+          if (bands.of(fa[k]) != b) continue;
           ++n;
           if (fs[k] > G.threshold) ++hits;
         }
@@ -95,18 +114,14 @@ std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, co
     }
     if (truth.empty()) continue;
     G.localisation = localisation_summary(truth, peak, lo);
-    const double lo_x = *std::min_element(truth.begin(), truth.end());
-    const double hi_x = *std::max_element(truth.begin(), truth.end());
-    const std::size_t B = hi_x > lo_x ? ro.position_bins : 1;
-    const double w = (hi_x - lo_x) / static_cast<double>(B);
-    for (std::size_t b = 0; b < B; ++b) {
+    const EqualBins bins(truth, ro.position_bins);
+    for (std::size_t b = 0; b < bins.count; ++b) {
       PositionBin bin;
-      bin.lo = lo_x + w * static_cast<double>(b);
-      bin.hi = b + 1 == B ? hi_x : lo_x + w * static_cast<double>(b + 1);
+      bin.lo = bins.lower(b);
+      bin.hi = bins.upper(b);
       std::vector<double> t, p;
       for (std::size_t k = 0; k < truth.size(); ++k) {
-        const std::size_t at = w > 0.0 ? std::min(B - 1, static_cast<std::size_t>((truth[k] - lo_x) / w)) : 0;
-        if (at != b) continue;
+        if (bins.of(truth[k]) != b) continue;
         t.push_back(truth[k]);
         p.push_back(peak[k]);
       }
