@@ -1,0 +1,406 @@
+// run_study_directory (the interface and what it writes: study_run.hpp and
+// docs/studies.md). The whole run holds an exclusive flock(2) on DIR, taken
+// before anything in it is read or changed: a second writer is refused, and
+// the kernel drops the lock when the process dies, however it dies, so
+// kill -9 and --resume keep working.
+#include "apps/study_run.hpp"
+
+#include "apps/commands.hpp"
+#include "apps/csv_table.hpp"
+#include "apps/input_error.hpp"
+#include "apps/novelty_scores.hpp"
+#include "apps/study_config.hpp"
+#include "kernels/simd/instruction_set.hpp"
+#include "kernels/vtbi/fast_solver.hpp"
+#include "montecarlo/engine.hpp"
+#include "montecarlo/results.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <fcntl.h>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <sys/file.h>
+#include <unistd.h>
+
+namespace driveby::app {
+
+namespace fs = std::filesystem;
+namespace mc = driveby::montecarlo;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_signal{0};  // the first SIGINT / SIGTERM received
+
+// What a second signal writes before quitting at once: study.json saying
+// "interrupted", rendered before the run starts because a signal handler may
+// only call async-signal-safe functions (open, write, close, rename, _exit).
+struct KilledMeta {
+  std::string path, tmp, text;
+} g_killed;
+
+extern "C" void on_stop_signal(int sig) {
+  if (g_signal.exchange(sig) != 0) {
+    const char msg[] = "\ndriveby study: second signal: quitting at once; study.json says interrupted and --resume "
+                       "continues (it drops a partial row at the end of samples.csv)\n";
+    [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+    const int fd = ::open(g_killed.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+      const char* p = g_killed.text.data();
+      std::size_t left = g_killed.text.size();
+      while (left > 0) {
+        const ssize_t w = ::write(fd, p, left);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) break;
+        p += w;
+        left -= static_cast<std::size_t>(w);
+      }
+      ::close(fd);
+      if (left == 0) ::rename(g_killed.tmp.c_str(), g_killed.path.c_str());
+    }
+    ::_exit(128 + sig);
+  }
+  g_stop.store(true);
+  const char msg[] = "\ndriveby study: interrupt: no new samples are scheduled; finishing the samples in flight and "
+                     "writing them in order (interrupt again to quit at once; --resume continues)\n";
+  [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+}
+
+/// Exclusive advisory lock on the output directory for the life of the object.
+/// The directory itself is locked (no lock file): nothing is added to a
+/// directory that a refused run must leave as it was.
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const fs::path& dir) {
+    fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd_ < 0)
+      throw InputError(dir.string() + ": cannot open the output directory to lock it: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      ::close(fd_);
+      if (err == EWOULDBLOCK)
+        throw InputError(dir.string() + ": another driveby study is writing to this directory (it holds the lock, an "
+                                        "exclusive flock on the directory); wait for it to end or choose another "
+                                        "--out (nothing was changed)");
+      throw InputError(dir.string() + ": cannot take the lock (flock) on the output directory: " +
+                       std::strerror(err) + "; a study writes only to a directory it can lock (nothing was changed)");
+    }
+  }
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+  ~DirectoryLock() { ::close(fd_); }
+
+ private:
+  int fd_ = -1;
+};
+
+/// SIGINT and SIGTERM (what schedulers send) stop the study the same way;
+/// the previous handlers come back when the object goes.
+class StopSignals {
+ public:
+  StopSignals() {
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+std::string duration_text(double s) {
+  char buf[64];
+  if (s < 60) std::snprintf(buf, sizeof buf, "%.0f s", s);
+  else if (s < 3600) std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
+  else std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
+  return buf;
+}
+
+/// study.json's "scores": the resolved [scores] and what the engine keeps.
+nlohmann::json scores_meta(const StudyConfig& cfg) {
+  nlohmann::json j = cfg.resolved["scores"];
+  const mc::Study& st = cfg.study;
+  if (!st.scores.enabled()) return j;
+  j["columns"] = nlohmann::json::array();
+  for (mc::ScoreKind k : st.scores.kinds) j["columns"].push_back(mc::to_string(k));
+  j["training"] =
+      std::to_string(st.scores.training_crossings) +
+      " healthy crossings per (speed, track class), drawn like test crossings from the stream purpose 'training' "
+      "(scenario = speed_index * track_classes + track_index); at n crossings per assessment the training vectors are "
+      "the means of disjoint groups of n (N / n vectors); the detectors are learned per frame (docs/novelty.md)";
+  j["covariates"] = "regressed: mean speed (km/h) and mean measured payload (payload + payload_error_sd x N(0, 1)) "
+                    "of the assessment's crossings";
+  return j;
+}
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+void write_all(int fd, const std::string& text, const fs::path& path) {
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(path.string() + ": write failed: " + std::strerror(errno));
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+}
+
+}  // namespace
+
+StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
+  const StudyConfig cfg = load_study_config(a.config);
+  const mc::Study& st = cfg.study;
+  const fs::path out = a.out;
+  const fs::path study_json = out / "study.json", samples_csv = out / "samples.csv", scenarios_csv = out / "scenarios.csv";
+  std::error_code ec;
+  const bool exists = fs::exists(out, ec);
+  if (exists && !fs::is_directory(out, ec)) throw InputError(out.string() + ": --out must be a directory");
+  const std::string nothing_to_resume = out.string() + ": --resume: there is no study here to continue (the "
+                                                       "directory is missing or empty); run without --resume to start "
+                                                       "it (nothing was changed)";
+  if (a.resume && !exists) throw InputError(nothing_to_resume);
+  fs::create_directories(out, ec);
+  if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
+  const DirectoryLock lock(out);
+  const bool empty = fs::is_empty(out, ec);
+  if (a.resume && empty) throw InputError(nothing_to_resume);
+
+  nlohmann::json previous = nlohmann::json::object();
+  mc::ResumeScan scan;
+  if (!empty) {
+    if (!a.resume)
+      throw InputError(out.string() + ": the output directory is not empty; pass --resume to continue the study "
+                                      "there, or choose another --out (nothing was changed)");
+    if (!fs::exists(study_json))
+      throw InputError(out.string() + ": --resume: no study.json, so this is not a study's output directory "
+                                      "(nothing was changed)");
+    try {
+      std::ifstream in(study_json);
+      previous = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      throw InputError(study_json.string() + ": --resume: not a driveby study.json (" + e.what() + "); nothing was changed");
+    }
+    const std::string theirs = previous.value("study_hash", "");
+    if (theirs != cfg.hash)
+      throw InputError(out.string() + ": --resume: the directory holds another study (study_hash " + theirs + " from " +
+                       previous.value("study_file", std::string("?")) + ", this study " + a.config + " has " + cfg.hash +
+                       "); refusing to touch its results");
+    // AVX2 and AVX-512 round alike (both fuse); SSE2 does not: a study must
+    // not mix the two arithmetics in one samples.csv.
+    for (const auto& run : previous.value("runs", nlohmann::json::array())) {
+      const std::optional<simd::InstructionSet> then = simd::parse(run.value("instruction_set", std::string("sse2")));
+      const simd::InstructionSet now = simd::active();
+      if (then && simd::fused_multiply_add(*then) != simd::fused_multiply_add(now))
+        throw InputError(out.string() + ": --resume: the study was run with the " + std::string(simd::name(*then)) +
+                         " lane kernel, this process uses " + std::string(simd::name(now)) +
+                         ", which rounds differently; set DRIVEBY_SIMD=" + std::string(simd::name(*then)) +
+                         " to resume it (nothing was changed)");
+    }
+    if (fs::exists(samples_csv)) {
+      try {
+        scan = mc::scan_samples(samples_csv, st);
+      } catch (const std::exception& e) {
+        throw InputError(std::string("--resume: ") + e.what() + "; nothing was changed");
+      }
+    }
+  }
+  const std::uint64_t total = mc::total_samples(st);
+  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const std::size_t lanes = a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::default_lanes());
+
+  nlohmann::json meta;
+  meta["driveby_version"] = DRIVEBY_VERSION;
+  meta["study_file"] = a.config;
+  meta["study_hash"] = cfg.hash;
+  meta["study"] = cfg.resolved;
+  meta["seed"] = st.seed;
+  meta["scenarios"] = mc::scenarios(st).size();
+  meta["samples_per_scenario"] = st.samples;
+  meta["samples_total"] = total;
+  meta["frames"] = st.features.frames;
+  meta["feature_variants"] = nlohmann::json::array();
+  for (const auto& v : mc::feature_variants(st)) meta["feature_variants"].push_back(v.name);
+  meta["assessment"] = cfg.resolved["assessment"];
+  if (cfg.resolved.contains("scores")) meta["scores"] = scores_meta(cfg);
+  meta["reference"] = {
+      {"mode", st.reference == mc::ReferenceMode::baseline ? "baseline" : "fresh"},
+      {"description", st.reference == mc::ReferenceMode::baseline
+                          ? "one healthy crossing per (speed, track class) at nominal speed, payload and EI, shared by "
+                            "every sample of those scenarios"
+                          : "a new healthy crossing per sample"},
+      {"track_profile", st.share_profile ? "shared: the test crossing rides on the reference's profile"
+                                         : "independent: the test crossing draws its own profile"},
+      {"operating_conditions",
+       st.reference == mc::ReferenceMode::baseline
+           ? "reference at nominal conditions; test drawn per sample"
+           : (st.share_conditions ? "shared: the reference takes the test's speed, payload and EI draws"
+                                  : "independent: reference and test draw their own speed, payload and EI")},
+      {"noise", std::any_of(cfg.study.variants.begin(), cfg.study.variants.end(),
+                            [](const mc::FeatureVariant& v) { return v.noise_pairing == mc::NoisePairing::identical; })
+                    ? "identical in the variants with noise_pairing = identical: test crossing k reuses the noise of "
+                      "reference crossing k mod reference_crossings (not physical); otherwise independent"
+                    : "independent: every crossing has its own measurement-noise stream"}};
+  meta["variability"] = {{"speed_jitter_kmh", st.speed_jitter_kmh.describe()},
+                         {"payload", st.payload.describe()},
+                         {"bridge_stiffness", st.stiffness.describe()}};
+  meta["streams"] = "Philox4x64-10, key (seed, purpose), counter (scenario, sample, substream << 32 | crossing, block); substream 0 = "
+                    "reference, 1 = test; baseline references: scenario = speed_index * track_classes + track_index, "
+                    "sample = 18446744073709551615; see docs/studies.md";
+  meta["outputs"] = {"samples.csv", "scenarios.csv", "crossings.csv", "study.json"};
+  nlohmann::json runs = previous.value("runs", nlohmann::json::array());
+  nlohmann::json this_run = {{"started", now_utc()},
+                             {"threads", threads},
+                             {"lanes", lanes},
+                             {"simd_width", vtbi::FastCrossingBatch::simd_width()},
+                             {"instruction_set", std::string(simd::name(simd::active()))},
+                             {"resumed_at_sample", scan.samples_done}};
+  auto render_meta = [&](const std::string& status, const nlohmann::json& run) {
+    nlohmann::json m = meta;
+    nlohmann::json r = runs;
+    r.push_back(run);
+    m["runs"] = r;
+    m["status"] = status;
+    return m.dump(2) + "\n";
+  };
+  auto write_meta = [&](const std::string& status, const nlohmann::json& run) {
+    write_text_atomically(study_json, render_meta(status, run));
+  };
+  {
+    nlohmann::json killed = this_run;
+    killed["finished"] = "killed by a second signal; samples.csv may end in a partial row that --resume drops";
+    g_killed = {study_json.string(), study_json.string() + ".killed." + std::to_string(::getpid()),
+                render_meta("interrupted", killed)};
+  }
+  // From here on a signal leaves study.json saying "interrupted", never "running".
+  const StopSignals signals;
+  write_meta("running", this_run);
+  write_text_atomically(scenarios_csv, mc::scenarios_csv(st));
+
+  // samples.csv: truncate a partial trailing row (resume) or start with the header.
+  if (scan.valid_bytes > 0) {
+    if (scan.valid_bytes != scan.file_bytes) {
+      std::fprintf(stderr, "driveby study: resume: dropping %ju bytes of an unfinished sample at the end of %s\n",
+                   scan.file_bytes - scan.valid_bytes, samples_csv.c_str());
+      fs::resize_file(samples_csv, scan.valid_bytes);
+    }
+  } else {
+    write_text_atomically(samples_csv, mc::samples_header(st));
+  }
+  const fs::path crossings_csv = out / "crossings.csv";
+  mc::write_crossings_head(crossings_csv, st, scan.samples_done);
+  const int cfd = ::open(crossings_csv.c_str(), O_WRONLY | O_APPEND);
+  if (cfd < 0) throw InputError(crossings_csv.string() + ": cannot open for appending: " + std::strerror(errno));
+  std::unique_ptr<int, void (*)(int*)> cfd_guard(new int(cfd), [](int* p) { ::close(*p); delete p; });
+  const int fd = ::open(samples_csv.c_str(), O_WRONLY | O_APPEND);
+  if (fd < 0) throw InputError(samples_csv.string() + ": cannot open for appending: " + std::strerror(errno));
+  std::unique_ptr<int, void (*)(int*)> fd_guard(new int(fd), [](int* p) { ::close(*p); delete p; });
+
+  if (scan.samples_done > 0)
+    std::fprintf(stderr, "driveby study: resuming %s at sample %ju of %ju\n", out.c_str(), scan.samples_done, total);
+  if (!a.quiet)
+    std::fprintf(stderr, "driveby study: %zu scenarios x %ju samples = %ju samples, %d threads, %zu lanes, %s\n",
+                 mc::scenarios(st).size(), st.samples, total, threads, lanes, instruction_set_summary().c_str());
+
+  if (!a.quiet && st.scores.enabled() && scan.samples_done < total)
+    std::fprintf(stderr, "driveby study: first %ju training crossings per (speed, track class) for the scores\n",
+                 st.scores.training_crossings);
+  mc::EngineOptions eo;
+  eo.threads = threads;
+  eo.lanes = lanes;
+  eo.first = scan.samples_done;
+  eo.stop = &g_stop;
+  if (st.scores.enabled()) eo.learner = novelty_learner();
+  if (const char* s = std::getenv("DRIVEBY_STUDY_STOP_AFTER")) eo.stop_after = std::strtoull(s, nullptr, 10);
+  const bool tty = isatty(STDERR_FILENO);
+  auto last = std::make_shared<double>(-1e9);
+  eo.progress = [tty, last, quiet = a.quiet, hook = a.progress,
+                 isa = std::string(simd::name(simd::active()))](const mc::Progress& p) {
+      if (hook) hook(p);
+      if (quiet || (!tty && p.elapsed - *last < 5.0 && p.done < p.total)) return;
+      *last = p.elapsed;
+      const double rate = p.elapsed > 0 ? double(p.crossings) / p.elapsed : 0.0;
+      const double srate = p.elapsed > 0 ? double(p.done_this_run) / p.elapsed : 0.0;
+      const double eta = srate > 0 ? double(p.total - p.done) / srate : 0.0;
+      std::fprintf(stderr, "%sstudy: %ju/%ju samples (%5.1f%%), %.2f crossings/s (%s), %s elapsed, ETA %s%s",
+                   tty ? "\r" : "", p.done, p.total, 100.0 * double(p.done) / double(std::max<std::uint64_t>(p.total, 1)),
+                   rate, isa.c_str(), duration_text(p.elapsed).c_str(), duration_text(eta).c_str(), tty ? "   " : "\n");
+    };
+
+  std::string buffer;
+  const mc::EngineSummary sum = mc::run_study(st, eo, [&](std::span<const mc::SampleResult> rs) {
+    buffer.clear();
+    for (const auto& r : rs) mc::append_sample_rows(buffer, st, r);
+    write_all(fd, buffer, samples_csv);
+    buffer.clear();
+    for (const auto& r : rs) mc::append_crossing_rows(buffer, st, r.index);
+    write_all(cfd, buffer, crossings_csv);
+  });
+  if (tty && !a.quiet) std::fputc('\n', stderr);
+
+  this_run["wall_seconds"] = sum.wall_seconds;
+  this_run["samples"] = sum.committed;
+  this_run["crossings"] = sum.crossings;
+  this_run["crossings_per_second"] = sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0;
+  this_run["structures_factorised"] = sum.structures_factorised;
+  this_run["failed_samples"] = sum.failures;
+  if (st.scores.enabled()) {
+    this_run["training_crossings"] = sum.training_crossings;
+    this_run["training_seconds"] = sum.training_seconds;
+    this_run["scoring_seconds"] = sum.scoring_seconds;
+    if (!sum.training_failures.empty()) this_run["training_failures"] = sum.training_failures;
+  }
+  this_run["finished"] = now_utc();
+  this_run["next_sample"] = sum.next;
+  const bool complete = sum.next >= total;
+  write_meta(complete ? "complete" : "interrupted", this_run);
+  for (const std::string& w : sum.training_failures)
+    std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
+                         "runs[].training_failures): %s\n", w.c_str());
+  if (sum.failures > 0)
+    std::fprintf(stderr, "driveby study: warning: %ju samples failed (ok = 0 in samples.csv)\n", sum.failures);
+  if (!complete) {
+    std::fprintf(stderr,
+                 "driveby study: interrupted after %ju of %ju samples (all written in order to %s); continue with "
+                 "`driveby study %s --out %s --resume`\n",
+                 sum.next, total, samples_csv.c_str(), a.config.c_str(), out.c_str());
+    const int sig = g_signal.load();
+    return {sig != 0 ? 128 + sig : 130, false, sum};
+  }
+  if (!a.quiet)
+    std::fprintf(stderr, "driveby study: %ju samples, %ju crossings in %s (%.2f crossings/s); wrote %s\n", sum.committed,
+                 sum.crossings, duration_text(sum.wall_seconds).c_str(),
+                 sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0, out.c_str());
+  return {0, true, sum};
+}
+
+}  // namespace driveby::app

@@ -1,0 +1,41 @@
+#pragma once
+// Running a Monte Carlo study into its output directory (docs/studies.md):
+// the one implementation behind `driveby study` and every other front end.
+// It writes DIR/study.json first (the resolved study and its hash: what
+// --resume checks), DIR/scenarios.csv, and streams the sample rows in sample
+// order as samples finish; study.json is rewritten at the end with the
+// status and timing. The run holds an exclusive flock(2) on DIR for its
+// whole life, and SIGINT / SIGTERM stop it cleanly (the samples in flight
+// are finished and written; a second signal quits at once).
+#include "montecarlo/engine.hpp"
+
+#include <cstddef>
+#include <functional>
+#include <string>
+
+namespace driveby::app {
+
+struct StudyRunRequest {
+  std::string config;     ///< the study file (TOML)
+  std::string out;        ///< output directory: empty or missing, or the study's own with resume
+  int threads = 0;        ///< 0: every core
+  std::size_t lanes = 0;  ///< 0: [study] lanes, else vtbi::FastCrossingBatch::default_lanes()
+  bool resume = false;    ///< continue the study in `out` (checked to be the same study)
+  bool quiet = false;     ///< no progress lines on stderr
+  /// Called after every commit, on the committing thread, besides the
+  /// progress line; must not throw.
+  std::function<void(const montecarlo::Progress&)> progress;
+};
+
+struct StudyRunOutcome {
+  /// 0: complete; 128 + signal (130 without one): interrupted, resumable.
+  int exit_code = 0;
+  bool complete = false;
+  montecarlo::EngineSummary summary;
+};
+
+/// Runs (or resumes) the study. Bad input (the study file, a foreign or
+/// locked directory, ...) throws InputError before anything is changed.
+StudyRunOutcome run_study_directory(const StudyRunRequest& request);
+
+}  // namespace driveby::app
