@@ -8,6 +8,9 @@ packages=(
   libcli11-dev libtoml11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-matplotlib
+  libopenmpi-dev openmpi-bin
+  libhdf5-dev python3-h5py
+  pybind11-dev python3-dev python3-pandas python3-pytest
 )
 missing=()
 for p in "${packages[@]}"; do
