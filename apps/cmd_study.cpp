@@ -1,4 +1,4 @@
-// `driveby study STUDY.toml --out DIR [--threads N] [--resume] [--lanes L]`:
+// `driveby study STUDY.toml --out DIR [--threads N] [--resume] [--lanes L] [--format csv|hdf5]`:
 // the command-line front of apps/study_run (what it writes: docs/studies.md).
 #include "apps/commands.hpp"
 #include "apps/study_run.hpp"
@@ -15,6 +15,8 @@ void register_study_command(CLI::App& app) {
   cmd->add_option("--threads", a->threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
   cmd->add_option("--lanes", a->lanes, "Crossings per SIMD batch (default: [study] lanes, else the SIMD width)")
       ->check(CLI::Range(1, 64));
+  cmd->add_option("--format", a->format, "samples.csv (csv) or samples.h5 (hdf5); overrides [output] format")
+      ->check(CLI::IsMember({"csv", "hdf5"}));
   cmd->add_flag("--resume", a->resume, "Continue the study in --out (checked to be the same study)");
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
   cmd->callback([a] { run_guarded("study", [&] { return run_study_directory(*a).exit_code; }); });

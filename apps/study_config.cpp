@@ -181,7 +181,8 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
   toml::value sections = root;
   sections.as_table().erase("features");
   const DocumentReader doc(sections, file,
-                           {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge", "scores"});
+                           {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge", "scores",
+                            "output"});
 
   // [study]
   {
@@ -471,6 +472,27 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
 
   read_scores(root, file, st, res);
 
+  // [output]: samples.csv or samples.h5, and the features; a resume may
+  // change it, so it stays out of the study's hash.
+  {
+    nlohmann::json holder;
+    TableReader r = doc.section("output", holder);
+    c.output.format = r.choice("format", "csv", {"csv", "hdf5"}) == "hdf5" ? mc::SamplesFormat::hdf5
+                                                                          : mc::SamplesFormat::csv;
+    if (const toml::value* v = r.raw("features")) {
+      if (!v->is_boolean()) r.fail("features", "must be true or false");
+      c.output.features = v->as_boolean();
+      c.output_features_line = v->location().line();
+    }
+    if (c.output.features && mc::feature_variants(st).size() > 1)
+      r.fail("features", "true stores the MFCC of one feature variant, the study has " +
+                             std::to_string(mc::feature_variants(st).size()) + " ([[features]]); use a single [features] table");
+    c.output.chunk_rows = static_cast<std::size_t>(
+        r.integer("chunk_rows", 4096, 1, static_cast<long>(mc::kMaxChunkRows)));
+    r.finish();
+    c.output_resolved = holder["output"];
+  }
+
   try {
     mc::check_study(st);
   } catch (const std::invalid_argument& e) {
@@ -480,6 +502,21 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
   hashed["study"].erase("lanes");
   c.hash = fnv1a_hex(hashed.dump());
   return c;
+}
+
+mc::SamplesOutput resolve_output(const StudyConfig& cfg, const std::string& format) {
+  mc::SamplesOutput o = cfg.output;
+  if (format == "hdf5") o.format = mc::SamplesFormat::hdf5;
+  else if (format == "csv") o.format = mc::SamplesFormat::csv;
+  else if (!format.empty()) throw InputError("--format: '" + format + "' is not a format (allowed: csv, hdf5)");
+  if (o.features && o.format != mc::SamplesFormat::hdf5)
+    throw InputError(cfg.source.string() + ": key 'output.features'" +
+                     (cfg.output_features_line ? " (line " + std::to_string(cfg.output_features_line) + ")" : "") +
+                     ": true needs output.format = \"hdf5\" (the features go to samples.h5), this run writes csv" +
+                     (format == "csv" ? " (--format csv)" : "") + "; allowed: true with \"hdf5\", or false");
+  o.study_hash = cfg.hash;
+  o.version = DRIVEBY_VERSION;
+  return o;
 }
 
 }  // namespace driveby::app

@@ -5,6 +5,7 @@
 // Reading type-checks every key, refuses unknown ones, records the resolved
 // study (defaults filled in) and runs the model checks, so that a bad file
 // fails before anything is written.
+#include "montecarlo/results.hpp"
 #include "montecarlo/study.hpp"
 
 #include <nlohmann/json.hpp>
@@ -21,10 +22,21 @@ struct StudyConfig {
   std::size_t lanes = 0;     ///< [study] lanes (0 = SIMD width)
   nlohmann::json resolved;   ///< every key with its value
   std::string hash;          ///< of the resolved study without study.lanes (lanes never change results)
+  /// [output]: how the samples are written. Not part of the study: neither in
+  /// `resolved` nor in the hash (a study resumes whatever it is written as).
+  montecarlo::SamplesOutput output;
+  nlohmann::json output_resolved;
+  std::size_t output_features_line = 0;  ///< line of output.features (0: not set)
 };
 
 /// Reads and checks a study file; throws InputError naming the file and key.
 StudyConfig load_study_config(const std::filesystem::path& path);
+
+/// The output of a run: cfg.output with `format` ("csv", "hdf5"; empty = the
+/// file's [output] format) in its place, study_hash and version filled in.
+/// Throws InputError naming the file and output.features when features are
+/// asked for without HDF5.
+montecarlo::SamplesOutput resolve_output(const StudyConfig& cfg, const std::string& format);
 
 /// 16 hex digits of FNV-1a 64 over `text`.
 std::string fnv1a_hex(const std::string& text);

@@ -60,7 +60,9 @@ StudyResults read_study(const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw InputError(dir.string() + ": not a directory (give the --out directory of `driveby study`)");
-  const fs::path sj = dir / "study.json", sc = dir / "scenarios.csv", sm = dir / "samples.csv";
+  const fs::path sj = dir / "study.json", sc = dir / "scenarios.csv";
+  // samples.h5 when the study wrote HDF5 ([output] format), else samples.csv.
+  const fs::path sm = fs::exists(dir / "samples.h5") ? dir / "samples.h5" : dir / "samples.csv";
   for (const auto& p : {sj, sc, sm})
     if (!fs::exists(p))
       throw InputError(dir.string() + ": not a study's output directory: no " + p.filename().string() +

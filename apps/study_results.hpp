@@ -1,7 +1,7 @@
 #pragma once
 // A finished (or interrupted) study's output directory, read for analysis:
-// study.json, scenarios.csv (montecarlo::read_scenarios) and samples.csv
-// (montecarlo::read_samples, streamed into compact arrays: a sample costs
+// study.json, scenarios.csv (montecarlo::read_scenarios) and samples.csv or
+// samples.h5 (montecarlo::read_samples, streamed into compact arrays: a sample costs
 // its ids and 2 x frames doubles, whatever the file's text). Every problem
 // is an InputError naming the file, the line and what is wrong.
 #include "montecarlo/results.hpp"

@@ -181,7 +181,9 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   const StudyConfig cfg = load_study_config(a.config);
   const mc::Study& st = cfg.study;
   const fs::path out = a.out;
-  const fs::path study_json = out / "study.json", samples_csv = out / "samples.csv", scenarios_csv = out / "scenarios.csv";
+  const mc::SamplesOutput output = resolve_output(cfg, a.format);
+  const fs::path study_json = out / "study.json", scenarios_csv = out / "scenarios.csv";
+  const fs::path samples_file = out / mc::samples_file_name(output.format);
   std::error_code ec;
   const bool exists = fs::exists(out, ec);
   if (exists && !fs::is_directory(out, ec)) throw InputError(out.string() + ": --out must be a directory");
@@ -226,9 +228,16 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
                          ", which rounds differently; set DRIVEBY_SIMD=" + std::string(simd::name(*then)) +
                          " to resume it (nothing was changed)");
     }
-    if (fs::exists(samples_csv)) {
+    const fs::path other = out / mc::samples_file_name(output.format == mc::SamplesFormat::csv ? mc::SamplesFormat::hdf5
+                                                                                                : mc::SamplesFormat::csv);
+    if (fs::exists(other))
+      throw InputError(out.string() + ": --resume: the study was written as " + other.filename().string() +
+                       ", this run asks for " + samples_file.filename().string() + " (output.format = \"" +
+                       mc::to_string(output.format) + "\" or --format); resume it in its own format (nothing was "
+                       "changed)");
+    if (fs::exists(samples_file)) {
       try {
-        scan = mc::scan_samples(samples_csv, st);
+        scan = mc::scan_samples(samples_file, st, output);
       } catch (const std::exception& e) {
         throw InputError(std::string("--resume: ") + e.what() + "; nothing was changed");
       }
@@ -276,7 +285,10 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   meta["streams"] = "Philox4x64-10, key (seed, purpose), counter (scenario, sample, substream << 32 | crossing, block); substream 0 = "
                     "reference, 1 = test; baseline references: scenario = speed_index * track_classes + track_index, "
                     "sample = 18446744073709551615; see docs/studies.md";
-  meta["outputs"] = {"samples.csv", "scenarios.csv", "crossings.csv", "study.json"};
+  meta["outputs"] = {samples_file.filename().string(), "scenarios.csv", "crossings.csv", "study.json"};
+  meta["output"] = {{"format", mc::to_string(output.format)},
+                    {"features", output.features},
+                    {"chunk_rows", output.chunk_rows}};
   nlohmann::json runs = previous.value("runs", nlohmann::json::array());
   nlohmann::json this_run = {{"started", now_utc()},
                              {"threads", threads},
@@ -306,24 +318,24 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   write_meta("running", this_run);
   write_text_atomically(scenarios_csv, mc::scenarios_csv(st));
 
-  // samples.csv: truncate a partial trailing row (resume) or start with the header.
-  if (scan.valid_bytes > 0) {
-    if (scan.valid_bytes != scan.file_bytes) {
-      std::fprintf(stderr, "driveby study: resume: dropping %ju bytes of an unfinished sample at the end of %s\n",
-                   scan.file_bytes - scan.valid_bytes, samples_csv.c_str());
-      fs::resize_file(samples_csv, scan.valid_bytes);
-    }
-  } else {
-    write_text_atomically(samples_csv, mc::samples_header(st));
+  // The samples file: cut back to its complete samples (resume) or started afresh.
+  if (scan.valid_bytes > 0 && scan.valid_bytes != scan.file_bytes)
+    std::fprintf(stderr, "driveby study: resume: dropping %ju bytes of an unfinished sample at the end of %s\n",
+                 scan.file_bytes - scan.valid_bytes, samples_file.c_str());
+  if (scan.file_rows > scan.rows)
+    std::fprintf(stderr, "driveby study: resume: dropping %ju rows past the last complete sample of %s\n",
+                 scan.file_rows - scan.rows, samples_file.c_str());
+  std::unique_ptr<mc::SamplesWriter> writer;
+  try {
+    writer = mc::open_samples_writer(samples_file, st, output, scan);
+  } catch (const mc::ResultsError& e) {
+    throw InputError(e.what());
   }
   const fs::path crossings_csv = out / "crossings.csv";
   mc::write_crossings_head(crossings_csv, st, scan.samples_done);
   const int cfd = ::open(crossings_csv.c_str(), O_WRONLY | O_APPEND);
   if (cfd < 0) throw InputError(crossings_csv.string() + ": cannot open for appending: " + std::strerror(errno));
   std::unique_ptr<int, void (*)(int*)> cfd_guard(new int(cfd), [](int* p) { ::close(*p); delete p; });
-  const int fd = ::open(samples_csv.c_str(), O_WRONLY | O_APPEND);
-  if (fd < 0) throw InputError(samples_csv.string() + ": cannot open for appending: " + std::strerror(errno));
-  std::unique_ptr<int, void (*)(int*)> fd_guard(new int(fd), [](int* p) { ::close(*p); delete p; });
 
   if (scan.samples_done > 0)
     std::fprintf(stderr, "driveby study: resuming %s at sample %ju of %ju\n", out.c_str(), scan.samples_done, total);
@@ -339,6 +351,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   eo.lanes = lanes;
   eo.first = scan.samples_done;
   eo.stop = &g_stop;
+  eo.keep_features = output.features;
   if (st.scores.enabled()) eo.learner = novelty_learner();
   if (const char* s = std::getenv("DRIVEBY_STUDY_STOP_AFTER")) eo.stop_after = std::strtoull(s, nullptr, 10);
   const bool tty = isatty(STDERR_FILENO);
@@ -358,13 +371,12 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
 
   std::string buffer;
   const mc::EngineSummary sum = mc::run_study(st, eo, [&](std::span<const mc::SampleResult> rs) {
-    buffer.clear();
-    for (const auto& r : rs) mc::append_sample_rows(buffer, st, r);
-    write_all(fd, buffer, samples_csv);
+    writer->append(rs);
     buffer.clear();
     for (const auto& r : rs) mc::append_crossing_rows(buffer, st, r.index);
     write_all(cfd, buffer, crossings_csv);
   });
+  writer->close();
   if (tty && !a.quiet) std::fputc('\n', stderr);
 
   this_run["wall_seconds"] = sum.wall_seconds;
@@ -391,8 +403,9 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   if (!complete) {
     std::fprintf(stderr,
                  "driveby study: interrupted after %ju of %ju samples (all written in order to %s); continue with "
-                 "`driveby study %s --out %s --resume`\n",
-                 sum.next, total, samples_csv.c_str(), a.config.c_str(), out.c_str());
+                 "`driveby study %s --out %s --resume%s`\n",
+                 sum.next, total, samples_file.c_str(), a.config.c_str(), out.c_str(),
+                 a.format.empty() ? "" : (" --format " + a.format).c_str());
     const int sig = g_signal.load();
     return {sig != 0 ? 128 + sig : 130, false, sum};
   }

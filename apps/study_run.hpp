@@ -22,6 +22,7 @@ struct StudyRunRequest {
   std::size_t lanes = 0;  ///< 0: [study] lanes, else vtbi::FastCrossingBatch::default_lanes()
   bool resume = false;    ///< continue the study in `out` (checked to be the same study)
   bool quiet = false;     ///< no progress lines on stderr
+  std::string format;     ///< "csv" or "hdf5": overrides [output] format; empty = the file's
   /// Called after every commit, on the committing thread, besides the
   /// progress line; must not throw.
   std::function<void(const montecarlo::Progress&)> progress;

@@ -2,5 +2,5 @@
 # command line: apps/study_config.cpp turns a study file into a Study.
 file(GLOB DRIVEBY_MC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 driveby_add_layer(montecarlo SOURCES ${DRIVEBY_MC_SOURCES})
-# TBB stays out of the public headers.
-target_link_libraries(driveby_montecarlo PUBLIC driveby::kernels PRIVATE TBB::tbb)
+# TBB and HDF5 stay out of the public headers.
+target_link_libraries(driveby_montecarlo PUBLIC driveby::kernels PRIVATE TBB::tbb HDF5::HDF5)

@@ -472,10 +472,23 @@ bool score_assessment(const Study& st, const Trained& t, const Eigen::MatrixXd& 
 /// variant x n index).
 SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, const SampleDraw& d,
                     const Reference& ref, std::span<const Crossing> tests, const Trained* trained = nullptr,
-                    std::atomic<std::int64_t>* scoring_ns = nullptr) {
+                    std::atomic<std::int64_t>* scoring_ns = nullptr, bool keep_features = false) {
   SampleResult r;
   r.index = index;
   r.draw = d;
+  if (keep_features) {  // each crossing's own coefficients: a mean of one (an energy mean's cepstrum)
+    r.features.resize(tests.size());
+    for (std::size_t k = 0; k < tests.size(); ++k) {
+      if (!tests[k].ok) continue;
+      try {
+        Mean m;
+        m.add(tests[k], 0);
+        m.coefficients(st, ctx.pipeline(0), r.features[k]);
+      } catch (const std::exception&) {
+        r.features[k].resize(0, 0);
+      }
+    }
+  }
   const std::vector<std::uint64_t>& ns = st.assessment.crossings;
   const std::size_t V = ctx.variants().size();
   const bool single = V == 1 && ns.size() == 1 && ns.front() == 1;
@@ -759,7 +772,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
                         trained.empty() ? nullptr : trained.data() + baseline_group(st, sc.speed, sc.track) * V * A;
                     c->results.push_back(assess(st, ctx, c->begin + i, draws[i], ref,
                                                 std::span<const Crossing>(tests.data() + i * maxn, maxn), tr,
-                                                &scoring_ns));
+                                                &scoring_ns, opt.keep_features));
                   }
                   return c;
                 }) &

@@ -81,6 +81,10 @@ struct SampleResult {
   /// ascending (then ok/di/position above are unused). Empty: the one
   /// assessment is ok/di/position.
   std::vector<AssessmentResult> assessments;
+  /// With EngineOptions::keep_features only: the MFCC (F x K) of each test
+  /// crossing k (the crossings.csv rows of role test, index k) of the first
+  /// feature variant; an empty matrix for a crossing that failed.
+  std::vector<Eigen::MatrixXd> features;
 };
 
 struct Progress {
@@ -100,6 +104,9 @@ struct EngineOptions {
   std::function<void(const Progress&)> progress;  ///< after every commit, on the committing thread
   /// Required when study.scores.enabled(): learns the detectors.
   ScoreLearner learner;
+  /// Keep every test crossing's MFCC in SampleResult::features (samples.h5
+  /// /features); off, nothing is copied.
+  bool keep_features = false;
 };
 
 /// Receives finished samples, in global order, one call at a time.

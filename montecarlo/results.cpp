@@ -1,13 +1,18 @@
 #include "montecarlo/results.hpp"
 
 #include "kernels/common/csv_cells.hpp"
+#include "montecarlo/results_hdf5.hpp"
 
 #include <algorithm>
 #include <array>
 #include <charconv>
 #include <concepts>
 #include <type_traits>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
 #include <fstream>
 #include <string_view>
 
@@ -39,6 +44,23 @@ void put(std::string& out, const std::optional<std::uint64_t>& v) {
 }
 void put(std::string& out, bool v) { out += v ? '1' : '0'; }
 void put(std::string& out, const std::string& v) { out += v; }
+
+/// Writes `path` afresh: a temporary file filled by `fill`, renamed over it,
+/// so a reader never sees it half written.
+void replace_file(const std::filesystem::path& path, const std::function<void(std::ofstream&)>& fill) {
+  std::filesystem::path tmp = path;
+  tmp += ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw ResultsError(tmp.string() + ": cannot be written");
+    fill(f);
+    f.flush();
+    if (!f) throw ResultsError(tmp.string() + ": write failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw ResultsError(path.string() + ": cannot be written: " + ec.message());
+}
 
 // ---------------------------------------------------------------- cells in
 using csv::split;
@@ -156,7 +178,7 @@ std::array<std::size_t, N> locate_columns(const std::vector<std::string_view>& h
   return at;
 }
 
-#define DRIVEBY_NAME(name, kind) #name,
+#define DRIVEBY_NAME(name, kind, ...) #name,
 constexpr std::array kSampleColumns{DRIVEBY_SAMPLES_COLUMNS(DRIVEBY_NAME)};
 constexpr std::array kScenarioColumns{DRIVEBY_SCENARIOS_COLUMNS(DRIVEBY_NAME)};
 constexpr std::array kCrossingColumns{DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_NAME)};
@@ -171,12 +193,7 @@ std::string header_of(const std::array<const char*, N>& names, const Columns& co
 }
 
 // Every cell of a row, in its file's column order (const or not).
-#define DRIVEBY_VISIT(name, kind) f(#name, row.name);
-template <class Row, class F>
-  requires std::same_as<std::remove_const_t<Row>, SampleRow>
-void for_each_cell(Row& row, F&& f) {
-  DRIVEBY_SAMPLES_COLUMNS(DRIVEBY_VISIT)
-}
+#define DRIVEBY_VISIT(name, kind, ...) f(#name, row.name);
 template <class Row, class F>
   requires std::same_as<std::remove_const_t<Row>, ScenarioRow>
 void for_each_cell(Row& row, F&& f) {
@@ -260,15 +277,16 @@ std::string describe(const SamplesLayout& layout, std::uint64_t scenario, std::u
   return s;
 }
 
-void append_assessment(std::string& out, SampleRow& row, const Columns& columns, bool ok, const std::vector<double>& di,
-                       const std::vector<double>& position, const Study& study,
-                       const std::vector<std::vector<double>>& scores) {
+/// Emits the rows of one assessment: frames rows, or one failed row.
+void assessment_rows(SampleRow& row, bool ok, const std::vector<double>& di, const std::vector<double>& position,
+                     const Study& study, const std::vector<std::vector<double>>& scores,
+                     const std::function<void(const SampleRow&)>& on_row) {
   if (!ok || di.empty() || scores.size() != study.scores.kinds.size()) {
     row.ok = false;
     row.frame = -1;
     row.position = row.di = row.di_max = row.di_max_position = kNaN;
     for (ScoreKind k : study.scores.kinds) score_cell(row, k) = kNaN;
-    put_row(out, row, columns);
+    on_row(row);
     return;
   }
   std::size_t jmax = 0;
@@ -282,7 +300,7 @@ void append_assessment(std::string& out, SampleRow& row, const Columns& columns,
     row.position = position[j];
     row.di = di[j];
     for (std::size_t k = 0; k < scores.size(); ++k) score_cell(row, study.scores.kinds[k]) = scores[k][j];
-    put_row(out, row, columns);
+    on_row(row);
   }
 }
 
@@ -327,7 +345,7 @@ SamplesLayout samples_layout(const Study& study) {
   return l;
 }
 
-void append_sample_rows(std::string& out, const Study& study, const SampleResult& r) {
+void for_each_sample_row(const Study& study, const SampleResult& r, const std::function<void(const SampleRow&)>& on_row) {
   SampleRow row;
   row.scenario = r.draw.scenario;
   row.sample = r.draw.sample;
@@ -335,22 +353,42 @@ void append_sample_rows(std::string& out, const Study& study, const SampleResult
            row.profile_substream);
   set_draw(r.draw.reference, row.ref_speed_kmh, row.ref_payload, row.ref_ei_factor, row.ref_profile_scenario,
            row.ref_profile_sample, row.ref_profile_substream);
-  const bool damage = random_damage(study);
-  const std::vector<std::string> names = score_names(study);
-  const Columns with{multi_assessment(study), damage, &names};
-  if (damage)
+  if (random_damage(study))
     set_damage(crossing_damage(study, r.draw.test), row.damage_regions, row.damage_count, row.damage_severity,
                row.damage_position, row.damage_length);
   if (r.assessments.empty()) {
-    append_assessment(out, row, with, r.ok, r.di, r.position, study, r.scores);
+    assessment_rows(row, r.ok, r.di, r.position, study, r.scores, on_row);
     return;
   }
   const std::vector<FeatureVariant> variants = feature_variants(study);
   for (const AssessmentResult& a : r.assessments) {
     row.feature = variants.at(a.variant).name;
     row.crossings = a.crossings;
-    append_assessment(out, row, with, a.ok, a.di, a.position, study, a.scores);
+    assessment_rows(row, a.ok, a.di, a.position, study, a.scores, on_row);
   }
+}
+
+void append_sample_rows(std::string& out, const Study& study, const SampleResult& r) {
+  const std::vector<std::string> names = score_names(study);
+  const Columns with{multi_assessment(study), random_damage(study), &names};
+  for_each_sample_row(study, r, [&](const SampleRow& row) { put_row(out, row, with); });
+}
+
+std::vector<std::string> samples_columns(const Study& study) {
+  const std::vector<std::string> names = score_names(study);
+  const Columns with{multi_assessment(study), random_damage(study), &names};
+  std::vector<std::string> out;
+  for (const char* c : kSampleColumns)
+    if (written(c, with)) out.emplace_back(c);
+  return out;
+}
+
+std::string_view samples_unit(std::string_view column) {
+#define DRIVEBY_UNIT(name, kind, unit) \
+  if (column == #name) return unit;
+  DRIVEBY_SAMPLES_COLUMNS(DRIVEBY_UNIT)
+#undef DRIVEBY_UNIT
+  return "";
 }
 
 std::string crossings_header() { return header_of(kCrossingColumns); }
@@ -379,11 +417,7 @@ void append_crossing_rows(std::string& out, const Study& study, std::uint64_t in
 }
 
 void write_crossings_head(const std::filesystem::path& path, const Study& study, std::uint64_t samples_done) {
-  std::filesystem::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw ResultsError(tmp.string() + ": cannot be written");
+  replace_file(path, [&](std::ofstream& f) {
     std::string out = crossings_header(study);
     const bool damage = random_damage(study);
     // Crossings of a (speed, track class) group, shared by its samples.
@@ -410,12 +444,7 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
       }
     }
     f << out;
-    f.flush();
-    if (!f) throw ResultsError(tmp.string() + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw ResultsError(path.string() + ": cannot be written: " + ec.message());
+  });
 }
 
 namespace {
@@ -505,9 +534,126 @@ std::vector<ScenarioRow> read_scenarios(const std::filesystem::path& path) {
   return out;
 }
 
+SampleBlocks::SampleBlocks(const SamplesLayout& layout, std::string file,
+                           const std::function<void(const SampleView&)>& on_sample, const SamplesReadOptions& options,
+                           bool rows)
+    : layout_(layout), file_(std::move(file)), on_sample_(on_sample), options_(options), row_numbers_(rows) {
+  if (layout.variants.empty() || layout.crossings.empty())
+    throw ResultsError(file_ + ": the study declares no feature variant or no crossings");
+}
+
+std::string SampleBlocks::where(std::size_t at) const {
+  return row_numbers_ ? file_ + ": row " + std::to_string(at) + ": " : file_ + ":" + std::to_string(at) + ": ";
+}
+
+std::string SampleBlocks::describe_key(std::uint64_t key) const {
+  const std::uint64_t V = layout_.variants.size(), N = layout_.crossings.size();
+  const std::uint64_t g = key / (V * N);
+  return describe(layout_, g / layout_.samples_per_scenario, g % layout_.samples_per_scenario,
+                  static_cast<std::size_t>(key / N % V), static_cast<std::size_t>(key % N));
+}
+
+// The blocks emitted so far have strictly increasing global keys: a repeat
+// is found by binary search.
+void SampleBlocks::take(SampleRow&& r, std::size_t at, std::uintmax_t end) {
+  const SamplesLayout& layout = layout_;
+  const std::uint64_t V = layout.variants.size(), N = layout.crossings.size();
+  auto key_of = [&](std::uint64_t scenario, std::uint64_t sample, std::size_t v, std::size_t a) {
+    return ((scenario * layout.samples_per_scenario + sample) * V + v) * N + a;
+  };
+  const std::string where = this->where(at);
+  if (r.ok) {
+    if (!std::isfinite(r.position)) throw ResultsError(where + "column 'position' is empty or not finite");
+    auto good = [&](double v) { return v >= 0.0 && (!options_.finite_di || std::isfinite(v)); };
+    if (!good(r.di))
+      throw ResultsError(where + "column 'di': the DI must be finite and >= 0" +
+                         (std::isnan(r.di) ? std::string(" (the cell is empty)") : ""));
+    if (!std::isnan(r.di_max) && !good(r.di_max))
+      throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0");
+    for (ScoreKind k : kScoreKinds) {
+      const std::string name = to_string(k);
+      if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
+      const double v = score_cell(r, k);
+      if (!(v >= 0.0 && std::isfinite(v)))
+        throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" +
+                           (std::isnan(v) ? std::string(" (the cell is empty)") : ""));
+    }
+  }
+  const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
+  if (vit == layout.variants.end())
+    throw ResultsError(where + "column 'feature': '" + r.feature + "' is not a feature variant of the study");
+  const auto nit = std::find(layout.crossings.begin(), layout.crossings.end(), r.crossings);
+  if (nit == layout.crossings.end())
+    throw ResultsError(where + "column 'crossings': " + std::to_string(r.crossings) +
+                       " is not a number of crossings of the study's assessment");
+  const std::size_t variant = static_cast<std::size_t>(vit - layout.variants.begin());
+  const std::size_t assessment = static_cast<std::size_t>(nit - layout.crossings.begin());
+  const bool same = !rows_.empty() && rows_.front().scenario == r.scenario && rows_.front().sample == r.sample &&
+                    variant_ == variant && assessment_ == assessment;
+  if (!rows_.empty() && !same)
+    throw ResultsError(this->where(first_at_) +
+                       describe(layout, rows_.front().scenario, rows_.front().sample, variant_, assessment_) +
+                       " has " + std::to_string(rows_.size()) + " frame rows, study.json says " +
+                       std::to_string(layout.frames));
+  if (rows_.empty()) {
+    if (r.scenario >= layout.scenarios)
+      throw ResultsError(where + "scenario " + std::to_string(r.scenario) + " is not in scenarios.csv");
+    if (r.sample >= layout.samples_per_scenario)
+      throw ResultsError(where + describe(r.scenario, r.sample) + ": more samples than study.json declares (" +
+                         std::to_string(layout.samples_per_scenario) + " per scenario, ids 0 to " +
+                         std::to_string(layout.samples_per_scenario - 1) + ")");
+    const std::uint64_t key = key_of(r.scenario, r.sample, variant, assessment);
+    if (have_last_ && key <= last_key_) {
+      const bool several = V * N > 1;
+      if (std::binary_search(seen_.begin(), seen_.end(), key))
+        throw ResultsError(where + "duplicate: " + describe_key(key) +
+                           (several ? " appears a second time (each (scenario, sample, feature, crossings) once)"
+                                    : " appears a second time (each (scenario, sample) pair once)"));
+      throw ResultsError(where + "out of order: " + describe_key(key) + " comes after " + describe_key(last_key_) +
+                         (several ? " (rows are in scenario, sample, feature (study order), crossings order)"
+                                  : " (rows are in scenario, sample order)"));
+    }
+    first_at_ = at;
+    variant_ = variant;
+    assessment_ = assessment;
+  }
+  if (r.ok) {
+    if (r.frame != static_cast<std::int64_t>(rows_.size()))
+      throw ResultsError(where + "frames out of order: " + describe(layout, r.scenario, r.sample, variant, assessment) +
+                         " has frame " + std::to_string(r.frame) + " where frame " + std::to_string(rows_.size()) +
+                         " belongs");
+  } else if (!rows_.empty()) {
+    throw ResultsError(where + describe(layout, r.scenario, r.sample, variant, assessment) +
+                       " has rows with ok = 1 and ok = 0");
+  }
+  const bool ok = r.ok;
+  rows_.push_back(std::move(r));
+  if (!ok || rows_.size() == layout.frames) {
+    last_key_ = key_of(rows_.front().scenario, rows_.front().sample, variant_, assessment_);
+    have_last_ = true;
+    seen_.push_back(last_key_);
+    SampleView v;
+    v.scenario = rows_.front().scenario;
+    v.sample = rows_.front().sample;
+    v.variant = variant_;
+    v.assessment = assessment_;
+    v.feature = rows_.front().feature;
+    v.crossings = rows_.front().crossings;
+    v.ok = rows_.front().ok;
+    v.rows = rows_;
+    v.line = first_at_;
+    v.end_byte = end;
+    on_sample_(v);
+    ++samples_;
+    valid_end_ = end;
+    rows_.clear();
+  }
+}
+
 SamplesReadSummary read_samples(const std::filesystem::path& path, const SamplesLayout& layout,
                                 const std::function<void(const SampleView&)>& on_sample,
                                 const SamplesReadOptions& options) {
+  if (path.extension() == ".h5") return read_samples_hdf5(path, layout, on_sample, options);
   const std::string file = path.string();
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ResultsError(file + ": cannot be read");
@@ -524,46 +670,9 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
   bool have_header = false;
   std::size_t line_no = 0;
   std::uintmax_t offset = 0;  // of the next line
-
-  // The block being assembled, and every block emitted so far (global
-  // indices, strictly increasing: a repeat is found by binary search).
-  if (layout.variants.empty() || layout.crossings.empty())
-    throw ResultsError(file + ": the study declares no feature variant or no crossings");
-  const std::uint64_t V = layout.variants.size(), N = layout.crossings.size();
-  std::vector<SampleRow> rows;
-  std::size_t first_line = 0, row_variant = 0, row_assessment = 0;
-  std::vector<std::uint64_t> seen;
-  bool have_last = false;
-  std::uint64_t last_key = 0;
-  auto key_of = [&](std::uint64_t scenario, std::uint64_t sample, std::size_t v, std::size_t a) {
-    return ((scenario * layout.samples_per_scenario + sample) * V + v) * N + a;
-  };
-  auto describe_key = [&](std::uint64_t key) {
-    const std::uint64_t g = key / (V * N);
-    return describe(layout, g / layout.samples_per_scenario, g % layout.samples_per_scenario,
-                    static_cast<std::size_t>(key / N % V), static_cast<std::size_t>(key % N));
-  };
-
-  auto emit = [&](std::uintmax_t end_byte) {
-    SampleView v;
-    v.scenario = rows.front().scenario;
-    v.sample = rows.front().sample;
-    v.variant = row_variant;
-    v.assessment = row_assessment;
-    v.feature = rows.front().feature;
-    v.crossings = rows.front().crossings;
-    v.ok = rows.front().ok;
-    v.rows = rows;
-    v.line = first_line;
-    v.end_byte = end_byte;
-    on_sample(v);
-    ++sum.samples;
-    sum.valid_bytes = end_byte;
-    rows.clear();
-  };
+  SampleBlocks blocks(layout, file, on_sample, options);
 
   auto take = [&](std::string_view text, std::uintmax_t end_byte) {
-    const std::string where = file + ":" + std::to_string(line_no) + ": ";
     split(text, cells);
     if (!have_header) {
       header_names.assign(cells.begin(), cells.end());
@@ -580,81 +689,11 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
       return;
     }
     if (cells.size() != header_cells)
-      throw ResultsError(where + "malformed row: " + std::to_string(cells.size()) + " cells, the header has " +
-                         std::to_string(header_cells));
+      throw ResultsError(blocks.where(line_no) + "malformed row: " + std::to_string(cells.size()) +
+                         " cells, the header has " + std::to_string(header_cells));
     SampleRow r;
     parse_row(cells, at, r, file, line_no);
-    if (r.ok) {
-      if (!std::isfinite(r.position)) throw ResultsError(where + "column 'position' is empty or not finite");
-      auto good = [&](double v) { return v >= 0.0 && (!options.finite_di || std::isfinite(v)); };
-      if (!good(r.di))
-        throw ResultsError(where + "column 'di': the DI must be finite and >= 0" +
-                           (std::isnan(r.di) ? std::string(" (the cell is empty)") : ""));
-      if (!std::isnan(r.di_max) && !good(r.di_max))
-        throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0");
-      for (ScoreKind k : kScoreKinds) {
-        const std::string name = to_string(k);
-        if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
-        const double v = score_cell(r, k);
-        if (!(v >= 0.0 && std::isfinite(v)))
-          throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" +
-                             (std::isnan(v) ? std::string(" (the cell is empty)") : ""));
-      }
-    }
-    const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
-    if (vit == layout.variants.end())
-      throw ResultsError(where + "column 'feature': '" + r.feature + "' is not a feature variant of the study");
-    const auto nit = std::find(layout.crossings.begin(), layout.crossings.end(), r.crossings);
-    if (nit == layout.crossings.end())
-      throw ResultsError(where + "column 'crossings': " + std::to_string(r.crossings) +
-                         " is not a number of crossings of the study's assessment");
-    const std::size_t variant = static_cast<std::size_t>(vit - layout.variants.begin());
-    const std::size_t assessment = static_cast<std::size_t>(nit - layout.crossings.begin());
-    const bool same = !rows.empty() && rows.front().scenario == r.scenario && rows.front().sample == r.sample &&
-                      row_variant == variant && row_assessment == assessment;
-    if (!rows.empty() && !same)
-      throw ResultsError(file + ":" + std::to_string(first_line) + ": " +
-                         describe(layout, rows.front().scenario, rows.front().sample, row_variant, row_assessment) +
-                         " has " + std::to_string(rows.size()) + " frame rows, study.json says " +
-                         std::to_string(layout.frames));
-    if (rows.empty()) {
-      if (r.scenario >= layout.scenarios)
-        throw ResultsError(where + "scenario " + std::to_string(r.scenario) + " is not in scenarios.csv");
-      if (r.sample >= layout.samples_per_scenario)
-        throw ResultsError(where + describe(r.scenario, r.sample) + ": more samples than study.json declares (" +
-                           std::to_string(layout.samples_per_scenario) + " per scenario, ids 0 to " +
-                           std::to_string(layout.samples_per_scenario - 1) + ")");
-      const std::uint64_t key = key_of(r.scenario, r.sample, variant, assessment);
-      if (have_last && key <= last_key) {
-        const bool several = V * N > 1;
-        if (std::binary_search(seen.begin(), seen.end(), key))
-          throw ResultsError(where + "duplicate: " + describe_key(key) +
-                             (several ? " appears a second time (each (scenario, sample, feature, crossings) once)"
-                                      : " appears a second time (each (scenario, sample) pair once)"));
-        throw ResultsError(where + "out of order: " + describe_key(key) + " comes after " + describe_key(last_key) +
-                           (several ? " (rows are in scenario, sample, feature (study order), crossings order)"
-                                    : " (rows are in scenario, sample order)"));
-      }
-      first_line = line_no;
-      row_variant = variant;
-      row_assessment = assessment;
-    }
-    if (r.ok) {
-      if (r.frame != static_cast<std::int64_t>(rows.size()))
-        throw ResultsError(where + "frames out of order: " + describe(layout, r.scenario, r.sample, variant, assessment) + " has frame " +
-                           std::to_string(r.frame) + " where frame " + std::to_string(rows.size()) + " belongs");
-    } else if (!rows.empty()) {
-      throw ResultsError(where + describe(layout, r.scenario, r.sample, variant, assessment) +
-                         " has rows with ok = 1 and ok = 0");
-    }
-    const bool ok = r.ok;
-    rows.push_back(std::move(r));
-    if (!ok || rows.size() == layout.frames) {
-      last_key = key_of(rows.front().scenario, rows.front().sample, row_variant, row_assessment);
-      have_last = true;
-      seen.push_back(last_key);
-      emit(end_byte);
-    }
+    blocks.take(std::move(r), line_no, end_byte);
   };
 
   while (std::getline(in, line)) {
@@ -679,14 +718,19 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
   }
   if (in.bad()) throw ResultsError(file + ": read error");
   if (!have_header) throw ResultsError(file + ": empty file (no header)");
-  if (!rows.empty()) sum.incomplete_last_sample = true;
+  sum.samples = blocks.samples();
+  if (blocks.samples() > 0) sum.valid_bytes = blocks.valid_end();
+  sum.incomplete_last_sample = blocks.incomplete();
   return sum;
 }
 
-ResumeScan scan_samples(const std::filesystem::path& path, const Study& study) {
+ResumeScan scan_samples(const std::filesystem::path& path, const Study& study, const SamplesOutput& output) {
   ResumeScan scan;
   const std::string header = samples_header(study);
-  {
+  const bool h5 = path.extension() == ".h5";
+  if (h5) {
+    scan.file_rows = check_hdf5_for_resume(path, study, output);
+  } else {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw ResultsError(path.string() + ": cannot open for reading");
     std::string head(header.size(), '\0');
@@ -718,11 +762,11 @@ ResumeScan scan_samples(const std::filesystem::path& path, const Study& study) {
             ((v.scenario * study.samples + v.sample) * layout.variants.size() + v.variant) * layout.crossings.size() +
             v.assessment;
         if (key != expect) {
-          if (v.end_byte == size) {  // a damaged last row: dropped like a partial one
+          if (!h5 && v.end_byte == size) {  // a damaged last row: dropped like a partial one
             stopped = true;
             return;
           }
-          throw ResultsError(path.string() + ":" + std::to_string(v.line) + ": " +
+          throw ResultsError(path.string() + (h5 ? ": row " : ":") + std::to_string(v.line) + ": " +
                              describe(layout, v.scenario, v.sample, v.variant, v.assessment) +
                              " is not the next sample in order (expected global sample " +
                              std::to_string(expect / per_sample) + ")");
@@ -735,8 +779,78 @@ ResumeScan scan_samples(const std::filesystem::path& path, const Study& study) {
       },
       o);
   scan.file_bytes = sum.file_bytes;
-  if (scan.samples_done == 0) scan.valid_bytes = header.size();
+  if (h5) {  // rows, not bytes
+    scan.rows = scan.valid_bytes;
+    scan.valid_bytes = 0;
+  } else if (scan.samples_done == 0) {
+    scan.valid_bytes = header.size();
+  }
   return scan;
+}
+
+}  // namespace driveby::montecarlo
+
+namespace driveby::montecarlo {
+
+const char* to_string(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "hdf5" : "csv"; }
+const char* samples_file_name(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "samples.h5" : "samples.csv"; }
+
+namespace {
+
+/// samples.csv: one write(2) per commit straight to the file, so a crash
+/// loses only unwritten commits and at worst leaves a partial row (which a
+/// resume drops).
+class CsvSamplesWriter final : public SamplesWriter {
+ public:
+  CsvSamplesWriter(const std::filesystem::path& path, const Study& study, const ResumeScan& scan)
+      : path_(path), study_(study) {
+    if (scan.valid_bytes > 0) {
+      if (scan.valid_bytes != scan.file_bytes) std::filesystem::resize_file(path, scan.valid_bytes);
+    } else {
+      replace_file(path, [&](std::ofstream& f) { f << samples_header(study); });
+    }
+    fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+    if (fd_ < 0) throw ResultsError(path.string() + ": cannot open for appending: " + std::strerror(errno));
+  }
+  ~CsvSamplesWriter() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  void append(std::span<const SampleResult> samples) override {
+    buffer_.clear();
+    for (const auto& r : samples) append_sample_rows(buffer_, study_, r);
+    const char* p = buffer_.data();
+    std::size_t left = buffer_.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd_, p, left);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw ResultsError(path_.string() + ": write failed: " + std::strerror(errno));
+      }
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+  }
+  void close() override {
+    const int fd = fd_;
+    fd_ = -1;
+    if (fd >= 0 && ::close(fd) != 0) throw ResultsError(path_.string() + ": close failed: " + std::strerror(errno));
+  }
+
+ private:
+  std::filesystem::path path_;
+  const Study& study_;
+  int fd_ = -1;
+  std::string buffer_;
+};
+
+}  // namespace
+
+std::unique_ptr<SamplesWriter> open_samples_writer(const std::filesystem::path& path, const Study& study,
+                                                   const SamplesOutput& output, const ResumeScan& scan) {
+  if (output.format == SamplesFormat::hdf5) return open_hdf5_writer(path, study, output, scan);
+  if (output.features)
+    throw ResultsError(path.string() + ": the features need samples.h5 (output.format = \"hdf5\")");
+  return std::make_unique<CsvSamplesWriter>(path, study, scan);
 }
 
 }  // namespace driveby::montecarlo

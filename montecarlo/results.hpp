@@ -11,14 +11,18 @@
 // line there plus where its value comes from.
 #include "montecarlo/engine.hpp"
 
+#include <concepts>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <vector>
 
 namespace driveby::montecarlo {
@@ -34,38 +38,40 @@ namespace driveby::montecarlo {
 // read as empty when a file lacks them.
 // The score columns (mahalanobis, pca, regressed: per frame, like di) are
 // written for the kinds of study.scores only, and read as NaN when a file
-// lacks them.
-#define DRIVEBY_SAMPLES_COLUMNS(X) \
-  X(scenario, Count)               \
-  X(sample, Count)                 \
-  X(feature, Text)                 \
-  X(crossings, Count)              \
-  X(speed_kmh, Real)               \
-  X(payload, Real)                 \
-  X(ei_factor, Real)               \
-  X(profile_scenario, OptCount)    \
-  X(profile_sample, OptCount)      \
-  X(profile_substream, OptCount)   \
-  X(ref_speed_kmh, Real)           \
-  X(ref_payload, Real)             \
-  X(ref_ei_factor, Real)           \
-  X(ref_profile_scenario, OptCount) \
-  X(ref_profile_sample, OptCount)  \
-  X(ref_profile_substream, OptCount) \
-  X(damage_regions, Text)          \
-  X(damage_count, OptCount)        \
-  X(damage_severity, Real)         \
-  X(damage_position, Real)         \
-  X(damage_length, Real)           \
-  X(ok, Flag)                      \
-  X(frame, Index)                  \
-  X(position, Real)                \
-  X(di, Real)                      \
-  X(di_max, Real)                  \
-  X(di_max_position, Real)         \
-  X(mahalanobis, Real)             \
-  X(pca, Real)                     \
-  X(regressed, Real)
+// lacks them. The third entry of a samples column is its unit as
+// docs/studies.md gives it ("" for a count, a factor or a DI): samples.h5
+// carries it as the dataset's `units` attribute.
+#define DRIVEBY_SAMPLES_COLUMNS(X)              \
+  X(scenario, Count, "")                  \
+  X(sample, Count, "")                    \
+  X(feature, Text, "")                    \
+  X(crossings, Count, "")                 \
+  X(speed_kmh, Real, "km/h")              \
+  X(payload, Real, "")                    \
+  X(ei_factor, Real, "")                  \
+  X(profile_scenario, OptCount, "")       \
+  X(profile_sample, OptCount, "")         \
+  X(profile_substream, OptCount, "")      \
+  X(ref_speed_kmh, Real, "km/h")          \
+  X(ref_payload, Real, "")                \
+  X(ref_ei_factor, Real, "")              \
+  X(ref_profile_scenario, OptCount, "")   \
+  X(ref_profile_sample, OptCount, "")     \
+  X(ref_profile_substream, OptCount, "")  \
+  X(damage_regions, Text, "")             \
+  X(damage_count, OptCount, "")           \
+  X(damage_severity, Real, "")            \
+  X(damage_position, Real, "m")           \
+  X(damage_length, Real, "m")             \
+  X(ok, Flag, "")                         \
+  X(frame, Index, "")                     \
+  X(position, Real, "m")                  \
+  X(di, Real, "")                         \
+  X(di_max, Real, "")                     \
+  X(di_max_position, Real, "m")           \
+  X(mahalanobis, Real, "")                \
+  X(pca, Real, "")                        \
+  X(regressed, Real, "")
 
 #define DRIVEBY_SCENARIOS_COLUMNS(X) \
   X(scenario, Count)                 \
@@ -121,18 +127,27 @@ using Text = std::string;
 
 /// One row of samples.csv.
 struct SampleRow {
-#define DRIVEBY_FIELD(name, kind) cell::kind name{};
+#define DRIVEBY_FIELD(name, kind, ...) cell::kind name{};
   DRIVEBY_SAMPLES_COLUMNS(DRIVEBY_FIELD)
 #undef DRIVEBY_FIELD
   SampleRow() : feature("default"), crossings(1) {}
 };
+
+/// Calls f(name, cell) for every cell of a samples row, in column order.
+template <class Row, class F>
+  requires std::same_as<std::remove_const_t<Row>, SampleRow>
+void for_each_cell(Row& row, F&& f) {
+#define DRIVEBY_VISIT(name, kind, ...) f(#name, row.name);
+  DRIVEBY_SAMPLES_COLUMNS(DRIVEBY_VISIT)
+#undef DRIVEBY_VISIT
+}
 
 /// The score column of kind `k` of a row (NaN when the file has none).
 double score_of(const SampleRow& row, ScoreKind k);
 
 /// One row of scenarios.csv.
 struct ScenarioRow {
-#define DRIVEBY_FIELD(name, kind) cell::kind name{};
+#define DRIVEBY_FIELD(name, kind, ...) cell::kind name{};
   DRIVEBY_SCENARIOS_COLUMNS(DRIVEBY_FIELD)
 #undef DRIVEBY_FIELD
   bool healthy() const { return severity == 0.0; }
@@ -140,7 +155,7 @@ struct ScenarioRow {
 
 /// One row of crossings.csv.
 struct CrossingRow {
-#define DRIVEBY_FIELD(name, kind) cell::kind name{};
+#define DRIVEBY_FIELD(name, kind, ...) cell::kind name{};
   DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_FIELD)
 #undef DRIVEBY_FIELD
 };
@@ -164,6 +179,13 @@ void append_row(std::string& out, const SampleRow& row, bool assessment_columns 
 /// order of SampleResult::assessments, frames rows, or one row with
 /// frame = -1 and empty DI when that assessment failed.
 void append_sample_rows(std::string& out, const Study& study, const SampleResult& r);
+/// The rows append_sample_rows writes, handed to `on_row` one at a time
+/// (the row is reused between calls): one source of values for every format.
+void for_each_sample_row(const Study& study, const SampleResult& r, const std::function<void(const SampleRow&)>& on_row);
+/// The column names of samples_header(study), in order.
+std::vector<std::string> samples_columns(const Study& study);
+/// The unit of a samples column (DRIVEBY_SAMPLES_COLUMNS), "" for none or an unknown name.
+std::string_view samples_unit(std::string_view column);
 /// scenarios.csv text.
 std::string scenarios_csv(const Study& study);
 
@@ -235,7 +257,8 @@ struct SamplesReadSummary {
   std::uintmax_t file_bytes = 0;
 };
 
-/// Streams samples.csv, one sample at a time, into `on_sample` (the view's
+/// Streams samples.csv (samples.h5 when the path ends in .h5: the same
+/// checks, rows numbered from 1), one sample at a time, into `on_sample` (the view's
 /// rows live until the next call). Refuses (ResultsError, naming the line):
 /// a header without this version's columns, a ragged row, a cell that is not
 /// of its column's kind, a negative DI (or an infinite one, unless allowed),
@@ -248,16 +271,83 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
                                 const std::function<void(const SampleView&)>& on_sample,
                                 const SamplesReadOptions& options = {});
 
-struct ResumeScan {
-  std::uint64_t samples_done = 0;   ///< complete samples at the head of the file, in order
-  std::uintmax_t valid_bytes = 0;   ///< length of the file holding exactly those samples
-  std::uintmax_t file_bytes = 0;
+/// The checks of read_samples on rows one at a time, whatever file they come
+/// from: assembles blocks and hands each complete one to `on_sample`.
+/// Messages start "FILE:LINE: " (CSV) or "FILE: row N: " (`rows`, HDF5).
+class SampleBlocks {
+ public:
+  SampleBlocks(const SamplesLayout& layout, std::string file, const std::function<void(const SampleView&)>& on_sample,
+               const SamplesReadOptions& options, bool rows = false);
+  /// Takes row `r`, found at line (or row) `at`; `end` is where it ends
+  /// (file offset or row count), recorded as the end of a block it completes.
+  void take(SampleRow&& r, std::size_t at, std::uintmax_t end);
+  std::uint64_t samples() const { return samples_; }     ///< blocks emitted
+  std::uintmax_t valid_end() const { return valid_end_; } ///< `end` of the last block emitted
+  bool incomplete() const { return !rows_.empty(); }     ///< a block is waiting for frame rows
+  /// "FILE:LINE: " or "FILE: row N: ".
+  std::string where(std::size_t at) const;
+
+ private:
+  std::string describe_key(std::uint64_t key) const;
+  const SamplesLayout& layout_;
+  std::string file_;
+  const std::function<void(const SampleView&)>& on_sample_;
+  SamplesReadOptions options_;
+  bool row_numbers_ = false;
+  std::vector<SampleRow> rows_;
+  std::size_t first_at_ = 0, variant_ = 0, assessment_ = 0;
+  std::vector<std::uint64_t> seen_;
+  bool have_last_ = false;
+  std::uint64_t last_key_ = 0, samples_ = 0;
+  std::uintmax_t valid_end_ = 0;
 };
 
-/// Reads samples.csv for a resume: checks the header, counts the complete
-/// samples at its head (every sample in global order, none missing) and where
-/// they end. Throws ResultsError (a std::runtime_error) if the header is not
-/// this version's or a row is refused by read_samples or not the next sample.
-ResumeScan scan_samples(const std::filesystem::path& path, const Study& study);
+struct ResumeScan {
+  std::uint64_t samples_done = 0;   ///< complete samples at the head of the file, in order
+  std::uintmax_t valid_bytes = 0;   ///< CSV: length of the file holding exactly those samples
+  std::uintmax_t file_bytes = 0;
+  std::uint64_t rows = 0;           ///< HDF5: rows of those samples (the committed prefix kept)
+  std::uint64_t file_rows = 0;      ///< HDF5: rows in the file (past `rows`: dropped)
+};
+
+/// How a study writes its samples: samples.csv or samples.h5 ([output]).
+enum class SamplesFormat { csv, hdf5 };
+const char* to_string(SamplesFormat f);
+/// "samples.csv" or "samples.h5".
+const char* samples_file_name(SamplesFormat f);
+
+struct SamplesOutput {
+  SamplesFormat format = SamplesFormat::csv;
+  /// HDF5 only: every test crossing's MFCC in /features (docs/studies.md).
+  bool features = false;
+  /// HDF5 only: rows per chunk, and per commit of the file (docs/studies.md, Limits).
+  std::size_t chunk_rows = 4096;
+  std::string study_hash, version;  ///< root attributes of samples.h5
+};
+inline constexpr std::size_t kMaxChunkRows = std::size_t{1} << 20;
+
+/// Reads samples.csv (or samples.h5, by its extension .h5) for a resume:
+/// checks the header (the datasets), counts the complete samples at its head
+/// (every sample in global order, none missing) and where they end. Throws
+/// ResultsError (a std::runtime_error) if the header is not this version's
+/// or a row is refused by read_samples or not the next sample; for samples.h5
+/// also if `output` asks for features the file lacks, or the reverse.
+ResumeScan scan_samples(const std::filesystem::path& path, const Study& study, const SamplesOutput& output = {});
+
+/// Where the sample rows of a study go, in sample order; one per study run.
+class SamplesWriter {
+ public:
+  virtual ~SamplesWriter() = default;
+  /// Writes committed samples (the engine's sink calls it).
+  virtual void append(std::span<const SampleResult> samples) = 0;
+  /// Writes what is buffered and closes the file; throws ResultsError.
+  virtual void close() = 0;
+};
+
+/// Opens samples.csv / samples.h5 (`path`) for a run: a fresh file when
+/// scan.samples_done == 0 and nothing valid is there, else the file cut back
+/// to the scanned prefix. Throws ResultsError naming the file.
+std::unique_ptr<SamplesWriter> open_samples_writer(const std::filesystem::path& path, const Study& study,
+                                                   const SamplesOutput& output, const ResumeScan& scan);
 
 }  // namespace driveby::montecarlo

@@ -1,0 +1,707 @@
+#include "montecarlo/results_hdf5.hpp"
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace driveby::montecarlo {
+
+namespace {
+
+// ---------------------------------------------------------------- handles and errors
+
+/// An HDF5 id closed by its own close function.
+class Handle {
+ public:
+  Handle() = default;
+  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, H5I_INVALID_HID)), close_(o.close_) {}
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, H5I_INVALID_HID);
+      close_ = o.close_;
+    }
+    return *this;
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() { reset(); }
+  hid_t get() const { return id_; }
+  hid_t release() { return std::exchange(id_, H5I_INVALID_HID); }
+  void reset() {
+    if (id_ >= 0 && close_) close_(id_);
+    id_ = H5I_INVALID_HID;
+  }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  herr_t (*close_)(hid_t) = nullptr;
+};
+
+/// HDF5 prints its error stack to stderr by default; driveby reports one
+/// message instead. The setting is per thread in a thread-safe HDF5, and the
+/// engine's commits may run on any thread: every entry point calls this.
+void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+herr_t innermost(unsigned, const H5E_error2_t* e, void* out) {
+  auto& s = *static_cast<std::string*>(out);
+  if (e->desc && *e->desc) s = e->desc;  // walked downward: the last is the innermost
+  return 0;
+}
+
+/// The innermost description of the current error stack, cleared.
+std::string hdf5_error() {
+  std::string s;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, innermost, &s);
+  H5Eclear2(H5E_DEFAULT);
+  return s.empty() ? "unknown HDF5 error" : s;
+}
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw ResultsError(file + ": HDF5: " + what + ": " + hdf5_error());
+}
+
+hid_t ok(hid_t id, const std::string& file, const std::string& what) {
+  if (id < 0) fail(file, what);
+  return id;
+}
+void ok(herr_t e, const std::string& file, const std::string& what, int) {
+  if (e < 0) fail(file, what);
+}
+
+// ---------------------------------------------------------------- types and attributes
+
+enum class Kind { count, opt_count, index, flag, real, text };
+Kind kind_of(const cell::Count&) { return Kind::count; }
+Kind kind_of(const cell::OptCount&) { return Kind::opt_count; }
+Kind kind_of(const cell::Index&) { return Kind::index; }
+Kind kind_of(const cell::Flag&) { return Kind::flag; }
+Kind kind_of(const cell::Real&) { return Kind::real; }
+Kind kind_of(const cell::Text&) { return Kind::text; }
+
+Handle vlen_string() {
+  Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(t.get(), H5T_VARIABLE);
+  H5Tset_cset(t.get(), H5T_CSET_UTF8);
+  return t;
+}
+
+/// The file type of a column (little-endian, what h5py and MATLAB read as is).
+hid_t file_type(Kind k) {
+  switch (k) {
+    case Kind::count:
+    case Kind::opt_count: return H5T_STD_U64LE;
+    case Kind::index: return H5T_STD_I64LE;
+    case Kind::flag: return H5T_STD_U8LE;
+    case Kind::real: return H5T_IEEE_F64LE;
+    case Kind::text: break;
+  }
+  return H5T_IEEE_F64LE;  // text has its own type
+}
+hid_t memory_type(Kind k) {
+  switch (k) {
+    case Kind::count:
+    case Kind::opt_count: return H5T_NATIVE_UINT64;
+    case Kind::index: return H5T_NATIVE_INT64;
+    case Kind::flag: return H5T_NATIVE_UINT8;
+    case Kind::real: return H5T_NATIVE_DOUBLE;
+    case Kind::text: break;
+  }
+  return H5T_NATIVE_DOUBLE;
+}
+
+void write_attribute(hid_t obj, const char* name, hid_t file_t, hid_t mem_t, const void* data, hsize_t n,
+                     const std::string& file) {
+  if (H5Aexists(obj, name) > 0) ok(H5Adelete(obj, name), file, std::string("replace attribute ") + name, 0);
+  Handle space(n == 0 ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr), H5Sclose);
+  Handle a(ok(H5Acreate2(obj, name, file_t, space.get(), H5P_DEFAULT, H5P_DEFAULT), file,
+              std::string("create attribute ") + name),
+           H5Aclose);
+  ok(H5Awrite(a.get(), mem_t, data), file, std::string("write attribute ") + name, 0);
+}
+void write_string_attribute(hid_t obj, const char* name, const std::string& value, const std::string& file) {
+  const Handle t = vlen_string();
+  const char* p = value.c_str();
+  write_attribute(obj, name, t.get(), t.get(), &p, 0, file);
+}
+void write_strings_attribute(hid_t obj, const char* name, const std::vector<std::string>& values,
+                             const std::string& file) {
+  const Handle t = vlen_string();
+  std::vector<const char*> p;
+  for (const auto& v : values) p.push_back(v.c_str());
+  write_attribute(obj, name, t.get(), t.get(), p.data(), p.size(), file);
+}
+/// An attribute rewritten in place (same type and size): rows_committed and
+/// samples_committed change after every chunk.
+void set_u64_attribute(hid_t obj, const char* name, std::uint64_t v, const std::string& file) {
+  if (H5Aexists(obj, name) > 0) {
+    Handle a(ok(H5Aopen(obj, name, H5P_DEFAULT), file, std::string("open attribute ") + name), H5Aclose);
+    ok(H5Awrite(a.get(), H5T_NATIVE_UINT64, &v), file, std::string("write attribute ") + name, 0);
+    return;
+  }
+  write_attribute(obj, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, &v, 0, file);
+}
+
+std::uint64_t read_u64_attribute(hid_t obj, const char* name, const std::string& file) {
+  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not a driveby samples.h5");
+  Handle a(ok(H5Aopen(obj, name, H5P_DEFAULT), file, std::string("open attribute ") + name), H5Aclose);
+  std::uint64_t v = 0;
+  ok(H5Aread(a.get(), H5T_NATIVE_UINT64, &v), file, std::string("read attribute ") + name, 0);
+  return v;
+}
+
+std::vector<std::string> read_strings_attribute(hid_t obj, const char* name, const std::string& file) {
+  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not a driveby samples.h5");
+  Handle a(ok(H5Aopen(obj, name, H5P_DEFAULT), file, std::string("open attribute ") + name), H5Aclose);
+  Handle space(ok(H5Aget_space(a.get()), file, name), H5Sclose);
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  Handle ft(ok(H5Aget_type(a.get()), file, name), H5Tclose);
+  if (n < 0 || H5Tget_class(ft.get()) != H5T_STRING || H5Tis_variable_str(ft.get()) <= 0)
+    throw ResultsError(file + ": attribute '" + name + "' is not a list of strings: not a driveby samples.h5");
+  const Handle t = vlen_string();
+  std::vector<char*> p(static_cast<std::size_t>(n), nullptr);
+  ok(H5Aread(a.get(), t.get(), p.data()), file, std::string("read attribute ") + name, 0);
+  std::vector<std::string> out;
+  for (char* c : p) out.emplace_back(c ? c : "");
+  H5Dvlen_reclaim(t.get(), space.get(), H5P_DEFAULT, p.data());
+  return out;
+}
+
+std::string read_string_attribute(hid_t obj, const char* name, const std::string& file) {
+  const auto v = read_strings_attribute(obj, name, file);
+  if (v.size() != 1) throw ResultsError(file + ": attribute '" + name + "' is not one string");
+  return v.front();
+}
+
+Handle open_file(const std::filesystem::path& path, unsigned flags) {
+  const std::string file = path.string();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw ResultsError(file + ": cannot be read (no such file)");
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    H5Eclear2(H5E_DEFAULT);
+    throw ResultsError(file + ": not an HDF5 file (damaged or cut short?)");
+  }
+  const hid_t f = H5Fopen(path.c_str(), flags, H5P_DEFAULT);
+  if (f < 0)
+    throw ResultsError(file + ": cannot be opened as HDF5 (" + hdf5_error() +
+                       "): the file is damaged or cut short (a crash while it was written?)");
+  return Handle(f, H5Fclose);
+}
+
+constexpr const char* kSamplesGroup = "samples";
+constexpr const char* kFeaturesGroup = "features";
+
+/// The one variant whose features a study stores, and its coefficient count.
+std::size_t coefficients_of(const Study& study) { return feature_variants(study).front().options.mfcc.n_points - 2; }
+
+/// Test crossings stored per sample: every one the sample simulates.
+std::uint64_t test_crossings(const Study& study) { return study.assessment.max_crossings(); }
+
+// ---------------------------------------------------------------- writer
+
+/// One buffered column: its dataset and the values not yet in the file.
+struct Column {
+  std::string name;
+  Kind kind = Kind::real;
+  Handle dset;
+  std::variant<std::vector<std::uint64_t>, std::vector<std::int64_t>, std::vector<std::uint8_t>,
+               std::vector<double>, std::vector<std::string>>
+      values;
+};
+
+Handle chunked_plist(int rank, const hsize_t* chunk, const std::string& file) {
+  Handle p(ok(H5Pcreate(H5P_DATASET_CREATE), file, "dataset properties"), H5Pclose);
+  ok(H5Pset_chunk(p.get(), rank, chunk), file, "chunking", 0);
+  ok(H5Pset_fletcher32(p.get()), file, "fletcher32", 0);
+  ok(H5Pset_shuffle(p.get()), file, "shuffle", 0);
+  ok(H5Pset_deflate(p.get(), 4), file, "deflate", 0);
+  return p;
+}
+
+/// Appends n rows (rank 1) or n x F x K (rank 3) at row `at` of `dset`.
+void append_rows(hid_t dset, hid_t mem_t, const void* data, int rank, hsize_t at, hsize_t n, const hsize_t* inner,
+                 const std::string& file, const std::string& name) {
+  if (n == 0) return;
+  hsize_t size[3] = {at + n, rank == 3 ? inner[0] : 0, rank == 3 ? inner[1] : 0};
+  ok(H5Dset_extent(dset, size), file, "extend " + name, 0);
+  Handle fs(ok(H5Dget_space(dset), file, name), H5Sclose);
+  hsize_t start[3] = {at, 0, 0}, count[3] = {n, size[1], size[2]};
+  ok(H5Sselect_hyperslab(fs.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), file, name, 0);
+  Handle ms(H5Screate_simple(rank, count, nullptr), H5Sclose);
+  ok(H5Dwrite(dset, mem_t, ms.get(), fs.get(), H5P_DEFAULT, data), file, "write " + name, 0);
+}
+
+class Hdf5SamplesWriter final : public SamplesWriter {
+ public:
+  Hdf5SamplesWriter(const std::filesystem::path& path, const Study& study, const SamplesOutput& output,
+                    const ResumeScan& scan)
+      : file_(path.string()), study_(study), chunk_(std::max<std::size_t>(1, output.chunk_rows)),
+        features_(output.features), per_sample_(test_crossings(study)), frames_(study.features.frames),
+        coefficients_(coefficients_of(study)) {
+    quiet();
+    const std::vector<std::string> names = samples_columns(study);
+    const bool resume = scan.samples_done > 0;
+    if (resume) {
+      h5_ = open_file(path, H5F_ACC_RDWR);
+    } else {
+      h5_ = Handle(ok(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), file_, "create the file"),
+                   H5Fclose);
+      const hid_t root = h5_.get();
+      write_string_attribute(root, "study_hash", output.study_hash, file_);
+      write_string_attribute(root, "driveby_version", output.version, file_);
+      write_strings_attribute(root, "columns", names, file_);
+      // Datasets listed in creation order (the CSV's column order), not by name.
+      Handle gcpl(ok(H5Pcreate(H5P_GROUP_CREATE), file_, "group properties"), H5Pclose);
+      ok(H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED), file_,
+         "creation order", 0);
+      Handle g(ok(H5Gcreate2(root, kSamplesGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), file_, "create /samples"),
+               H5Gclose);
+      if (features_) {
+        Handle fg(ok(H5Gcreate2(root, kFeaturesGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_,
+                     "create /features"),
+                  H5Gclose);
+      }
+    }
+    Handle g(ok(H5Gopen2(h5_.get(), kSamplesGroup, H5P_DEFAULT), file_, "open /samples"), H5Gclose);
+    SampleRow probe;
+    for_each_cell(probe, [&](const char* name, const auto& cell) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) return;
+      Column c;
+      c.name = name;
+      c.kind = kind_of(cell);
+      switch (c.kind) {
+        case Kind::count:
+        case Kind::opt_count: c.values = std::vector<std::uint64_t>{}; break;
+        case Kind::index: c.values = std::vector<std::int64_t>{}; break;
+        case Kind::flag: c.values = std::vector<std::uint8_t>{}; break;
+        case Kind::real: c.values = std::vector<double>{}; break;
+        case Kind::text: c.values = std::vector<std::string>{}; break;
+      }
+      c.dset = resume ? open_dataset(g.get(), name) : create_column(g.get(), c);
+      columns_.push_back(std::move(c));
+    });
+    if (features_) {
+      Handle fg(ok(H5Gopen2(h5_.get(), kFeaturesGroup, H5P_DEFAULT), file_, "open /features"), H5Gclose);
+      if (resume) {
+        mfcc_ = open_dataset(fg.get(), "mfcc");
+        crossing_ = open_dataset(fg.get(), "crossing");
+        sample_ = open_dataset(fg.get(), "sample");
+      } else {
+        create_features(fg.get());
+      }
+    }
+    if (resume) {
+      // Cut back to the scanned samples: rows of a sample a kill cut short go.
+      rows_ = scan.rows;
+      features_rows_ = scan.samples_done * per_sample_;
+      for (auto& c : columns_) {
+        const hsize_t n = rows_;
+        ok(H5Dset_extent(c.dset.get(), &n), file_, "truncate " + c.name, 0);
+      }
+      if (features_) {
+        const hsize_t n3[3] = {features_rows_, frames_, coefficients_};
+        const hsize_t n1 = features_rows_;
+        ok(H5Dset_extent(mfcc_.get(), n3), file_, "truncate mfcc", 0);
+        ok(H5Dset_extent(crossing_.get(), &n1), file_, "truncate crossing", 0);
+        ok(H5Dset_extent(sample_.get(), &n1), file_, "truncate sample", 0);
+      }
+    }
+    samples_ = scan.samples_done;
+    commit(rows_, samples_);
+  }
+
+  ~Hdf5SamplesWriter() override = default;  // a writer not closed leaves the last commit (the handles close)
+
+  void append(std::span<const SampleResult> samples) override {
+    quiet();
+    for (const SampleResult& r : samples) {
+      for_each_sample_row(study_, r, [&](const SampleRow& row) { push(row); });
+      if (features_) push_features(r);
+      pending_.push_back(rows_ + buffered_rows_);
+    }
+    // Whole chunks only: each chunk is written once, never rewritten.
+    const std::size_t rows = buffered_rows_ / chunk_ * chunk_;
+    const std::size_t crossings = features_ ? buffered_features_ / feature_chunk() * feature_chunk() : 0;
+    if (rows > 0 || crossings > 0) write(rows, crossings);
+  }
+
+  void close() override {
+    quiet();
+    if (h5_.get() < 0) return;
+    write(buffered_rows_, buffered_features_);
+    columns_.clear();
+    mfcc_.reset();
+    crossing_.reset();
+    sample_.reset();
+    if (H5Fclose(h5_.release()) < 0) fail(file_, "close");
+  }
+
+ private:
+  Handle open_dataset(hid_t group, const char* name) {
+    return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file_, std::string("open ") + name), H5Dclose);
+  }
+
+  Handle create_column(hid_t group, const Column& c) {
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
+    Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+    Handle dcpl = chunked_plist(1, &chunk, file_);
+    Handle str;
+    hid_t ft = file_type(c.kind);
+    if (c.kind == Kind::text) {
+      str = vlen_string();
+      ft = str.get();
+    }
+    if (c.kind == Kind::opt_count) {
+      const std::uint64_t fill = kHdf5EmptyId;
+      ok(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_UINT64, &fill), file_, "fill value", 0);
+    }
+    Handle d(ok(H5Dcreate2(group, c.name.c_str(), ft, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file_,
+                "create " + c.name),
+             H5Dclose);
+    if (c.kind == Kind::opt_count) {
+      const std::uint64_t fill = kHdf5EmptyId;
+      write_attribute(d.get(), "_FillValue", H5T_STD_U64LE, H5T_NATIVE_UINT64, &fill, 0, file_);
+    }
+    if (const std::string_view unit = samples_unit(c.name); !unit.empty())
+      write_string_attribute(d.get(), "units", std::string(unit), file_);
+    return d;
+  }
+
+  /// Crossings per /features chunk: about 1 MiB (HDF5's chunk cache).
+  std::size_t feature_chunk() const {
+    return std::max<std::size_t>(1, (std::size_t{1} << 17) / std::max<std::size_t>(1, frames_ * coefficients_));
+  }
+
+  void create_features(hid_t group) {
+    const hsize_t zero3[3] = {0, frames_, coefficients_};
+    const hsize_t max3[3] = {H5S_UNLIMITED, frames_, coefficients_};
+    const hsize_t chunk3[3] = {feature_chunk(), frames_, coefficients_};
+    Handle s3(H5Screate_simple(3, zero3, max3), H5Sclose);
+    Handle p3 = chunked_plist(3, chunk3, file_);
+    mfcc_ = Handle(ok(H5Dcreate2(group, "mfcc", H5T_IEEE_F64LE, s3.get(), H5P_DEFAULT, p3.get(), H5P_DEFAULT), file_,
+                      "create mfcc"),
+                   H5Dclose);
+    write_string_attribute(mfcc_.get(), "feature", feature_variants(study_).front().name, file_);
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk3[0] * 16;
+    Handle s1(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+    Handle p1 = chunked_plist(1, &chunk, file_);
+    crossing_ = Handle(ok(H5Dcreate2(group, "crossing", H5T_STD_U64LE, s1.get(), H5P_DEFAULT, p1.get(), H5P_DEFAULT),
+                          file_, "create crossing"),
+                       H5Dclose);
+    sample_ = Handle(ok(H5Dcreate2(group, "sample", H5T_STD_U64LE, s1.get(), H5P_DEFAULT, p1.get(), H5P_DEFAULT),
+                        file_, "create sample"),
+                     H5Dclose);
+  }
+
+  void push(const SampleRow& row) {
+    std::size_t k = 0;
+    for_each_cell(row, [&](const char* name, const auto& cell) {
+      if (k >= columns_.size() || columns_[k].name != name) return;
+      Column& c = columns_[k++];
+      using T = std::decay_t<decltype(cell)>;
+      if constexpr (std::is_same_v<T, cell::OptCount>)
+        std::get<std::vector<std::uint64_t>>(c.values).push_back(cell ? *cell : kHdf5EmptyId);
+      else if constexpr (std::is_same_v<T, cell::Flag>)
+        std::get<std::vector<std::uint8_t>>(c.values).push_back(cell ? 1 : 0);
+      else
+        std::get<std::vector<T>>(c.values).push_back(cell);
+    });
+    ++buffered_rows_;
+  }
+
+  void push_features(const SampleResult& r) {
+    if (r.features.size() != per_sample_)
+      throw ResultsError(file_ + ": sample " + std::to_string(r.index) + " has " + std::to_string(r.features.size()) +
+                         " feature matrices, the study has " + std::to_string(per_sample_) + " test crossings");
+    for (std::size_t k = 0; k < r.features.size(); ++k) {
+      const Eigen::MatrixXd& m = r.features[k];
+      const bool have = m.rows() == static_cast<Eigen::Index>(frames_) &&
+                        m.cols() == static_cast<Eigen::Index>(coefficients_);
+      if (m.size() != 0 && !have)
+        throw ResultsError(file_ + ": sample " + std::to_string(r.index) + ": a feature matrix is " +
+                           std::to_string(m.rows()) + " x " + std::to_string(m.cols()) + ", the study's is " +
+                           std::to_string(frames_) + " x " + std::to_string(coefficients_));
+      for (std::size_t f = 0; f < frames_; ++f)
+        for (std::size_t j = 0; j < coefficients_; ++j)
+          mfcc_buffer_.push_back(have ? m(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(j))
+                                      : std::numeric_limits<double>::quiet_NaN());
+      crossing_buffer_.push_back(k);
+      sample_buffer_.push_back(r.index);
+    }
+    buffered_features_ += r.features.size();
+  }
+
+  /// Writes the first `rows` buffered rows and `crossings` buffered feature
+  /// rows, then records the complete samples now in the file.
+  void write(std::size_t rows, std::size_t crossings) {
+    for (Column& c : columns_) {
+      std::visit(
+          [&](auto& v) {
+            using V = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<V, std::vector<std::string>>) {
+              std::vector<const char*> p;
+              p.reserve(rows);
+              for (std::size_t i = 0; i < rows; ++i) p.push_back(v[i].c_str());
+              const Handle t = vlen_string();
+              append_rows(c.dset.get(), t.get(), p.data(), 1, rows_, rows, nullptr, file_, c.name);
+            } else {
+              append_rows(c.dset.get(), memory_type(c.kind), v.data(), 1, rows_, rows, nullptr, file_, c.name);
+            }
+            v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(rows));
+          },
+          c.values);
+    }
+    rows_ += rows;
+    buffered_rows_ -= rows;
+    if (features_ && crossings > 0) {
+      const hsize_t inner[2] = {frames_, coefficients_};
+      append_rows(mfcc_.get(), H5T_NATIVE_DOUBLE, mfcc_buffer_.data(), 3, features_rows_, crossings, inner, file_,
+                  "mfcc");
+      append_rows(crossing_.get(), H5T_NATIVE_UINT64, crossing_buffer_.data(), 1, features_rows_, crossings, nullptr,
+                  file_, "crossing");
+      append_rows(sample_.get(), H5T_NATIVE_UINT64, sample_buffer_.data(), 1, features_rows_, crossings, nullptr,
+                  file_, "sample");
+      mfcc_buffer_.erase(mfcc_buffer_.begin(),
+                         mfcc_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings * frames_ * coefficients_));
+      crossing_buffer_.erase(crossing_buffer_.begin(), crossing_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
+      sample_buffer_.erase(sample_buffer_.begin(), sample_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
+      features_rows_ += crossings;
+      buffered_features_ -= crossings;
+    }
+    // The samples whose rows (and features) are all in the file now.
+    std::uint64_t done_rows = committed_rows_;
+    while (!pending_.empty() && pending_.front() <= rows_ &&
+           (!features_ || (samples_ + 1) * per_sample_ <= features_rows_)) {
+      done_rows = pending_.front();
+      pending_.pop_front();
+      ++samples_;
+    }
+    commit(done_rows, samples_);
+  }
+
+  void commit(std::uint64_t rows, std::uint64_t samples) {
+    committed_rows_ = rows;
+    set_u64_attribute(h5_.get(), "rows_committed", rows, file_);
+    set_u64_attribute(h5_.get(), "samples_committed", samples, file_);
+    ok(H5Fflush(h5_.get(), H5F_SCOPE_GLOBAL), file_, "flush", 0);
+  }
+
+  std::string file_;
+  const Study& study_;
+  std::size_t chunk_;
+  bool features_;
+  std::uint64_t per_sample_;
+  std::size_t frames_, coefficients_;
+  Handle h5_;
+  std::vector<Column> columns_;
+  Handle mfcc_, crossing_, sample_;
+  std::vector<double> mfcc_buffer_;
+  std::vector<std::uint64_t> crossing_buffer_, sample_buffer_;
+  std::uint64_t rows_ = 0, features_rows_ = 0;  // in the file
+  std::size_t buffered_rows_ = 0, buffered_features_ = 0;
+  std::uint64_t samples_ = 0, committed_rows_ = 0;  // complete samples in the file, and their rows
+  std::deque<std::uint64_t> pending_;  // row end of each sample not yet complete in the file
+};
+
+// ---------------------------------------------------------------- reader
+
+/// A column of the file being read, and the block of values read from it.
+struct ReadColumn {
+  std::size_t index = 0;  // in DRIVEBY_SAMPLES_COLUMNS
+  std::string name;
+  Kind kind = Kind::real;
+  Handle dset;
+  std::vector<std::uint64_t> u;
+  std::vector<std::int64_t> i;
+  std::vector<std::uint8_t> b;
+  std::vector<double> d;
+  std::vector<std::string> t;
+};
+
+bool optional_column(std::string_view name) {
+  if (name == "feature" || name == "crossings" || name.starts_with("damage_")) return true;
+  for (ScoreKind k : kScoreKinds)
+    if (name == to_string(k)) return true;
+  return false;
+}
+
+void read_block(ReadColumn& c, hsize_t at, hsize_t n, const std::string& file, const std::string& name) {
+  Handle fs(ok(H5Dget_space(c.dset.get()), file, name), H5Sclose);
+  ok(H5Sselect_hyperslab(fs.get(), H5S_SELECT_SET, &at, nullptr, &n, nullptr), file, name, 0);
+  Handle ms(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  const std::string what = "read /samples/" + name + " rows " + std::to_string(at + 1) + " to " + std::to_string(at + n);
+  switch (c.kind) {
+    case Kind::count:
+    case Kind::opt_count:
+      c.u.resize(n);
+      ok(H5Dread(c.dset.get(), H5T_NATIVE_UINT64, ms.get(), fs.get(), H5P_DEFAULT, c.u.data()), file, what, 0);
+      break;
+    case Kind::index:
+      c.i.resize(n);
+      ok(H5Dread(c.dset.get(), H5T_NATIVE_INT64, ms.get(), fs.get(), H5P_DEFAULT, c.i.data()), file, what, 0);
+      break;
+    case Kind::flag:
+      c.b.resize(n);
+      ok(H5Dread(c.dset.get(), H5T_NATIVE_UINT8, ms.get(), fs.get(), H5P_DEFAULT, c.b.data()), file, what, 0);
+      break;
+    case Kind::real:
+      c.d.resize(n);
+      ok(H5Dread(c.dset.get(), H5T_NATIVE_DOUBLE, ms.get(), fs.get(), H5P_DEFAULT, c.d.data()), file, what, 0);
+      break;
+    case Kind::text: {
+      const Handle t = vlen_string();
+      std::vector<char*> p(n, nullptr);
+      ok(H5Dread(c.dset.get(), t.get(), ms.get(), fs.get(), H5P_DEFAULT, p.data()), file, what, 0);
+      c.t.assign(n, std::string());
+      for (hsize_t k = 0; k < n; ++k)
+        if (p[k]) c.t[k] = p[k];
+      H5Dvlen_reclaim(t.get(), ms.get(), H5P_DEFAULT, p.data());
+      break;
+    }
+  }
+}
+
+/// Whether a dataset's stored type can hold a column of kind k.
+bool type_fits(hid_t dset, Kind k) {
+  Handle t(H5Dget_type(dset), H5Tclose);
+  if (t.get() < 0) return false;
+  const H5T_class_t c = H5Tget_class(t.get());
+  if (k == Kind::text) return c == H5T_STRING && H5Tis_variable_str(t.get()) > 0;
+  if (k == Kind::real) return c == H5T_FLOAT || c == H5T_INTEGER;
+  return c == H5T_INTEGER;
+}
+
+}  // namespace
+
+SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const SamplesLayout& layout,
+                                     const std::function<void(const SampleView&)>& on_sample,
+                                     const SamplesReadOptions& options) {
+  quiet();
+  const std::string file = path.string();
+  Handle h5 = open_file(path, H5F_ACC_RDONLY);
+  SamplesReadSummary sum;
+  {
+    std::error_code ec;
+    sum.file_bytes = std::filesystem::file_size(path, ec);
+  }
+  if (H5Lexists(h5.get(), kSamplesGroup, H5P_DEFAULT) <= 0)
+    throw ResultsError(file + ": no group /samples: not a driveby samples.h5");
+  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file);
+  Handle g(ok(H5Gopen2(h5.get(), kSamplesGroup, H5P_DEFAULT), file, "open /samples"), H5Gclose);
+  std::vector<ReadColumn> columns;
+  std::size_t index = 0;
+  SampleRow probe;
+  for_each_cell(probe, [&](const char* name, const auto& cell) {
+    const std::size_t k = index++;
+    const bool scored = std::find(layout.scores.begin(), layout.scores.end(), name) != layout.scores.end();
+    if (H5Lexists(g.get(), name, H5P_DEFAULT) <= 0) {
+      if (scored)
+        throw ResultsError(file + ": malformed: no dataset /samples/" + name + " although study.json lists that score");
+      if (optional_column(name)) return;
+      throw ResultsError(file + ": malformed: no dataset /samples/" + std::string(name) +
+                         "; not a driveby study's output?");
+    }
+    ReadColumn c;
+    c.index = k;
+    c.name = name;
+    c.kind = kind_of(cell);
+    c.dset = Handle(ok(H5Dopen2(g.get(), name, H5P_DEFAULT), file, std::string("open /samples/") + name), H5Dclose);
+    if (!type_fits(c.dset.get(), c.kind))
+      throw ResultsError(file + ": /samples/" + name + " has the wrong type for that column");
+    Handle space(ok(H5Dget_space(c.dset.get()), file, name), H5Sclose);
+    hsize_t n = 0;
+    if (H5Sget_simple_extent_ndims(space.get()) != 1) throw ResultsError(file + ": /samples/" + name + " is not 1-D");
+    H5Sget_simple_extent_dims(space.get(), &n, nullptr);
+    if (n < rows)
+      throw ResultsError(file + ": /samples/" + name + " has " + std::to_string(n) + " rows, rows_committed says " +
+                         std::to_string(rows) + " (damaged file?)");
+    columns.push_back(std::move(c));
+  });
+  SampleBlocks blocks(layout, file, on_sample, options, /*rows=*/true);
+  constexpr hsize_t kBlock = 16384;
+  for (hsize_t at = 0; at < rows; at += kBlock) {
+    const hsize_t n = std::min<hsize_t>(kBlock, rows - at);
+    for (auto& c : columns) read_block(c, at, n, file, c.name);
+    for (hsize_t r = 0; r < n; ++r) {
+      SampleRow row;
+      std::size_t k = 0, next = 0;
+      for_each_cell(row, [&](const char*, auto& cell) {
+        const std::size_t here = k++;
+        if (next >= columns.size() || columns[next].index != here) return;
+        const ReadColumn& c = columns[next++];
+        using T = std::decay_t<decltype(cell)>;
+        if constexpr (std::is_same_v<T, cell::OptCount>) {
+          if (c.u[r] == kHdf5EmptyId) cell.reset();
+          else cell = c.u[r];
+        } else if constexpr (std::is_same_v<T, cell::Count>) {
+          cell = c.u[r];
+        } else if constexpr (std::is_same_v<T, cell::Index>) {
+          cell = c.i[r];
+        } else if constexpr (std::is_same_v<T, cell::Flag>) {
+          cell = c.b[r] != 0;
+        } else if constexpr (std::is_same_v<T, cell::Real>) {
+          cell = c.d[r];
+        } else {
+          cell = c.t[r];
+        }
+      });
+      blocks.take(std::move(row), static_cast<std::size_t>(at + r + 1), at + r + 1);
+    }
+  }
+  sum.samples = blocks.samples();
+  sum.valid_bytes = blocks.valid_end();
+  sum.incomplete_last_sample = blocks.incomplete();
+  return sum;
+}
+
+std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Study& study,
+                                    const SamplesOutput& output) {
+  quiet();
+  const std::string file = path.string();
+  Handle h5 = open_file(path, H5F_ACC_RDONLY);
+  const std::vector<std::string> columns = read_strings_attribute(h5.get(), "columns", file);
+  if (columns != samples_columns(study))
+    throw ResultsError(file + ": its columns (root attribute 'columns') are not those of this study's samples.h5");
+  const std::string hash = read_string_attribute(h5.get(), "study_hash", file);
+  if (!output.study_hash.empty() && hash != output.study_hash)
+    throw ResultsError(file + ": study_hash " + hash + " is not this study's (" + output.study_hash + ")");
+  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file);
+  const bool has = H5Lexists(h5.get(), kFeaturesGroup, H5P_DEFAULT) > 0;
+  if (rows > 0 && has != output.features)
+    throw ResultsError(file + (has ? ": holds /features, but this run does not ask for them (output.features = "
+                                     "false); resume with output.features = true"
+                                   : ": has no /features (the study was started without output.features = true); "
+                                     "resume with output.features = false"));
+  if (rows > 0 && has) {
+    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file);
+    Handle fg(ok(H5Gopen2(h5.get(), kFeaturesGroup, H5P_DEFAULT), file, "open /features"), H5Gclose);
+    for (const char* name : {"mfcc", "crossing", "sample"}) {
+      if (H5Lexists(fg.get(), name, H5P_DEFAULT) <= 0)
+        throw ResultsError(file + ": no dataset /features/" + name + " (damaged file?)");
+      Handle d(ok(H5Dopen2(fg.get(), name, H5P_DEFAULT), file, name), H5Dclose);
+      Handle space(ok(H5Dget_space(d.get()), file, name), H5Sclose);
+      hsize_t dims[3] = {0, 0, 0};
+      H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+      if (dims[0] < samples * test_crossings(study))
+        throw ResultsError(file + ": /features/" + name + " has " + std::to_string(dims[0]) +
+                           " rows, samples_committed needs " + std::to_string(samples * test_crossings(study)) +
+                           " (damaged file?)");
+    }
+  }
+  return rows;
+}
+
+std::unique_ptr<SamplesWriter> open_hdf5_writer(const std::filesystem::path& path, const Study& study,
+                                                const SamplesOutput& output, const ResumeScan& scan) {
+  return std::make_unique<Hdf5SamplesWriter>(path, study, output, scan);
+}
+
+}  // namespace driveby::montecarlo
