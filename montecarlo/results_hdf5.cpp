@@ -217,11 +217,17 @@ struct Column {
       values;
 };
 
-Handle chunked_plist(int rank, const hsize_t* chunk, const std::string& file) {
+/// Chunked and deflated; numbers byte-shuffled first (doubles compress
+/// better) and checksummed (Fletcher-32). HDF5 takes neither on
+/// variable-length strings, whose chunks hold heap references (a damaged
+/// one fails the heap lookup instead).
+Handle chunked_plist(int rank, const hsize_t* chunk, const std::string& file, bool numeric = true) {
   Handle p(ok(H5Pcreate(H5P_DATASET_CREATE), file, "dataset properties"), H5Pclose);
   ok(H5Pset_chunk(p.get(), rank, chunk), file, "chunking", 0);
-  ok(H5Pset_fletcher32(p.get()), file, "fletcher32", 0);
-  ok(H5Pset_shuffle(p.get()), file, "shuffle", 0);
+  if (numeric) {
+    ok(H5Pset_fletcher32(p.get()), file, "fletcher32", 0);
+    ok(H5Pset_shuffle(p.get()), file, "shuffle", 0);
+  }
   ok(H5Pset_deflate(p.get(), 4), file, "deflate", 0);
   return p;
 }
@@ -352,7 +358,7 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   Handle create_column(hid_t group, const Column& c) {
     const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
     Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
-    Handle dcpl = chunked_plist(1, &chunk, file_);
+    Handle dcpl = chunked_plist(1, &chunk, file_, c.kind != Kind::text);
     Handle str;
     hid_t ft = file_type(c.kind);
     if (c.kind == Kind::text) {

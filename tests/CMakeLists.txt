@@ -53,6 +53,10 @@ foreach(suite ${DRIVEBY_TEST_SUITES})
     target_compile_definitions(${target} PRIVATE DRIVEBY_BINARY="$<TARGET_FILE:driveby>")
     add_dependencies(${target} driveby)
   endif()
+  # Tests read samples.h5 with the HDF5 C API themselves (hdf5_reader.hpp).
+  if(suite STREQUAL "cli" OR suite STREQUAL "montecarlo")
+    target_link_libraries(${target} PRIVATE HDF5::HDF5)
+  endif()
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
