@@ -3,10 +3,13 @@
 // damage case, profile and noise stream ids) gives the study's DI of that
 // sample bit for bit, and with the stream ids left at 0 it does not.
 #include "cli_harness.hpp"
+#include "hdf5_reader.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <charconv>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -130,6 +133,57 @@ TEST_F(StudyRerun, EveryCrossingOfAStudyReRunsAloneWithItsDi) {
   // The stream ids are what makes it the study's crossing: without them the
   // profile and the noise are those of scenario 0, sample 0.
   EXPECT_NE(simulate_di(ref, test, /*ids=*/false, "zero"), expected);
+}
+
+TEST_F(StudyRerun, StoredFeaturesAreTheCrossingsMfccBitForBit) {
+  // samples.h5 /features/mfcc of a test crossing equals `driveby simulate`'s
+  // mfcc.csv of that crossing re-run alone from its crossings.csv row.
+  const fs::path study = write("study.toml", kStudy + "[output]\nformat = \"hdf5\"\nfeatures = true\n");
+  const auto s = driveby::test::run_driveby("study '" + study.string() + "' --out '" + (dir_ / "s").string() + "'", dir_);
+  ASSERT_EQ(s.code, 0) << s.err;
+  const auto crossings = rows(dir_ / "s" / "crossings.csv");
+  auto find = [&](const std::string& role) {
+    const auto it = std::find_if(crossings.begin(), crossings.end(), [&](const Row& r) {
+      return r.at("role") == role && r.at("scenario") == "1" && r.at("sample") == "1";
+    });
+    EXPECT_NE(it, crossings.end()) << role;
+    return *it;
+  };
+  const Row ref = find("reference"), test = find("test");
+  (void)simulate_di(ref, test, /*ids=*/true, "ids");
+  std::istringstream in(slurp(dir_ / "test_ids" / "mfcc.csv"));
+  std::string line;
+  std::getline(in, line);
+  std::vector<double> expected;  // frame-major, as /features/mfcc
+  std::size_t frames = 0;
+  while (std::getline(in, line)) {
+    const auto c = cells(line);
+    for (std::size_t k = 3; k < c.size(); ++k) {
+      double x = 0;
+      std::from_chars(c[k].data(), c[k].data() + c[k].size(), x);
+      expected.push_back(x);
+    }
+    ++frames;
+  }
+  ASSERT_EQ(frames, 4u);
+  const driveby::test::h5::File f(dir_ / "s" / "samples.h5");
+  ASSERT_TRUE(f.ok());
+  const auto dims = driveby::test::h5::dims(f, "/features/mfcc");
+  ASSERT_EQ(dims.size(), 3u);
+  EXPECT_EQ(dims[0], 4u);  // 2 scenarios x 2 samples x 1 test crossing
+  EXPECT_EQ(dims[1], frames);
+  ASSERT_EQ(dims[1] * dims[2], expected.size());
+  const auto all = driveby::test::h5::read<double>(f, "/features/mfcc");
+  const std::uint64_t g = 1 * 2 + 1;  // scenario 1, sample 1
+  EXPECT_EQ(driveby::test::h5::read<std::uint64_t>(f, "/features/sample")[g], g);
+  EXPECT_EQ(driveby::test::h5::read<std::uint64_t>(f, "/features/crossing")[g], 0u);
+  const std::size_t per = expected.size();
+  for (std::size_t i = 0; i < per; ++i) {
+    std::uint64_t a = 0, b = 0;
+    std::memcpy(&a, &all[g * per + i], 8);
+    std::memcpy(&b, &expected[i], 8);
+    EXPECT_EQ(a, b) << "frame " << i / dims[2] << ", coefficient " << i % dims[2];
+  }
 }
 
 TEST_F(StudyRerun, NewKeysAreCheckedAndAStudyRefusesThem) {
