@@ -233,6 +233,14 @@ TEST_F(StudyHdf5, InterruptedAndResumedEqualsUninterrupted) {
       H5Dclose(d);
     }
   }
+  // A resume that computes nothing still drops them.
+  r = run(cfg.string() + " --out " + out.string() + " --resume", "DRIVEBY_STUDY_STOP_AFTER=0");
+  ASSERT_EQ(r.code, 130) << r.err;
+  {
+    const h5::File f(out / "samples.h5");
+    for (const std::string& name : h5::names(f, "/samples"))
+      EXPECT_EQ(h5::dims(f, "/samples/" + name), std::vector<hsize_t>{committed}) << name;
+  }
   r = run(cfg.string() + " --out " + out.string() + " --resume --threads 1 --lanes 4");
   ASSERT_EQ(r.code, 0) << r.err;
   const h5::File a(full / "samples.h5"), b(out / "samples.h5");
