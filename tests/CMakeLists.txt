@@ -99,3 +99,12 @@ add_test(NAME Layering.LaneKernelsShareNoSymbols
                  "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:driveby_lanes_sse2>$<$<TARGET_EXISTS:driveby_lanes_avx2>:;$<TARGET_OBJECTS:driveby_lanes_avx2>;$<TARGET_OBJECTS:driveby_lanes_avx512>>,;>"
                  -P ${PROJECT_SOURCE_DIR}/cmake/CheckLaneObjects.cmake)
 set_tests_properties(Layering.LaneKernelsShareNoSymbols PROPERTIES PASS_REGULAR_EXPRESSION "no shared symbols")
+
+# samples.h5 read the way the Python tools read it (h5py, Debian's python3);
+# skipped where h5py is missing.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Python.H5pyReadsSamplesH5
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/h5py_reads_samples.py $<TARGET_FILE:driveby>
+                   ${CMAKE_CURRENT_BINARY_DIR}/h5py_reads_samples)
+  set_tests_properties(Python.H5pyReadsSamplesH5 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()

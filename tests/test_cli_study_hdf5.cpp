@@ -6,6 +6,7 @@
 // without HDF5 exit 2 naming the file and the key.
 #include "cli_harness.hpp"
 #include "hdf5_reader.hpp"
+#include "kernels/common/csv_cells.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -52,15 +53,9 @@ std::string study_text(const std::string& samples = "4", const std::string& outp
 }
 
 std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> c;
-  std::size_t a = 0;
-  while (true) {
-    const std::size_t b = line.find(',', a);
-    c.push_back(line.substr(a, b - a));
-    if (b == std::string::npos) break;
-    a = b + 1;
-  }
-  return c;
+  std::vector<std::string_view> cells;
+  driveby::csv::split(line, cells);
+  return {cells.begin(), cells.end()};
 }
 
 struct Csv {
