@@ -8,7 +8,7 @@
 // chunk_rows). After each write the root attributes rows_committed and
 // samples_committed name the complete samples written, and the file is
 // flushed (H5Fflush); anything past them (the rows of a sample cut by a
-// kill) is dropped on resume. Every chunk carries a Fletcher-32 checksum, so
+// kill) is dropped on resume. Every numeric chunk carries a Fletcher-32 checksum, so
 // a chunk a crash left half written is reported, never read as numbers.
 // HDF5's own error printing is turned off: every failure is a ResultsError
 // naming the file.
