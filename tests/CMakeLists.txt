@@ -53,6 +53,10 @@ foreach(suite ${DRIVEBY_TEST_SUITES})
     target_compile_definitions(${target} PRIVATE DRIVEBY_BINARY="$<TARGET_FILE:driveby>")
     add_dependencies(${target} driveby)
   endif()
+  # Tests read samples.h5 with the HDF5 C API themselves (hdf5_reader.hpp).
+  if(suite STREQUAL "cli" OR suite STREQUAL "montecarlo")
+    target_link_libraries(${target} PRIVATE HDF5::HDF5)
+  endif()
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
@@ -95,3 +99,12 @@ add_test(NAME Layering.LaneKernelsShareNoSymbols
                  "-DOBJECTS=$<JOIN:$<TARGET_OBJECTS:driveby_lanes_sse2>$<$<TARGET_EXISTS:driveby_lanes_avx2>:;$<TARGET_OBJECTS:driveby_lanes_avx2>;$<TARGET_OBJECTS:driveby_lanes_avx512>>,;>"
                  -P ${PROJECT_SOURCE_DIR}/cmake/CheckLaneObjects.cmake)
 set_tests_properties(Layering.LaneKernelsShareNoSymbols PROPERTIES PASS_REGULAR_EXPRESSION "no shared symbols")
+
+# samples.h5 read the way the Python tools read it (h5py, Debian's python3);
+# skipped where h5py is missing.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Python.H5pyReadsSamplesH5
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/h5py_reads_samples.py $<TARGET_FILE:driveby>
+                   ${CMAKE_CURRENT_BINARY_DIR}/h5py_reads_samples)
+  set_tests_properties(Python.H5pyReadsSamplesH5 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
