@@ -30,6 +30,33 @@ find_package(nlohmann_json 3.10 REQUIRED)
 add_library(driveby_warnings INTERFACE)
 target_compile_options(driveby_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
+# The Python module (python/, docs/python.md): built against Debian's
+# /usr/bin/python3 unless Python_EXECUTABLE says otherwise, never the first
+# python3 on PATH (a pyenv interpreter there may lack numpy). It links the
+# static layer libraries into a shared object, so they are compiled as
+# position-independent code when it is on.
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Interpreter the Python module is built for")
+endif()
+find_package(Python 3.8 COMPONENTS Interpreter Development.Module QUIET)
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 2.6 CONFIG QUIET)
+if(Python_FOUND AND pybind11_FOUND)
+  set(DRIVEBY_PYTHON_DEFAULT ON)
+else()
+  set(DRIVEBY_PYTHON_DEFAULT OFF)
+  message(STATUS "driveby: Python module not built: needs pybind11 (Debian pybind11-dev) and the headers of "
+                 "${Python_EXECUTABLE} (python3-dev); see docs/python.md")
+endif()
+option(DRIVEBY_PYTHON "Build the Python module driveby (python/)" ${DRIVEBY_PYTHON_DEFAULT})
+if(DRIVEBY_PYTHON)
+  if(NOT (Python_FOUND AND pybind11_FOUND))
+    message(FATAL_ERROR "DRIVEBY_PYTHON=ON needs pybind11 (Debian pybind11-dev) and the development files of "
+                        "${Python_EXECUTABLE} (python3-dev); set Python_EXECUTABLE or DRIVEBY_PYTHON=OFF")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 include(DrivebyLayer)
 add_subdirectory(kernels)
 add_subdirectory(stats)
@@ -45,4 +72,8 @@ endif()
 if(DRIVEBY_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(benchmarks)
+endif()
+# After enable_testing(): python/ registers its pytest suite with ctest.
+if(DRIVEBY_PYTHON)
+  add_subdirectory(python)
 endif()

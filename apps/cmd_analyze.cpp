@@ -11,6 +11,7 @@
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
+#include "apps/study_analysis.hpp"
 #include "apps/plot_script.hpp"  // generated from tools/plot_analysis.py
 #include "apps/study_results.hpp"
 #include "stats/analysis.hpp"
@@ -35,12 +36,11 @@ namespace st = driveby::stats;
 
 namespace {
 
+/// The command line's view of an AnalyzeRequest.
 struct Args {
-  std::string dir, out, summary = "max", score = "di";
-  double far = 0.01, confidence = 0.95, tolerance = 0.0, pod = 0.9;
+  AnalyzeRequest request;
+  double tolerance = 0.0;
   const CLI::Option* tolerance_option = nullptr;  ///< given or not: no value stands for "default"
-  std::size_t bootstrap = 2000;
-  bool no_figures = false;
 };
 
 struct SummaryParsed {
@@ -145,7 +145,7 @@ FigureResult make_figures(const fs::path& out) {
 /// The study's assessments as stats records of one score (`values`:
 /// samples x frames, the DI or a score column): one summary per assessment.
 st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& values, const SummaryParsed& summary,
-                             const Args& a, const fs::path& dir, std::vector<std::string>* warnings) {
+                             const AnalyzeRequest& a, const fs::path& dir, std::vector<std::string>* warnings) {
   // The study's samples as stats records: one summary DI per sample.
   st::AnalysisInput in;
   in.conditions = s.conditions.size();
@@ -204,11 +204,44 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
 }
 
 // ---------------------------------------------------------------- the analysis
-int run_analyze(const Args& a) {
+int run_analyze(const Args& args) {
+  AnalyzeRequest a = args.request;
+  if (args.tolerance_option && args.tolerance_option->count() > 0) a.tolerance = args.tolerance;
+  AnalyzeOutcome outcome = analyze_study(a);
+  const fs::path out = a.out.empty() ? fs::path(a.dir) : fs::path(a.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
+  write_files_atomically(out, outcome.files);
+
+  FigureResult fr;
+  if (!a.no_figures) {
+    fr = make_figures(out);
+    nlohmann::json& report = outcome.report;
+    report["figures"] = {{"status", fr.ok ? "ok" : "failed"}, {"files", fr.files}};
+    if (!fr.ok) report["figures"]["error"] = fr.error;
+    write_text_atomically(out / "report.json", report.dump(2) + "\n");
+  }
+
+  std::cout << outcome.summary;
+  if (!a.no_figures) {
+    for (const auto& f : fr.files) std::cout << "figure: " << f << "\n";
+    if (!fr.ok) {
+      std::cerr << "driveby analyze: error: figures not made: " << fr.error << " (the CSV files and report.json are written)\n";
+      return 1;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- the analysis
+AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   st::AnalysisOptions opt;
   opt.far = a.far;
   opt.confidence = a.confidence;
-  if (a.tolerance_option && a.tolerance_option->count() > 0) opt.tolerance = a.tolerance;
+  if (a.tolerance) opt.tolerance = *a.tolerance;
   opt.bootstrap_replicates = a.bootstrap;
   opt.frontier_pod = a.pod;
   if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
@@ -228,10 +261,6 @@ int run_analyze(const Args& a) {
   const st::AnalysisInput in = records_of(s, *chosen, summary, a, dir, &extra_warnings);
 
   const fs::path out = a.out.empty() ? dir : fs::path(a.out);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
-
   const st::AnalysisResult result = st::analyze(in, opt);
   // [scores]: frontier.csv lists every score, each analysed like the chosen
   // one (without the AUC bootstrap, which frontier.csv does not use).
@@ -277,34 +306,16 @@ int run_analyze(const Args& a) {
   nlohmann::json report = analysis_report(ctx, result, outputs, warnings);
   if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
   files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
-  write_files_atomically(out, files);
-
-  FigureResult fr;
-  if (!a.no_figures) {
-    fr = make_figures(out);
-    report["figures"] = {{"status", fr.ok ? "ok" : "failed"}, {"files", fr.files}};
-    if (!fr.ok) report["figures"]["error"] = fr.error;
-    write_text_atomically(out / "report.json", report.dump(2) + "\n");
-  }
-
-  std::cout << analysis_summary(ctx, result, warnings, out.string());
-  if (!drawn.groups.empty()) std::cout << random_damage_summary(ctx, result, drawn);
-  if (!a.no_figures) {
-    for (const auto& f : fr.files) std::cout << "figure: " << f << "\n";
-    if (!fr.ok) {
-      std::cerr << "driveby analyze: error: figures not made: " << fr.error << " (the CSV files and report.json are written)\n";
-      return 1;
-    }
-  }
-  return 0;
+  std::string printed = analysis_summary(ctx, result, warnings, out.string());
+  if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
+  return {std::move(files), std::move(report), std::move(printed)};
 }
-
-}  // namespace
 
 void register_analyze_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "analyze", "Detection statistics of a study: thresholds, ROC/AUC, POD (a90, a90/95), localisation, figures");
-  auto a = std::make_shared<Args>();
+  auto args = std::make_shared<Args>();
+  AnalyzeRequest* a = &args->request;
   cmd->add_option("dir", a->dir, "Output directory of `driveby study` (study.json, scenarios.csv, samples.csv)")
       ->required();
   cmd->add_option("--far", a->far, "False-alarm rate of the detection threshold, in (0, 1) (default 0.01)");
@@ -314,8 +325,8 @@ void register_analyze_command(CLI::App& app) {
   cmd->add_option("--score", a->score,
                   "Which per-frame score is summarised: di (Eq. 9, default) or a score column of a study with [scores] "
                   "(mahalanobis, pca, regressed); frontier.csv lists every score either way");
-  a->tolerance_option = cmd->add_option(
-      "--tolerance", a->tolerance,
+  args->tolerance_option = cmd->add_option(
+      "--tolerance", args->tolerance,
       "Localisation tolerance, m: |peak - true position| <= M counts as located (default: frame spacing)");
   cmd->add_option("--confidence", a->confidence, "Confidence level of every interval and bound, in (0, 1) (default 0.95)");
   cmd->add_option("--bootstrap", a->bootstrap, "Bootstrap replicates of the AUC interval, 0 to 100000 (default 2000, 0 = none)");
@@ -324,7 +335,7 @@ void register_analyze_command(CLI::App& app) {
                   "(default 0.9)");
   cmd->add_option("--out", a->out, "Write the results here instead of DIR");
   cmd->add_flag("--no-figures", a->no_figures, "Skip the PNG figures (no Python needed)");
-  cmd->callback([a] { run_guarded("analyze", [&] { return run_analyze(*a); }); });
+  cmd->callback([args] { run_guarded("analyze", [&] { return run_analyze(*args); }); });
 }
 
 }  // namespace driveby::app

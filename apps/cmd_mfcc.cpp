@@ -5,6 +5,7 @@
 #include "apps/csv_table.hpp"
 #include "apps/features_options.hpp"
 #include "apps/input_error.hpp"
+#include "apps/signal_features.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
 
 #include <cmath>
@@ -59,13 +60,6 @@ void add_common_options(CLI::App* cmd, Options& o) {
   o.o_out = cmd->add_option("--out", o.out, "Output CSV (default: standard output)");
 }
 
-struct Record {
-  std::string file;
-  std::vector<double> a;
-  double fs = 0.0;
-  double t_first = 0.0;
-};
-
 /// Command-line names for the pipeline's option checks.
 [[noreturn]] void cli_fail(const std::string& key, const std::string& what) {
   throw InputError("--" + key + " " + what);
@@ -73,17 +67,17 @@ struct Record {
 
 /// The pipeline's options from the command line, checked as far as they can
 /// be without the record.
-sig::FeatureOptions feature_options(const Options& o) {
+sig::FeatureOptions feature_options(const SignalFeatureArgs& o) {
   sig::FeatureOptions f;
   f.channel = o.column;
-  f.noise = o.o_noise->count() > 0 ? o.noise : 0.0;
-  const bool has_w = o.o_window->count() > 0, has_h = o.o_hop->count() > 0;
+  f.noise = o.noise.value_or(0.0);
+  const bool has_w = o.window.has_value(), has_h = o.hop.has_value();
   f.framing = has_w || has_h ? sig::FramingKind::explicit_ : sig::FramingKind::covering;
-  if (o.o_frames->count() > 0 && o.frames < 1) throw InputError("--frames must be at least 1");
+  if (o.frames && *o.frames < 1) throw InputError("--frames must be at least 1");
   // Explicit framing without --frames: all frames that fit.
-  f.frames = f.framing == sig::FramingKind::explicit_ && o.o_frames->count() == 0 ? 0 : o.frames;
-  if (has_w) f.window = o.window;
-  if (has_h) f.hop = o.hop;
+  f.frames = f.framing == sig::FramingKind::explicit_ && !o.frames ? 0 : o.frames.value_or(22);
+  if (has_w) f.window = *o.window;
+  if (has_h) f.hop = *o.hop;
   f.start = o.start;
   f.mfcc.n_points = o.filters;
   f.mfcc.f_max = o.fmax;
@@ -93,38 +87,35 @@ sig::FeatureOptions feature_options(const Options& o) {
   if (o.dct == "paper") f.mfcc.dct = sig::DctType::paper;
   else if (o.dct == "ortho") f.mfcc.dct = sig::DctType::ortho;
   else cli_fail("dct", "'" + o.dct + "': expected paper or ortho");
-  if (o.o_nfft->count() > 0) {
+  if (o.nfft) {
     // 0 would mean "automatic" to the pipeline; on the command line that is
     // leaving --nfft out.
-    if (o.nfft == 0) cli_fail("nfft", "0 is shorter than any window (leave --nfft out for the automatic length)");
-    f.mfcc.n_fft = o.nfft;
+    if (*o.nfft == 0) cli_fail("nfft", "0 is shorter than any window (leave --nfft out for the automatic length)");
+    f.mfcc.n_fft = *o.nfft;
   }
   with_option_names(cli_fail, [&] { f.validate(); });
-  if (o.o_noise->count() > 0 && o.o_seed->count() == 0)
+  if (o.noise && !o.seed)
     throw InputError("--noise needs --seed S (the noise is a pure function of the seed, so runs are reproducible)");
   return f;
 }
 
-random::StreamId noise_stream(const Options& o, std::uint32_t substream) {
-  return random::StreamId{o.seed, random::Purpose::measurement_noise, 0, 0, substream};
+random::StreamId noise_stream(const SignalFeatureArgs& o, std::uint32_t substream) {
+  return random::StreamId{o.seed.value_or(0), random::Purpose::measurement_noise, 0, 0, substream};
 }
 
-Record load_record(const std::string& file, const Options& o) {
+SignalRecord load_record(const std::string& file, const SignalFeatureArgs& o) {
   const CsvTable table = CsvTable::read(file);
-  Record r;
+  SignalRecord r;
   r.file = file;
   r.a = table.column(o.column);
-  // Beyond this bound squared samples overflow inside the FFT (NaN features).
-  for (std::size_t i = 0; i < r.a.size(); ++i)
-    if (!(std::abs(r.a[i]) <= sig::kMaxAbsSample))
-      throw InputError(file + ": line " + std::to_string(table.line_of_row(i)) + ", column '" + o.column + "': " +
-                       option_number(r.a[i]) + " is beyond the largest magnitude a signal may have (|x| <= " +
-                       option_number(sig::kMaxAbsSample) + ")");
+  check_signal_samples(r.a, [&](std::size_t i) {
+    return file + ": line " + std::to_string(table.line_of_row(i)) + ", column '" + o.column + "'";
+  });
   const bool has_t = table.has("t");
   if (has_t && !table.column("t").empty()) r.t_first = table.column("t").front();
-  if (o.o_fs->count() > 0) {
-    if (!(o.fs > 0.0) || !std::isfinite(o.fs)) throw InputError("--fs " + option_number(o.fs) + ": must be positive");
-    r.fs = o.fs;
+  if (o.fs) {
+    if (!(*o.fs > 0.0) || !std::isfinite(*o.fs)) throw InputError("--fs " + option_number(*o.fs) + ": must be positive");
+    r.fs = *o.fs;
     return r;
   }
   if (!has_t)
@@ -182,33 +173,51 @@ void emit(const Options& o, const std::string& text) {
   }
 }
 
-void report(const sig::MfccExtractor& ex, std::size_t floored, const std::string& what) {
-  for (const auto& w : ex.warnings()) std::cerr << "driveby: warning: " << w << '\n';
-  if (floored > 0 && ex.warnings().empty())
-    std::cerr << "driveby: warning: " << what << ": " << floored
-              << " filter energies were zero and floored (silent frames?)\n";
+std::vector<std::string> warnings_of(const sig::MfccExtractor& ex, std::size_t floored, const std::string& what) {
+  std::vector<std::string> w = ex.warnings();
+  if (floored > 0 && w.empty())
+    w.push_back(what + ": " + std::to_string(floored) + " filter energies were zero and floored (silent frames?)");
+  return w;
 }
 
+void report(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) std::cerr << "driveby: warning: " << w << '\n';
+}
+
+/// The flags the user gave, as the shared options.
+SignalFeatureArgs args_of(const Options& o) {
+  SignalFeatureArgs a;
+  a.column = o.column;
+  if (o.o_fs->count() > 0) a.fs = o.fs;
+  if (o.o_window->count() > 0) a.window = o.window;
+  if (o.o_hop->count() > 0) a.hop = o.hop;
+  if (o.o_frames->count() > 0) a.frames = o.frames;
+  if (o.o_nfft->count() > 0) a.nfft = o.nfft;
+  a.start = o.start;
+  a.filters = o.filters;
+  a.fmax = o.fmax;
+  a.mel = o.mel;
+  a.dct = o.dct;
+  if (o.o_noise->count() > 0) a.noise = o.noise;
+  if (o.o_seed->count() > 0) a.seed = o.seed;
+  return a;
+}
 
 void run_mfcc(const std::string& file, const Options& o) {
-  const sig::FeatureOptions f = feature_options(o);
-  Record r = load_record(file, o);
-  const std::string what = file + " (column '" + o.column + "')";
-  const sig::Framing framing = make_framing(r.a.size(), f, what);
-  const sig::FeaturePipeline pipeline = make_pipeline(f, r.fs, framing.window, file);
-  sig::FeatureWorkspace ws;
-  Eigen::MatrixXd c;
-  pipeline.compute(r.a, framing, noise_stream(o, 0), ws, c);
-  const sig::MfccExtractor& ex = pipeline.extractor(framing.window);
-  report(ex, ws.floored_count(), file);
+  const SignalFeatureArgs args = args_of(o);
+  feature_options(args);  // the options are refused before the file is read
+  const SignalRecord r = load_record(file, args);
+  const SignalMfcc m = signal_mfcc(r, args);
+  report(m.warnings);
 
   std::vector<std::string> names{"frame", "t_center"};
-  for (auto& n : sig::coefficient_names(ex)) names.push_back(n);
+  for (auto& n : m.names) names.push_back(n);
   CsvWriter w(names);
   std::vector<double> row(names.size());
-  for (std::size_t j = 0; j < framing.count; ++j) {
+  const Eigen::MatrixXd& c = m.coefficients;
+  for (std::size_t j = 0; j < m.framing.count; ++j) {
     row[0] = static_cast<double>(j);
-    row[1] = framing.center_time(j, r.fs, r.t_first);
+    row[1] = m.framing.center_time(j, r.fs, r.t_first);
     for (Eigen::Index k = 0; k < c.cols(); ++k) row[2 + static_cast<std::size_t>(k)] = c(static_cast<Eigen::Index>(j), k);
     w.add_row(row);
   }
@@ -216,35 +225,66 @@ void run_mfcc(const std::string& file, const Options& o) {
 }
 
 void run_di(const std::string& healthy_file, const std::string& damaged_file, const Options& o) {
-  const sig::FeatureOptions f = feature_options(o);
-  Record u = load_record(healthy_file, o);
-  Record d = load_record(damaged_file, o);
-  if (std::abs(u.fs - d.fs) > 1e-9 * u.fs)
-    throw InputError(damaged_file + ": sampling frequency " + option_number(d.fs) + " Hz differs from " + option_number(u.fs) + " Hz of " +
-                     healthy_file);
-  // Frame the common length (the shorter record) so both see the same frames.
-  const bool u_short = u.a.size() <= d.a.size();
-  const std::string what = (u_short ? healthy_file : damaged_file) + " (column '" + o.column + "')";
-  const std::size_t n = std::min(u.a.size(), d.a.size());
-  const sig::Framing framing = make_framing(n, f, what);
-  const sig::FeaturePipeline pipeline = make_pipeline(f, u.fs, framing.window, healthy_file);
-  sig::FeatureWorkspace ws;
-  Eigen::MatrixXd cu, cd;
-  pipeline.compute(u.a, framing, noise_stream(o, 0), ws, cu);
-  pipeline.compute(d.a, framing, noise_stream(o, 1), ws, cd);
-  report(pipeline.extractor(framing.window), ws.floored_count(), healthy_file + " / " + damaged_file);
-  const Eigen::VectorXd di = sig::FeaturePipeline::damage_index(cu, cd);
+  const SignalFeatureArgs args = args_of(o);
+  feature_options(args);
+  const SignalRecord u = load_record(healthy_file, args);
+  const SignalRecord d = load_record(damaged_file, args);
+  const SignalDi r = signal_di(u, d, args);
+  report(r.warnings);
 
   CsvWriter w({"frame", "t_center", "position", "di"});
-  for (std::size_t j = 0; j < framing.count; ++j) {
-    const double row[4] = {static_cast<double>(j), framing.center_time(j, u.fs, u.t_first),
-                           std::numeric_limits<double>::quiet_NaN(), di[static_cast<Eigen::Index>(j)]};
+  for (std::size_t j = 0; j < r.framing.count; ++j) {
+    const double row[4] = {static_cast<double>(j), r.framing.center_time(j, u.fs, u.t_first),
+                           std::numeric_limits<double>::quiet_NaN(), r.di[static_cast<Eigen::Index>(j)]};
     w.add_row(row);
   }
   emit(o, w.text());
 }
 
 }  // namespace
+
+void check_signal_samples(const std::vector<double>& a, const std::function<std::string(std::size_t)>& where) {
+  // Beyond this bound squared samples overflow inside the FFT (NaN features).
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!(std::abs(a[i]) <= sig::kMaxAbsSample))
+      throw InputError(where(i) + ": " + option_number(a[i]) + " is beyond the largest magnitude a signal may have (|x| <= " +
+                       option_number(sig::kMaxAbsSample) + ")");
+}
+
+SignalMfcc signal_mfcc(const SignalRecord& r, const SignalFeatureArgs& args) {
+  const sig::FeatureOptions f = feature_options(args);
+  const std::string what = r.file + " (column '" + args.column + "')";
+  SignalMfcc m;
+  m.framing = make_framing(r.a.size(), f, what);
+  const sig::FeaturePipeline pipeline = make_pipeline(f, r.fs, m.framing.window, r.file);
+  sig::FeatureWorkspace ws;
+  pipeline.compute(r.a, m.framing, noise_stream(args, 0), ws, m.coefficients);
+  const sig::MfccExtractor& ex = pipeline.extractor(m.framing.window);
+  m.warnings = warnings_of(ex, ws.floored_count(), r.file);
+  m.names = sig::coefficient_names(ex);
+  return m;
+}
+
+SignalDi signal_di(const SignalRecord& u, const SignalRecord& d, const SignalFeatureArgs& args) {
+  const sig::FeatureOptions f = feature_options(args);
+  if (std::abs(u.fs - d.fs) > 1e-9 * u.fs)
+    throw InputError(d.file + ": sampling frequency " + option_number(d.fs) + " Hz differs from " + option_number(u.fs) +
+                     " Hz of " + u.file);
+  // Frame the common length (the shorter record) so both see the same frames.
+  const bool u_short = u.a.size() <= d.a.size();
+  const std::string what = (u_short ? u.file : d.file) + " (column '" + args.column + "')";
+  const std::size_t n = std::min(u.a.size(), d.a.size());
+  SignalDi r;
+  r.framing = make_framing(n, f, what);
+  const sig::FeaturePipeline pipeline = make_pipeline(f, u.fs, r.framing.window, u.file);
+  sig::FeatureWorkspace ws;
+  Eigen::MatrixXd cu, cd;
+  pipeline.compute(u.a, r.framing, noise_stream(args, 0), ws, cu);
+  pipeline.compute(d.a, r.framing, noise_stream(args, 1), ws, cd);
+  r.warnings = warnings_of(pipeline.extractor(r.framing.window), ws.floored_count(), u.file + " / " + d.file);
+  r.di = sig::FeaturePipeline::damage_index(cu, cd);
+  return r;
+}
 
 void register_mfcc_commands(CLI::App& app) {
   {

@@ -3,6 +3,7 @@
 #include "apps/csv_table.hpp"
 #include "apps/features.hpp"
 #include "apps/simulation_config.hpp"
+#include "apps/simulation_run.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "kernels/vtbi/modes.hpp"
 
@@ -48,64 +49,34 @@ std::string resolved_dir(const fs::path& out) {
 
 void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool quiet) {
   const SimulationConfig config = load_simulation_config(config_path);
-  const vtbi::System system = build_system(config);
-  check_crossing_steps(system, config.crossing, *config.document, config_path.string(), "simulation.dt");
-  const irregularity::Profile profile = build_profile(config, system);
   // Features are planned (channel, framing, MFCC options, healthy reference)
   // before anything is integrated, so that a bad [features] section or a
   // mismatched reference fails at once.
-  std::optional<FeaturePlan> plan;
-  if (config.features.enabled) plan = plan_features(config, system);
-  else if (!config.features.reference.empty())
-    std::fprintf(stderr, "driveby simulate: warning: %s: features.reference is ignored because features.enabled = false\n",
-                 config_path.c_str());
-  if (plan)
-    for (const auto& w : plan->warnings) std::fprintf(stderr, "driveby simulate: warning: %s\n", w.c_str());
+  const PreparedSimulation prepared = prepare_simulation(config);
+  for (const auto& w : prepared.warnings) std::fprintf(stderr, "driveby simulate: warning: %s\n", w.c_str());
   resolved_dir(out_dir);
   // Stale results of an earlier run must not sit beside a run that fails.
   for (const char* f : {"response.csv", "mfcc.csv", "di.csv", "run.json"}) fs::remove(out_dir / f);
 
-  vtbi::CrossingOptions options = config.crossing;
-  if (!quiet) options.progress = progress_printer("simulate");
-  const auto result = vtbi::simulate(system, profile, options, solver_kind(config));
-  if (!result.status.ok) throw std::runtime_error(result.status.message);
+  const SimulationOutput output =
+      run_simulation(config, prepared, quiet ? std::function<void(long, long)>() : progress_printer("simulate"));
+  const auto& result = output.result;
+  const auto& features = output.features;
+  const auto& plan = prepared.plan;
+  const vtbi::System& system = prepared.system;
 
   CsvWriter csv(result.record.names);
   for (std::size_t r = 0; r < result.record.rows(); ++r)
     csv.add_row(std::span<const double>(result.record.data.data() + r * result.record.columns(), result.record.columns()));
 
-  nlohmann::json run;
-  run["driveby_version"] = DRIVEBY_VERSION;
-  run["config_file"] = config_path.string();
-  run["config"] = config.resolved;
-  run["solver"] = config.solver;
-  if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
-  run["steps"] = result.steps;
-  run["dofs"] = system.size();
-  run["wall_seconds"] = result.wall_seconds;
-  run["crossing_end_time_s"] = system.crossing_end_time();
-  run["rayleigh"] = {{"alpha", system.rayleigh_alpha()}, {"beta", system.rayleigh_beta()}};
-  run["channels"] = result.record.names;
-  run["units"] = "SI; displacements positive up; see docs/outputs.md";
-  std::vector<std::string> outputs{"response.csv"};
-  std::optional<FeatureOutput> features;
-  if (plan) {
-    const auto t0 = std::chrono::steady_clock::now();
-    features = compute_features(*plan, result.record);
-    features->meta["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    run["features"] = features->meta;
-    outputs.push_back("mfcc.csv");
-    if (plan->has_reference) outputs.push_back("di.csv");
-  }
-  outputs.push_back("run.json");
-  run["outputs"] = outputs;
+  const std::vector<std::string> outputs = output.run["outputs"];
   // Data files first, run.json last: run.json present means the run finished.
   write_text_atomically(out_dir / "response.csv", csv.text());
   if (features) {
     write_text_atomically(out_dir / "mfcc.csv", features->mfcc_csv);
     if (plan->has_reference) write_text_atomically(out_dir / "di.csv", features->di_csv);
   }
-  write_text_atomically(out_dir / "run.json", run.dump(2) + "\n");
+  write_text_atomically(out_dir / "run.json", output.run.dump(2) + "\n");
   if (!quiet) {
     std::string files;
     for (const auto& f : outputs) files += (files.empty() ? "" : ", ") + f;
@@ -122,14 +93,7 @@ void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool qui
 
 void run_modes(const fs::path& config_path, const fs::path& out_dir, int count) {
   const SimulationConfig config = load_simulation_config(config_path);
-  const vtbi::System system = build_system(config);
-  std::vector<vtbi::Mode> modes = vtbi::bare_bridge_modes(config.model.bridge, count);
-  if (config.model.vehicle.model == vtbi::VehicleModel::car10) {
-    const auto car = vtbi::car_modes_wheels_fixed(config.model.vehicle.car);
-    modes.insert(modes.end(), car.begin(), car.end());
-  }
-  const auto coupled = vtbi::coupled_modes_at_rest(system, count);
-  modes.insert(modes.end(), coupled.begin(), coupled.end());
+  const std::vector<vtbi::Mode> modes = simulation_modes(config, count);
 
   std::ostringstream csv;
   csv << "subsystem,mode,frequency_hz,description\n";

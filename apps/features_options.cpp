@@ -50,8 +50,8 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
     const auto it = tab.find("enabled");
     if (it != tab.end()) {
       if (!it->second.is_boolean())
-        throw InputError(file + ": key '" + path + ".enabled' (line " + std::to_string(it->second.location().line()) +
-                         "): must be true or false (got " + type_of(it->second) + ")");
+        throw InputError(file + ": key '" + path + ".enabled'" + line_note(it->second) +
+                         ": must be true or false (got " + type_of(it->second) + ")");
       f.enabled = it->second.as_boolean();
       rest = *table;
       rest->as_table().erase("enabled");

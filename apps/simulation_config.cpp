@@ -25,11 +25,15 @@ void read_simulation(TableReader r, SimulationConfig& c) {
 }  // namespace
 
 SimulationConfig load_simulation_config(const std::filesystem::path& path) {
-  auto document = std::make_shared<const toml::value>(parse_toml_file(path));
+  return load_simulation_config(std::make_shared<const toml::value>(parse_toml_file(path)), path.string(),
+                                path.parent_path());
+}
+
+SimulationConfig load_simulation_config(std::shared_ptr<const toml::value> document, const std::string& file,
+                                        const std::filesystem::path& base_dir) {
   const toml::value& root = *document;
-  const std::string file = path.string();
   SimulationConfig c;
-  c.source = path;
+  c.source = file;
   c.document = document;
   const DocumentReader doc(root, file, {"simulation", "vehicle", "track", "bridge", "features"});
   read_simulation(doc.section("simulation", c.resolved), c);
@@ -43,9 +47,9 @@ SimulationConfig load_simulation_config(const std::filesystem::path& path) {
     read_features(it == t.end() ? nullptr : &it->second, file, c.resolved["features"], c.features);
   }
   if (!c.features.reference.empty() && c.features.reference.is_relative())
-    c.features.reference = path.parent_path() / c.features.reference;
+    c.features.reference = base_dir / c.features.reference;
   if (!c.irregularity.profile.empty() && c.irregularity.profile.is_relative())
-    c.irregularity.profile = path.parent_path() / c.irregularity.profile;
+    c.irregularity.profile = base_dir / c.irregularity.profile;
   // Checks that need the whole model (mesh divides the span, damage covers an
   // element, ...) are the kernels' own; run them now, with the sizes, so that
   // a bad file fails before anything is allocated, computed or written.

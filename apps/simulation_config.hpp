@@ -36,6 +36,11 @@ vtbi::SolverKind solver_kind(const SimulationConfig& config);
 /// Reads and checks a configuration file; throws InputError.
 SimulationConfig load_simulation_config(const std::filesystem::path& path);
 
+/// The same from a document already in memory (the Python module's dict):
+/// messages name `file`; relative paths in it are taken from `base_dir`.
+SimulationConfig load_simulation_config(std::shared_ptr<const toml::value> document, const std::string& file,
+                                        const std::filesystem::path& base_dir);
+
 /// The assembled system; parameter errors become InputError naming the file.
 vtbi::System build_system(const SimulationConfig& config);
 

@@ -18,14 +18,13 @@ std::string type_name(const toml::value& v) {
   return s.str();
 }
 
-std::string line_suffix(const toml::value* v) {
-  return v ? " (line " + std::to_string(v->location().line()) + ")" : std::string();
-}
+std::string line_suffix(const toml::value* v) { return v ? line_note(*v) : std::string(); }
 
 /// toml11 3.7 reads a decimal integer with `istream >> int64`, which saturates
 /// instead of failing: 99999999999999999999 arrives as 9223372036854775807.
 /// A saturated value is real only if its source text says so.
 bool saturated(const toml::value& v) {
+  if (!from_source(v)) return false;
   const auto x = v.as_integer();
   if (x != std::numeric_limits<toml::integer>::max() && x != std::numeric_limits<toml::integer>::min()) return false;
   const auto loc = v.location();
@@ -37,6 +36,15 @@ bool saturated(const toml::value& v) {
 }
 
 }  // namespace
+
+bool from_source(const toml::value& v) {
+  // toml11 gives a value built in memory a bare region whose line is "?".
+  return toml::detail::get_region(v)->line_num() != "?";
+}
+
+std::string line_note(const toml::value& v) {
+  return from_source(v) ? " (line " + std::to_string(v.location().line()) + ")" : std::string();
+}
 
 TableReader::TableReader(const toml::value* table, std::string path, std::string file, nlohmann::json& resolved)
     : table_(table), path_(std::move(path)), file_(std::move(file)), resolved_(&resolved) {
@@ -161,8 +169,8 @@ void TableReader::finish() const {
     if (!read_.count(k)) {
       std::string known;
       for (const auto& r : read_) known += (known.empty() ? "" : ", ") + r;
-      throw InputError(file_ + ": unknown key '" + shown_key(dotted(k)) + "' (line " + std::to_string(v.location().line()) +
-                       "); known keys here: " + known);
+      throw InputError(file_ + ": unknown key '" + shown_key(dotted(k)) + "'" + line_note(v) +
+                       "; known keys here: " + known);
     }
 }
 
@@ -248,8 +256,8 @@ DocumentReader::DocumentReader(const toml::value& root, std::string file, const 
     if (!known) {
       std::string list;
       for (const auto& s : sections) list += (list.empty() ? "[" : ", [") + s + "]";
-      throw InputError(file_ + ": unknown section or key '" + shown_key(k) + "' (line " + std::to_string(v.location().line()) +
-                       "); sections are " + list);
+      throw InputError(file_ + ": unknown section or key '" + shown_key(k) + "'" + line_note(v) +
+                       "; sections are " + list);
     }
     if (!v.is_table()) throw InputError(file_ + ": '" + k + "' must be a table ([" + k + "])");
   }

@@ -74,6 +74,12 @@ const toml::value* find_dotted(const toml::value& root, const std::string& dotte
 [[noreturn]] void fail_at_key(const toml::value& root, const std::string& file, const std::string& key,
                               const std::string& why);
 
+/// Whether `v` was parsed from text (a file): a document built in memory
+/// (the Python module's dict configurations) has no lines to point at.
+bool from_source(const toml::value& v);
+/// " (line N)" for a value parsed from a file, else empty.
+std::string line_note(const toml::value& v);
+
 /// A key as an error message shows it: at most 64 characters.
 std::string shown_key(const std::string& key);
 

@@ -1,0 +1,72 @@
+#include "apps/simulation_run.hpp"
+
+#include "apps/commands.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace driveby::app {
+
+PreparedSimulation prepare_simulation(const SimulationConfig& config) {
+  PreparedSimulation p{build_system(config), {}, std::nullopt, {}};
+  const std::string file = config.source.string();
+  check_crossing_steps(p.system, config.crossing, *config.document, file, "simulation.dt");
+  p.profile = build_profile(config, p.system);
+  if (config.features.enabled) {
+    p.plan = plan_features(config, p.system);
+    p.warnings = p.plan->warnings;
+  } else if (!config.features.reference.empty()) {
+    p.warnings.push_back(file + ": features.reference is ignored because features.enabled = false");
+  }
+  return p;
+}
+
+SimulationOutput run_simulation(const SimulationConfig& config, const PreparedSimulation& prepared,
+                                std::function<void(long, long)> progress) {
+  const vtbi::System& system = prepared.system;
+  vtbi::CrossingOptions options = config.crossing;
+  options.progress = std::move(progress);
+  SimulationOutput o;
+  o.result = vtbi::simulate(system, prepared.profile, options, solver_kind(config));
+  if (!o.result.status.ok) throw std::runtime_error(o.result.status.message);
+
+  nlohmann::json& run = o.run;
+  run["driveby_version"] = DRIVEBY_VERSION;
+  run["config_file"] = config.source.string();
+  run["config"] = config.resolved;
+  run["solver"] = config.solver;
+  if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
+  run["steps"] = o.result.steps;
+  run["dofs"] = system.size();
+  run["wall_seconds"] = o.result.wall_seconds;
+  run["crossing_end_time_s"] = system.crossing_end_time();
+  run["rayleigh"] = {{"alpha", system.rayleigh_alpha()}, {"beta", system.rayleigh_beta()}};
+  run["channels"] = o.result.record.names;
+  run["units"] = "SI; displacements positive up; see docs/outputs.md";
+  std::vector<std::string> outputs{"response.csv"};
+  if (prepared.plan) {
+    const auto t0 = std::chrono::steady_clock::now();
+    o.features = compute_features(*prepared.plan, o.result.record);
+    o.features->meta["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run["features"] = o.features->meta;
+    outputs.push_back("mfcc.csv");
+    if (prepared.plan->has_reference) outputs.push_back("di.csv");
+  }
+  outputs.push_back("run.json");
+  run["outputs"] = outputs;
+  return o;
+}
+
+std::vector<vtbi::Mode> simulation_modes(const SimulationConfig& config, int count) {
+  const vtbi::System system = build_system(config);
+  std::vector<vtbi::Mode> modes = vtbi::bare_bridge_modes(config.model.bridge, count);
+  if (config.model.vehicle.model == vtbi::VehicleModel::car10) {
+    const auto car = vtbi::car_modes_wheels_fixed(config.model.vehicle.car);
+    modes.insert(modes.end(), car.begin(), car.end());
+  }
+  const auto coupled = vtbi::coupled_modes_at_rest(system, count);
+  modes.insert(modes.end(), coupled.begin(), coupled.end());
+  return modes;
+}
+
+}  // namespace driveby::app
