@@ -3,11 +3,12 @@ damaged scenario against the healthy null distribution.
 
     PYTHONPATH=build/python /usr/bin/python3 examples/python/roc_example.py [OUT_DIR]
 
-Writes OUT_DIR/study (the study's files), OUT_DIR/roc.png. About half a
-minute on two cores (the model of examples/quickstart.toml, 10 samples per
-scenario, no track irregularity). docs/python.md describes the API.
+Writes OUT_DIR/roc_study.toml (examples/quickstart.toml with 15 samples per
+scenario), OUT_DIR/study (the study's files) and OUT_DIR/roc.png; about ten
+seconds on two idle cores. docs/python.md describes the API.
 """
 import os
+import re
 import sys
 import tempfile
 
@@ -18,40 +19,19 @@ import matplotlib.pyplot as plt
 
 import driveby
 
-STUDY = """
-[study]
-seed = 2024
-samples = 10
-[grid]
-speeds_kmh = [144]
-track_classes = ["low"]
-[[grid.damage]]
-name = "healthy"
-[[grid.damage]]
-name = "mid10"
-regions = [{ position = 22.5, length = 1.2, severity = 0.10 }]
-[[grid.damage]]
-name = "mid25"
-regions = [{ position = 22.5, length = 1.2, severity = 0.25 }]
-[variability]
-speed_jitter_kmh = { distribution = "normal", sd = 1.0 }
-payload = { distribution = "uniform", min = 0.95, max = 1.05 }
-[features]
-channel = "body_acc"
-noise = 0.05
-[vehicle]
-model = "car10"
-cars = 1
-[track]
-model = "none"
-"""
+# examples/quickstart.toml (144 km/h, low-disturbance track, 5 % noise;
+# healthy, 10 % and 25 % stiffness loss at mid-span) with fewer samples.
+QUICKSTART = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "quickstart.toml")
+SAMPLES = 15
 
 
 def main(out_dir):
     os.makedirs(out_dir, exist_ok=True)
     config = os.path.join(out_dir, "roc_study.toml")
+    with open(QUICKSTART) as f:
+        study = re.sub(r"(?m)^samples = \d+", f"samples = {SAMPLES}", f.read())
     with open(config, "w") as f:
-        f.write(STUDY)
+        f.write(study)
     study_dir = os.path.join(out_dir, "study")
     resume = os.path.exists(os.path.join(study_dir, "study.json"))
 
@@ -70,7 +50,7 @@ def main(out_dir):
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     for damage, curve in roc.groupby("damage", sort=False):
         a = auc.loc[auc["damage"] == damage, "auc"].iloc[0]
-        ax.step(curve["fpr"], curve["tpr"], where="post", label=f"{damage} (AUC {a:.2f})")
+        ax.plot(curve["fpr"], curve["tpr"], marker=".", label=f"{damage} (AUC {a:.2f})")
     ax.plot([0, 1], [0, 1], color="grey", lw=0.8, ls=":")
     ax.set_xlabel("false-alarm rate")
     ax.set_ylabel("detection rate")

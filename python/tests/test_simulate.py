@@ -1,6 +1,9 @@
 """driveby.simulate / driveby.modes against `driveby simulate` / `driveby modes`."""
 import copy
 import json
+import os
+import subprocess
+import sys
 import tomllib
 
 import numpy as np
@@ -8,7 +11,7 @@ import pandas as pd
 import pytest
 
 import driveby
-from conftest import QUICK, cli, read_csv, same_bits
+from conftest import BINARY, QUICK, cli, read_csv, same_bits
 
 FEATURES = """[features]
 enabled = true
@@ -114,3 +117,18 @@ def test_modes_equal_the_cli(tmp_path, write):
         driveby.modes(cfg, count=0)
     with pytest.raises(TypeError, match="count"):
         driveby.modes(cfg, count="3")
+
+
+def test_kernel_invalid_argument_is_a_value_error(tmp_path, write):
+    # An instruction set this process cannot use stops every command (exit 2)
+    # with std::invalid_argument; the module raises it as InputError.
+    cfg = write("quick.toml", QUICK)
+    env = dict(os.environ, DRIVEBY_SIMD="sse9")
+    r = subprocess.run([BINARY, "simulate", str(cfg), "--out", str(tmp_path / "out")], env=env,
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    code = ("import driveby\ntry:\n    driveby.simulate(%r)\nexcept driveby.InputError as e:\n"
+            "    assert isinstance(e, ValueError)\n    print(e)\n" % str(cfg))
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert r.stderr.strip() == "driveby simulate: error: " + p.stdout.strip()

@@ -4,6 +4,7 @@ import json
 import os
 import signal
 import textwrap
+import threading
 import time
 
 import numpy as np
@@ -37,6 +38,25 @@ def test_run_study_equals_the_cli_byte_for_byte(study):
     # The hook ran (on a worker thread, with the GIL taken for it alone).
     assert calls and calls[-1]["done"] == calls[-1]["total"] == 10
     assert [c["done"] for c in calls] == sorted(c["done"] for c in calls)
+
+
+def test_run_study_releases_the_gil(tmp_path):
+    # Python threads keep running while the study computes: the main thread
+    # below never waits long for the GIL (held, it would wait the whole run).
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(tiny_study(samples=10))
+    t = threading.Thread(target=driveby.run_study, args=(cfg, tmp_path / "out"), kwargs={"threads": 1})
+    start = time.monotonic()
+    t.start()
+    last, gap = start, 0.0
+    while t.is_alive():
+        now = time.monotonic()
+        gap, last = max(gap, now - last), now
+    t.join()
+    run = time.monotonic() - start
+    assert json.loads((tmp_path / "out" / "study.json").read_text())["status"] == "complete"
+    assert run > 0.5, "the study must run long enough to tell"
+    assert gap < 0.25 * run, f"the main thread waited {gap:.2f} s of a {run:.2f} s run"
 
 
 def test_run_study_bad_input(tmp_path, study):
