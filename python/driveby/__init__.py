@@ -27,6 +27,8 @@ import numpy as np
 from . import _driveby
 from ._driveby import InputError
 
+InputError.__module__ = __name__  # shown as driveby.InputError
+
 __all__ = [
     "InputError",
     "Simulation",

@@ -57,6 +57,10 @@ toml::table to_table(const py::handle& mapping, const std::string& key) {
 }
 
 toml::value to_toml(const py::handle& v, const std::string& key) {
+  // numpy arrays and scalars (float32, int64, 0-d arrays) as the Python
+  // values they hold: a 0-d array would otherwise pass for an integer index.
+  if (py::isinstance<py::array>(v) || py::isinstance(v, py::module_::import("numpy").attr("generic")))
+    return to_toml(v.attr("tolist")(), key);
   if (py::isinstance<py::bool_>(v)) return toml::value(py::cast<bool>(v));
   if (PyFloat_Check(v.ptr())) return toml::value(py::cast<double>(v));
   if (py::isinstance<py::int_>(v) || (PyIndex_Check(v.ptr()) && !py::isinstance<py::str>(v))) {
@@ -67,10 +71,8 @@ toml::value to_toml(const py::handle& v, const std::string& key) {
     if (overflow != 0) throw py::value_error("config key '" + key + "': the integer does not fit in 64 bits");
     return toml::value(static_cast<toml::integer>(x));
   }
-  if (py::isinstance<py::float_>(v)) return toml::value(py::cast<double>(v));
   if (py::isinstance<py::str>(v)) return toml::value(py::cast<std::string>(v));
   if (py::isinstance<py::dict>(v)) return toml::value(to_table(v, key));
-  if (py::isinstance<py::array>(v)) return to_toml(v.attr("tolist")(), key);
   if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
     toml::array a;
     std::size_t i = 0;

@@ -65,6 +65,7 @@ def test_dict_config_equals_the_toml_file(write):
     d = copy.deepcopy(as_dict)
     d["bridge"]["span"] = np.int64(45)
     d["simulation"]["duration"] = np.float64(0.05)
+    d["bridge"]["damage"] = [{"position": np.float32(22.5), "severity": np.array(0.2)}]
     assert same_bits(driveby.simulate(d).response["bridge_mid_acc"], from_file.response["bridge_mid_acc"])
 
 
