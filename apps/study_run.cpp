@@ -112,6 +112,10 @@ class DirectoryLock {
 class StopSignals {
  public:
   StopSignals() {
+    // A process may run several studies (the Python module): a signal that
+    // stopped an earlier one must not stop this one.
+    g_stop.store(false);
+    g_signal.store(0);
     struct sigaction sa {};
     sa.sa_handler = on_stop_signal;
     sigemptyset(&sa.sa_mask);

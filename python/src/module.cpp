@@ -242,20 +242,9 @@ py::tuple di(const py::array_t<double, py::array::c_style>& u, const py::array_t
 
 // ------------------------------------------------------------ study
 
-// apps/study_run keeps the stop flag its SIGINT handler sets for the life of
-// the process: after a run stopped by a signal, a second run in the same
-// process would stop at once, and its first Ctrl-C would end the process.
-// Refuse that instead.
-bool g_signal_stopped = false;
-
 py::dict run_study(const std::string& config, const std::string& out, int threads, std::size_t lanes, bool resume,
                    bool quiet, const py::object& progress) {
   driveby::simd::active();
-  if (g_signal_stopped)
-    throw py::value_error(
-        "run_study: an earlier study in this process was stopped by a signal (Ctrl-C), and the study runner keeps "
-        "that stop request for the life of the process: restart the interpreter (the notebook kernel) to run or "
-        "resume a study");
   app::StudyRunRequest r;
   r.config = config;
   r.out = out;
@@ -291,7 +280,6 @@ py::dict run_study(const std::string& config, const std::string& out, int thread
     py::gil_scoped_release release;
     o = app::run_study_directory(r);
   }
-  if (!o.complete && !std::getenv("DRIVEBY_STUDY_STOP_AFTER")) g_signal_stopped = true;
   if (error) throw std::move(*error);
   py::dict d;
   d["exit_code"] = o.exit_code;

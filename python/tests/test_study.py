@@ -96,10 +96,9 @@ def test_ctrl_c_stops_the_study_cleanly_and_it_resumes(tmp_path):
             driveby.run_study({str(cfg)!r}, {str(out)!r}, threads=1, lanes=1, progress=seen)
         except KeyboardInterrupt as e:
             print("KeyboardInterrupt:", e, flush=True)
-            try:
-                driveby.run_study({str(cfg)!r}, {str(out) + "_2"!r})
-            except ValueError as e2:
-                print("second run refused:", e2, flush=True)
+            # A second study in the same process is not stopped by the first one's signal.
+            second = driveby.run_study({str(cfg)!r}, {str(out) + "_2"!r}, threads=1, quiet=True)
+            print("second run complete:", second["complete"], flush=True)
             sys.exit(3)
         print("complete", flush=True)
     """)
@@ -110,7 +109,7 @@ def test_ctrl_c_stops_the_study_cleanly_and_it_resumes(tmp_path):
     rest, err = p.communicate(timeout=120)
     assert p.returncode == 3, rest + err
     assert "KeyboardInterrupt:" in rest and "resume=True" in rest, rest
-    assert "second run refused: run_study: an earlier study" in rest, rest
+    assert "second run complete: True" in rest, rest
     meta = json.loads((out / "study.json").read_text())
     assert meta["status"] == "interrupted"
     # Whole samples only, in order; resuming gives the uninterrupted file.
