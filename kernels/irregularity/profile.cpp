@@ -387,36 +387,6 @@ Profile Profile::from_samples(std::span<const double> x, std::span<const double>
   return prof;
 }
 
-Sample Profile::at(double x) const {
-  if (nodes_.empty()) return {};
-  const double u = (x - x0_) / h_;
-  const std::size_t last = nodes_.size() - 1;
-  if (!(u >= 0.0)) {
-    if (std::isnan(u)) {
-      const double q = std::numeric_limits<double>::quiet_NaN();
-      return {q, q, q};
-    }
-    return {nodes_.front().r, 0.0, 0.0};
-  }
-  if (u > static_cast<double>(last)) return {nodes_.back().r, 0.0, 0.0};
-  const std::size_t i = std::min(static_cast<std::size_t>(u), last - 1);
-  const double t = u - static_cast<double>(i);
-  const Sample& p = nodes_[i];
-  const Sample& q = nodes_[i + 1];
-  // Cubic Hermite basis on [0, 1] and its t-derivative.
-  //   r   = Hermite(r, slopes r')        C1, error <= h^4/384 max|r^(4)|
-  //   r'  = Hermite(r', slopes r'')      C1, error <= h^4/384 max|r^(5)|
-  //   r'' = d/dx of the r' interpolant   C0 (= nodal r'' at the nodes),
-  //                                      error <= sqrt(3)/216 h^3 max|r^(5)|
-  const double s = 1.0 - t;
-  const double h00 = (1.0 + 2.0 * t) * s * s, h10 = t * s * s;
-  const double h01 = t * t * (3.0 - 2.0 * t), h11 = -t * t * s;
-  const double d00 = -6.0 * t * s, d10 = s * (1.0 - 3.0 * t);
-  const double d01 = 6.0 * t * s, d11 = t * (3.0 * t - 2.0);
-  const double h = h_;
-  return {h00 * p.r + h10 * h * p.dr + h01 * q.r + h11 * h * q.dr,
-          h00 * p.dr + h10 * h * p.ddr + h01 * q.dr + h11 * h * q.ddr,
-          (d00 * p.dr + d01 * q.dr) / h + d10 * p.ddr + d11 * q.ddr};
-}
+Sample Profile::at(double x) const { return interpolate(nodes_.data(), nodes_.size(), x0_, h_, x); }
 
 }  // namespace driveby::irregularity

@@ -235,6 +235,21 @@ bool FastCrossingBatch::accepts(const System& s) const {
 std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const> systems,
                                                    std::span<const irregularity::Profile* const> profiles,
                                                    const CrossingOptions& options, bool simd) const {
+  return run_impl(systems, profiles, options, simd, nullptr);
+}
+
+std::vector<CrossingResult> FastCrossingBatch::run_with_loop(std::span<const System* const> systems,
+                                                             std::span<const irregularity::Profile* const> profiles,
+                                                             const CrossingOptions& options, const TimeLoop& loop) const {
+  if (options.observer)
+    throw std::invalid_argument("fast solver: an observer needs the CPU lane kernel (FastCrossingBatch::run)");
+  return run_impl(systems, profiles, options, /*simd=*/false, &loop);
+}
+
+std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* const> systems,
+                                                        std::span<const irregularity::Profile* const> profiles,
+                                                        const CrossingOptions& options, bool simd,
+                                                        const TimeLoop* loop) const {
   if (systems.empty() || systems.size() != profiles.size())
     throw std::invalid_argument("fast solver: need one profile per lane and at least one lane");
   for (const System* s : systems)
@@ -421,10 +436,12 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
   };
   pattern(nv, {&p.K_vv, &p.C_vv, &p.A_vv_inv}, p.vehicle_start, p.vehicle_col);
   pattern(W, {&p.G}, p.g_start, p.g_col);
-  std::size_t doubles = 0, indices = 0;
-  lanes::scratch_sizes(isa, p, doubles, indices);
-  p.scratch.assign(doubles, 0.0);
-  p.iscratch.assign(indices, 0);
+  if (!loop) {  // a time loop of its own keeps its own scratch
+    std::size_t doubles = 0, indices = 0;
+    lanes::scratch_sizes(isa, p, doubles, indices);
+    p.scratch.assign(doubles, 0.0);
+    p.iscratch.assign(indices, 0);
+  }
   if (options.observer)
     for (Eigen::VectorXd* x : {&rec.seen_u, &rec.seen_v, &rec.seen_a}) x->setZero(systems[0]->size());
   for (std::size_t l = 0; l < L; ++l)
@@ -436,7 +453,8 @@ std::vector<CrossingResult> FastCrossingBatch::run(std::span<const System* const
   p.context = &rec;
 
   // ---- time loop: the instruction set's kernel; no allocation in it ----
-  lanes::run(isa, p);
+  if (loop) (*loop)(p, systems);
+  else lanes::run(isa, p);
 
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (auto& r : rec.results) r.wall_seconds = wall;

@@ -34,10 +34,15 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
 namespace driveby::vtbi {
+
+namespace lanes {
+struct Problem;
+}
 
 class FastCrossingBatch {
  public:
@@ -62,6 +67,19 @@ class FastCrossingBatch {
                                   std::span<const irregularity::Profile* const> profiles,
                                   const CrossingOptions& options, bool simd = true) const;
 
+  /// The time loop of run() in place of the instruction set's lane kernel
+  /// (the portable driver, kernels/vtbi/portable_batch.hpp, and the CUDA one,
+  /// kernels/cuda/crossing_batch.hpp): given the set-up (lanes::Problem, one
+  /// lane per lane: no padding) and the lanes' systems, it advances every
+  /// lane p.max_steps steps and calls p.after_step(p.context, step, time)
+  /// after each, with the state (p.u ... p.a_v) holding at least what the
+  /// records read and p.failed the lanes whose capacitance failed so far.
+  using TimeLoop = std::function<void(lanes::Problem& p, std::span<const System* const> lanes)>;
+  /// run() with `loop` as its time loop (no observer: std::invalid_argument).
+  std::vector<CrossingResult> run_with_loop(std::span<const System* const> lanes,
+                                            std::span<const irregularity::Profile* const> profiles,
+                                            const CrossingOptions& options, const TimeLoop& loop) const;
+
   /// Whether run() takes `lane` as one of its lanes: same track, same bridge
   /// apart from its damage, and same structure size as the factorised
   /// system. A different damage state rides as a low-rank update.
@@ -85,6 +103,10 @@ class FastCrossingBatch {
   int max_envelope() const { return chol_.max_envelope(); }
 
  private:
+  std::vector<CrossingResult> run_impl(std::span<const System* const> lanes,
+                                       std::span<const irregularity::Profile* const> profiles,
+                                       const CrossingOptions& options, bool simd, const TimeLoop* loop) const;
+
   TrackParams track_;
   BridgeParams bridge_;
   NewmarkOptions newmark_;

@@ -4,7 +4,9 @@
 // solver's lane kernels, which evaluate every lane's wheels at once). No
 // Eigen here, and everything always inlined: the lane kernels are compiled
 // per instruction set and must not share an out-of-line copy
-// (kernels/simd/lanes.hpp).
+// (kernels/simd/lanes.hpp). Callable from CUDA device code too
+// (kernels/vtbi/lane_step.hpp).
+#include "kernels/common/host_device.hpp"
 
 namespace driveby::vtbi {
 
@@ -16,7 +18,7 @@ struct HermiteShapeOf {
 };
 
 template <class T>
-[[gnu::always_inline]] inline HermiteShapeOf<T> hermite_shape(const T& xi, double l) {
+[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline HermiteShapeOf<T> hermite_shape(const T& xi, double l) {
   HermiteShapeOf<T> s;
   const T x2 = xi * xi, x3 = x2 * xi;
   s.N[0] = 1.0 - 3.0 * x2 + 2.0 * x3;
@@ -45,7 +47,7 @@ struct WheelTermsOf {
 };
 
 template <class T>
-[[gnu::always_inline]] inline WheelTermsOf<T> wheel_terms(const T& m, const T& k, const T& c, const T& f_ext,
+[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline WheelTermsOf<T> wheel_terms(const T& m, const T& k, const T& c, const T& f_ext,
                                                           const T& v, const T& g, const HermiteShapeOf<T>& s,
                                                           const T& r, const T& dr, const T& ddr) {
   WheelTermsOf<T> t;
