@@ -18,6 +18,32 @@ option(DRIVEBY_NATIVE "Compile for the host CPU (-march=native)" OFF)
 option(DRIVEBY_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DRIVEBY_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
+# The fast solver's GPU backend (kernels/cuda, docs/gpu.md): on by default
+# when CMake finds nvcc. Without it the same interface reports that the build
+# has no CUDA backend.
+include(CheckLanguage)
+check_language(CUDA)
+if(CMAKE_CUDA_COMPILER)
+  set(_driveby_cuda_default ON)
+else()
+  set(_driveby_cuda_default OFF)
+endif()
+option(DRIVEBY_CUDA "Build the CUDA backend of the fast solver (needs nvcc)" ${_driveby_cuda_default})
+if(DRIVEBY_CUDA)
+  if(NOT CMAKE_CUDA_COMPILER)
+    message(FATAL_ERROR "DRIVEBY_CUDA=ON but no CUDA compiler was found (put nvcc on PATH or set CMAKE_CUDA_COMPILER)")
+  endif()
+  # H100 (sm_90) machine code, plus its PTX for later GPUs to compile at load.
+  if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+    set(CMAKE_CUDA_ARCHITECTURES "90-real;90-virtual")
+  endif()
+  # The device sources need C++17 only (CMake 3.25 knows no later dialect of nvcc).
+  set(CMAKE_CUDA_STANDARD 17)
+  set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+  enable_language(CUDA)
+  find_package(CUDAToolkit REQUIRED)
+endif()
+
 # What the libraries build against; the installed package finds the same
 # (cmake/driveby-dependencies.cmake is shared with driveby-config.cmake).
 include(driveby-dependencies)

@@ -20,6 +20,10 @@ _driveby_require(xsimd)
 _driveby_require(PkgConfig)
 # montecarlo
 _driveby_require(TBB)
+# the GPU backend's runtime, when the libraries were built with it
+if(DRIVEBY_CUDA)
+  _driveby_require(CUDAToolkit)
+endif()
 
 if(CMAKE_FIND_PACKAGE_NAME STREQUAL "driveby")
   pkg_check_modules(FFTW3 QUIET IMPORTED_TARGET fftw3)

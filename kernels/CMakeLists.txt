@@ -40,3 +40,22 @@ foreach(kernel IN LISTS DRIVEBY_LANE_KERNELS)
   list(APPEND DRIVEBY_LANE_OBJECT_LIBRARIES ${lib})
 endforeach()
 set(DRIVEBY_LANE_OBJECT_LIBRARIES ${DRIVEBY_LANE_OBJECT_LIBRARIES} PARENT_SCOPE)
+
+# The GPU backend (docs/gpu.md): the shared lane step's kernels in an object
+# library of their own, compiled by nvcc without contraction (--fmad=false:
+# the step's fma are its only fused operations, as on the CPU).
+# kernels/cuda/crossing_batch.cpp is built either way and says when the
+# backend is missing.
+if(DRIVEBY_CUDA)
+  add_library(driveby_cuda_kernel OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/cuda/lane_kernel.cu)
+  target_include_directories(driveby_cuda_kernel PRIVATE ${PROJECT_BINARY_DIR}/include/kernels)
+  target_compile_options(driveby_cuda_kernel PRIVATE --fmad=false --expt-relaxed-constexpr)
+  set_target_properties(driveby_cuda_kernel PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_sources(driveby_kernels PRIVATE $<TARGET_OBJECTS:driveby_cuda_kernel>)
+  # The runtime library alone: no C++ source includes a CUDA header, and the
+  # other sources' command lines (and so their ccache entries) stay the same.
+  target_link_libraries(driveby_kernels PUBLIC $<LINK_ONLY:CUDA::cudart>)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cuda/crossing_batch.cpp PROPERTIES COMPILE_DEFINITIONS DRIVEBY_CUDA=1)
+else()
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/cuda/crossing_batch.cpp PROPERTIES COMPILE_DEFINITIONS DRIVEBY_CUDA=0)
+endif()
