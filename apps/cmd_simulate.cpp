@@ -46,6 +46,15 @@ std::string resolved_dir(const fs::path& out) {
   return out.string();
 }
 
+/// One crossing with the fast solver's time loop on the GPU.
+vtbi::CrossingResult simulate_cuda(const vtbi::System& system, const irregularity::Profile& profile,
+                                   const vtbi::CrossingOptions& options) {
+  const vtbi::FastCrossingBatch batch(system, options.newmark);
+  const vtbi::System* s = &system;
+  const irregularity::Profile* p = &profile;
+  return std::move(vtbi::cuda::CrossingBatch(batch).run({&s, 1}, {&p, 1}, options).front());
+}
+
 void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool quiet) {
   const SimulationConfig config = load_simulation_config(config_path);
   const vtbi::System system = build_system(config);
@@ -61,13 +70,18 @@ void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool qui
                  config_path.c_str());
   if (plan)
     for (const auto& w : plan->warnings) std::fprintf(stderr, "driveby simulate: warning: %s\n", w.c_str());
+  std::string why;
+  if (config.device == vtbi::Device::cuda && !vtbi::cuda::available(&why))
+    throw InputError(config_path.string() + ": simulation.device = \"cuda\": " + why +
+                     "; use device = \"cpu\" (nothing was written)");
   resolved_dir(out_dir);
   // Stale results of an earlier run must not sit beside a run that fails.
   for (const char* f : {"response.csv", "mfcc.csv", "di.csv", "run.json"}) fs::remove(out_dir / f);
 
   vtbi::CrossingOptions options = config.crossing;
   if (!quiet) options.progress = progress_printer("simulate");
-  const auto result = vtbi::simulate(system, profile, options, solver_kind(config));
+  const auto result = config.device == vtbi::Device::cuda ? simulate_cuda(system, profile, options)
+                                                         : vtbi::simulate(system, profile, options, solver_kind(config));
   if (!result.status.ok) throw std::runtime_error(result.status.message);
 
   CsvWriter csv(result.record.names);
@@ -80,6 +94,7 @@ void run_simulate(const fs::path& config_path, const fs::path& out_dir, bool qui
   run["config"] = config.resolved;
   run["solver"] = config.solver;
   if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
+  run["device"] = config.device == vtbi::Device::cuda ? vtbi::cuda::device_name() : "cpu";
   run["steps"] = result.steps;
   run["dofs"] = system.size();
   run["wall_seconds"] = result.wall_seconds;

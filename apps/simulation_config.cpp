@@ -19,6 +19,9 @@ void read_simulation(TableReader r, SimulationConfig& c) {
   nm.beta = r.number("beta", nm.beta, 0.0, 0.5, /*open_lo=*/true);
   c.crossing.duration = r.number("duration", 0.0, 0.0, 3600.0);
   c.solver = r.choice("solver", c.solver, {"reference", "fast"});
+  c.device = r.choice("device", "cpu", {"cpu", "cuda"}) == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu;
+  if (c.device == vtbi::Device::cuda && c.solver != "fast")
+    r.fail("device", "'cuda' runs the fast solver: needs simulation.solver = \"fast\"");
   r.finish();
 }
 

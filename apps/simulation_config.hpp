@@ -4,6 +4,7 @@
 // ones and records the fully resolved configuration (defaults filled in).
 #include "apps/features_options.hpp"
 #include "apps/model_config.hpp"
+#include "kernels/cuda/crossing_batch.hpp"
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "kernels/vtbi/parameters.hpp"
@@ -22,6 +23,7 @@ struct SimulationConfig {
   vtbi::ModelParams model;
   vtbi::CrossingOptions crossing;
   std::string solver = "fast";  // the default; "reference" is the oracle
+  vtbi::Device device = vtbi::Device::cpu;  ///< [simulation] device: the fast solver's time loop on the CPU or the GPU
   IrregularityConfig irregularity;
   FeaturesConfig features;  ///< [features]: MFCC / DI of a recorded channel (apps/features_options.hpp)
   nlohmann::json resolved;  ///< every key with its value, defaults included

@@ -1,8 +1,10 @@
 #include "apps/study_config.hpp"
 
 #include "apps/features_options.hpp"
+#include "apps/input_error.hpp"
 #include "apps/model_config.hpp"
 #include "apps/toml_reader.hpp"
+#include "kernels/irregularity/profile.hpp"
 #include "kernels/signal/framing.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "kernels/vtbi/crossing_framing.hpp"
@@ -23,6 +25,8 @@ namespace mc = driveby::montecarlo;
 namespace {
 
 constexpr long kLongMax = std::numeric_limits<long>::max();
+/// Lanes per batch on the CPU: the SIMD kernels gain nothing past a few packs.
+constexpr long kMaxCpuLanes = 64;
 
 std::string line_of(const toml::value& v) { return " (line " + std::to_string(v.location().line()) + ")"; }
 
@@ -169,6 +173,38 @@ std::string fnv1a_hex(const std::string& text) {
   return buf;
 }
 
+StudyDevice study_device(const StudyConfig& c, const std::string& device_option, std::size_t lanes_option) {
+  const std::string file = c.source.string();
+  StudyDevice d;
+  d.device = device_option.empty() ? c.device : (device_option == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu);
+  const std::string key = device_option.empty() ? file + ": study.device = \"cuda\"" : "--device cuda";
+  d.lanes = lanes_option > 0 ? lanes_option
+                             : (c.lanes > 0 ? c.lanes
+                                            : (d.device == vtbi::Device::cuda ? vtbi::cuda::kDefaultLanes
+                                                                              : vtbi::FastCrossingBatch::default_lanes()));
+  if (d.device == vtbi::Device::cpu) {
+    if (d.lanes > static_cast<std::size_t>(kMaxCpuLanes))
+      throw InputError((lanes_option > 0 ? std::string("--lanes") : file + ": study.lanes") + ": " +
+                       std::to_string(d.lanes) + " crossings per batch: at most " + std::to_string(kMaxCpuLanes) +
+                       " on the CPU (up to " + std::to_string(vtbi::cuda::kMaxLanes) + " with device cuda)");
+    d.name = "cpu";
+    return d;
+  }
+  std::string why;
+  if (!vtbi::cuda::available(&why)) throw InputError(key + ": " + why + "; use device cpu (nothing was written)");
+  // The nominal system at the fastest grid speed (the most steps) and its
+  // track profile's grid: what one lane of a batch holds.
+  vtbi::ModelParams m = c.study.model;
+  m.vehicle.speed = *std::max_element(c.study.speeds_kmh.begin(), c.study.speeds_kmh.end()) / 3.6;
+  const vtbi::System nominal(m);
+  const auto nodes = static_cast<std::size_t>(mc::profile_end(c.study) / irregularity::SynthesisOptions{}.grid_step) + 2;
+  if (!vtbi::cuda::fits(nominal, d.lanes, nodes, &why))
+    throw InputError(key + ": " + why + ": lower " + (lanes_option > 0 ? std::string("--lanes") : "study.lanes") +
+                     " (nothing was written)");
+  d.name = vtbi::cuda::device_name();
+  return d;
+}
+
 StudyConfig load_study_config(const std::filesystem::path& path) {
   const toml::value root = parse_toml_file(path);
   const std::string file = path.string();
@@ -188,7 +224,9 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
     TableReader r = doc.section("study", res);
     st.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, kLongMax));
     st.samples = static_cast<std::uint64_t>(r.integer("samples", 1, 1, 1000000000L));
-    c.lanes = static_cast<std::size_t>(r.integer("lanes", 0, 0, 64));
+    c.device = r.choice("device", "cpu", {"cpu", "cuda"}) == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu;
+    c.lanes = static_cast<std::size_t>(
+        r.integer("lanes", 0, 0, c.device == vtbi::Device::cuda ? static_cast<long>(vtbi::cuda::kMaxLanes) : kMaxCpuLanes));
     const std::string ref = r.choice("reference", "baseline", {"baseline", "fresh"});
     st.reference = ref == "fresh" ? mc::ReferenceMode::fresh : mc::ReferenceMode::baseline;
     st.share_profile = r.choice("profile", "shared", {"shared", "independent"}) == "shared";
@@ -478,6 +516,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
   }
   nlohmann::json hashed = res;
   hashed["study"].erase("lanes");
+  hashed["study"].erase("device");
   c.hash = fnv1a_hex(hashed.dump());
   return c;
 }

@@ -5,6 +5,7 @@
 // Reading type-checks every key, refuses unknown ones, records the resolved
 // study (defaults filled in) and runs the model checks, so that a bad file
 // fails before anything is written.
+#include "kernels/cuda/crossing_batch.hpp"
 #include "montecarlo/study.hpp"
 
 #include <nlohmann/json.hpp>
@@ -18,13 +19,29 @@ namespace driveby::app {
 struct StudyConfig {
   std::filesystem::path source;
   montecarlo::Study study;
-  std::size_t lanes = 0;     ///< [study] lanes (0 = SIMD width)
+  std::size_t lanes = 0;     ///< [study] lanes (0 = SIMD width, or cuda::kDefaultLanes on the GPU)
+  vtbi::Device device = vtbi::Device::cpu;  ///< [study] device
   nlohmann::json resolved;   ///< every key with its value
-  std::string hash;          ///< of the resolved study without study.lanes (lanes never change results)
+  std::string hash;          ///< of the resolved study without study.lanes and study.device (neither changes results)
 };
 
 /// Reads and checks a study file; throws InputError naming the file and key.
 StudyConfig load_study_config(const std::filesystem::path& path);
+
+/// Where a study run integrates its crossings, how many per batch, and the
+/// name runs[] records ("cpu", or the GPU's).
+struct StudyDevice {
+  vtbi::Device device = vtbi::Device::cpu;
+  std::size_t lanes = 0;
+  std::string name;
+};
+
+/// --device (when not empty) over [study] device, --lanes (when not 0) over
+/// [study] lanes over the device's default. Throws InputError naming the key
+/// when the device is cuda and this build has no CUDA backend, no GPU is
+/// present or the batch would not fit its memory, or when more than 64
+/// lanes are asked of the CPU.
+StudyDevice study_device(const StudyConfig& config, const std::string& device_option, std::size_t lanes_option);
 
 /// 16 hex digits of FNV-1a 64 over `text`.
 std::string fnv1a_hex(const std::string& text);

@@ -179,6 +179,7 @@ void write_all(int fd, const std::string& text, const fs::path& path) {
 
 StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   const StudyConfig cfg = load_study_config(a.config);
+  const StudyDevice device = study_device(cfg, a.device, a.lanes);  // a missing GPU fails before anything is written
   const mc::Study& st = cfg.study;
   const fs::path out = a.out;
   const fs::path study_json = out / "study.json", samples_csv = out / "samples.csv", scenarios_csv = out / "scenarios.csv";
@@ -236,7 +237,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   }
   const std::uint64_t total = mc::total_samples(st);
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t lanes = a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::default_lanes());
+  const std::size_t lanes = device.lanes;
 
   nlohmann::json meta;
   meta["driveby_version"] = DRIVEBY_VERSION;
@@ -281,6 +282,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   nlohmann::json this_run = {{"started", now_utc()},
                              {"threads", threads},
                              {"lanes", lanes},
+                             {"device", device.name},
                              {"simd_width", vtbi::FastCrossingBatch::simd_width()},
                              {"instruction_set", std::string(simd::name(simd::active()))},
                              {"resumed_at_sample", scan.samples_done}};
@@ -337,6 +339,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   mc::EngineOptions eo;
   eo.threads = threads;
   eo.lanes = lanes;
+  eo.device = device.device;
   eo.first = scan.samples_done;
   eo.stop = &g_stop;
   if (st.scores.enabled()) eo.learner = novelty_learner();

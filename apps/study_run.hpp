@@ -19,7 +19,8 @@ struct StudyRunRequest {
   std::string config;     ///< the study file (TOML)
   std::string out;        ///< output directory: empty or missing, or the study's own with resume
   int threads = 0;        ///< 0: every core
-  std::size_t lanes = 0;  ///< 0: [study] lanes, else vtbi::FastCrossingBatch::default_lanes()
+  std::size_t lanes = 0;  ///< 0: [study] lanes, else the device's default (study_config.hpp: study_device)
+  std::string device;     ///< "cpu" or "cuda"; empty: [study] device
   bool resume = false;    ///< continue the study in `out` (checked to be the same study)
   bool quiet = false;     ///< no progress lines on stderr
   /// Called after every commit, on the committing thread, besides the

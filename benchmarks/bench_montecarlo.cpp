@@ -15,10 +15,22 @@
 // high: the random case runs every sample's damage as a low-rank update of
 // the one healthy factorisation (two more columns per damaged element in
 // each lane's capacitance), the fixed case on a factorisation of its own.
+//
+// BM_CudaStudy: BM_StudyCrossings with the crossings on the GPU
+// (EngineOptions::device = cuda; the noise, MFCC and DI on every core), at
+// 1k, 4k and 16k lanes per batch, two batches each. BM_CudaSolver: the GPU
+// time loop alone (vtbi::cuda::CrossingBatch::run, set-up and records
+// included, no features) on that many lanes of the paper crossing. Both
+// report an error and no numbers without a GPU (docs/gpu.md).
+#include "kernels/cuda/crossing_batch.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
 
 #include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
 
 namespace mc = driveby::montecarlo;
 
@@ -88,7 +100,68 @@ void BM_StudyCrossings(benchmark::State& state) {
   state.counters["simd_width"] = static_cast<double>(driveby::vtbi::FastCrossingBatch::simd_width());
 }
 
+bool gpu_or_skip(benchmark::State& state) {
+  std::string why;
+  if (driveby::vtbi::cuda::available(&why)) return true;
+  state.SkipWithError(why.c_str());
+  return false;
+}
+
+void BM_CudaStudy(benchmark::State& state) {
+  if (!gpu_or_skip(state)) return;
+  const auto lanes = static_cast<std::size_t>(state.range(0));
+  const mc::Study st = paper_study(lanes);  // a reference and a test crossing per sample: two full batches
+  mc::EngineOptions o;
+  o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  o.lanes = lanes;
+  o.device = driveby::vtbi::Device::cuda;
+  std::uint64_t crossings = 0, failures = 0;
+  double wall = 0.0;
+  for (auto _ : state) {
+    const auto s = mc::run_study(st, o, [](std::span<const mc::SampleResult> r) { benchmark::DoNotOptimize(r.data()); });
+    crossings += s.crossings;
+    failures += s.failures;
+    wall += s.wall_seconds;
+  }
+  state.counters["crossings"] = static_cast<double>(crossings);
+  state.counters["failures"] = static_cast<double>(failures);
+  state.counters["crossings_per_s"] = static_cast<double>(crossings) / wall;
+  state.counters["threads"] = o.threads;
+}
+
+void BM_CudaSolver(benchmark::State& state) {
+  namespace vtbi = driveby::vtbi;
+  namespace irr = driveby::irregularity;
+  if (!gpu_or_skip(state)) return;
+  const auto lanes = static_cast<std::size_t>(state.range(0));
+  vtbi::ModelParams m;
+  m.vehicle.speed = 144 / 3.6;
+  const vtbi::System system(m);
+  const irr::Profile profile = irr::Profile::from_psd(
+      irr::GermanPsd::low_disturbance(), driveby::random::Stream({1, driveby::random::Purpose::irregularity_phase, 0, 0, 0}),
+      0.0, system.front_position(system.crossing_end_time()) + 5.0);
+  const vtbi::CrossingOptions options;
+  const vtbi::FastCrossingBatch batch(system, options.newmark);
+  const vtbi::cuda::CrossingBatch gpu(batch);
+  const std::vector<const vtbi::System*> s(lanes, &system);
+  const std::vector<const irr::Profile*> p(lanes, &profile);
+  double wall = 0.0;
+  long steps = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = gpu.run(s, p, options);
+    wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    steps = r.front().steps;
+    if (!r.front().status.ok) state.SkipWithError(r.front().status.message.c_str());
+  }
+  state.counters["crossings_per_s"] = static_cast<double>(lanes * state.iterations()) / wall;
+  state.counters["lane_steps_per_s"] = static_cast<double>(lanes * state.iterations()) * static_cast<double>(steps) / wall;
+}
+
 }  // namespace
+
+BENCHMARK(BM_CudaStudy)->Arg(1024)->Arg(4096)->Arg(16384)->ArgNames({"lanes"})->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_CudaSolver)->Arg(1024)->Arg(4096)->Arg(16384)->ArgNames({"lanes"})->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 BENCHMARK(BM_StudyCrossings)
     ->ArgsProduct({{1, 2, 4, 8, 16}, {1, 2}})

@@ -78,6 +78,7 @@ struct Structure {
   explicit Structure(const vtbi::ModelParams& m) : system(m) {}
   vtbi::System system;
   std::unique_ptr<vtbi::FastCrossingBatch> batch;
+  std::unique_ptr<vtbi::cuda::CrossingBatch> gpu;  // device cuda: batch's time loop on the GPU
 };
 
 /// A cache slot: its mutex serialises the one build of the structure.
@@ -88,8 +89,8 @@ struct CacheEntry {
 
 class Context {
  public:
-  Context(const Study& st, std::size_t lanes)
-      : st_(st), lanes_(lanes), x_end_(profile_end(st)), variants_(feature_variants(st)) {
+  Context(const Study& st, std::size_t lanes, vtbi::Device device)
+      : st_(st), lanes_(lanes), device_(device), x_end_(profile_end(st)), variants_(feature_variants(st)) {
     for (const auto& v : variants_) pipelines_.emplace_back(1.0 / st.newmark.dt, v.options);
   }
 
@@ -143,6 +144,7 @@ class Context {
       if (key.damage < 0) m.bridge.damage.clear();  // a group of random damage lanes: the healthy structure
       auto s = std::make_shared<Structure>(m);
       s->batch = std::make_unique<vtbi::FastCrossingBatch>(s->system, st_.newmark);
+      if (device_ == vtbi::Device::cuda) s->gpu = std::make_unique<vtbi::cuda::CrossingBatch>(*s->batch);
       entry->structure = std::move(s);
       factorised_.fetch_add(1);
     }
@@ -236,18 +238,19 @@ class Context {
     options.newmark = st_.newmark;
     std::vector<vtbi::CrossingResult> results;
     try {
-      results = s.batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);
+      results = s.gpu ? s.gpu->run(sp, pp, options) : s.batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);
     } catch (const std::exception& e) {
       fail_all(lanes, std::string("solver: ") + e.what());
       return;
     }
     crossings_.fetch_add(lanes.size());
-    for (std::size_t i = 0; i < lanes.size(); ++i) {
+    // A GPU batch holds thousands of crossings: their features in parallel.
+    tbb::parallel_for(std::size_t{0}, lanes.size(), [&](std::size_t i) {
       Crossing& c = *lanes[i];
       if (!results[i].status.ok) {
         c.ok = false;
         c.message = "solver: " + results[i].status.message;
-        continue;
+        return;
       }
       try {
         features(*sp[i], results[i].record, c);
@@ -256,7 +259,7 @@ class Context {
         c.ok = false;
         c.message = std::string("features: ") + e.what();
       }
-    }
+    });
   }
 
   /// Every variant from the one record: a variant reading the same channel
@@ -291,6 +294,7 @@ class Context {
   static constexpr std::size_t kCacheSize = 16;
   const Study& st_;
   std::size_t lanes_;
+  vtbi::Device device_;
   double x_end_;
   std::mutex cache_mu_;
   std::map<StructureKey, std::shared_ptr<CacheEntry>> cache_;
@@ -633,9 +637,11 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
   EngineSummary sum;
   sum.total = total_samples(st);
   sum.next = std::min(opt.first, sum.total);
-  sum.lanes = opt.lanes > 0 ? opt.lanes : vtbi::FastCrossingBatch::default_lanes();
+  sum.lanes = opt.lanes > 0 ? opt.lanes
+                            : (opt.device == vtbi::Device::cuda ? vtbi::cuda::kDefaultLanes
+                                                                : vtbi::FastCrossingBatch::default_lanes());
   const int threads = std::max(1, opt.threads);
-  Context ctx(st, sum.lanes);
+  Context ctx(st, sum.lanes, opt.device);
   auto stop_requested = [&] { return opt.stop && opt.stop->load(); };
 
   tbb::task_arena arena(threads);

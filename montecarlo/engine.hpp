@@ -23,6 +23,7 @@
 // whatever else shares its batch (kernel property), and every draw is a
 // pure function of its ids (study.hpp): the committed results do not depend
 // on threads, lanes or execution order.
+#include "kernels/cuda/crossing_batch.hpp"
 #include "montecarlo/study.hpp"
 
 #include <Eigen/Core>
@@ -93,7 +94,10 @@ struct Progress {
 
 struct EngineOptions {
   int threads = 1;
-  std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::default_lanes()
+  std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::default_lanes() (cuda: cuda::kDefaultLanes)
+  /// Where the crossings are integrated: the CPU lane kernels, or the GPU
+  /// (vtbi::cuda::CrossingBatch; the noise, MFCC and DI stay on the CPU).
+  vtbi::Device device = vtbi::Device::cpu;
   std::uint64_t first = 0;               ///< first global sample index to compute (resume)
   std::uint64_t stop_after = std::numeric_limits<std::uint64_t>::max();  ///< test hook: stop after this many committed in this run
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT): schedule no more chunks
