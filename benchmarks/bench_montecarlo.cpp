@@ -18,10 +18,11 @@
 //
 // BM_CudaStudy: BM_StudyCrossings with the crossings on the GPU
 // (EngineOptions::device = cuda; the noise, MFCC and DI on every core), at
-// 1k, 4k and 16k lanes per batch, two batches each. BM_CudaSolver: the GPU
-// time loop alone (vtbi::cuda::CrossingBatch::run, set-up and records
-// included, no features) on that many lanes of the paper crossing. Both
-// report an error and no numbers without a GPU (docs/gpu.md).
+// 1k, 4k and 16k lanes: one full batch each. BM_CudaSolver:
+// vtbi::cuda::CrossingBatch::run alone (no features) on that many lanes of
+// the paper crossing: crossings/s with the lanes' host set-up (serial within
+// a batch) and without it (the device loop). Both report an error and no
+// numbers without a GPU (docs/gpu.md).
 #include "kernels/cuda/crossing_batch.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
@@ -110,7 +111,7 @@ bool gpu_or_skip(benchmark::State& state) {
 void BM_CudaStudy(benchmark::State& state) {
   if (!gpu_or_skip(state)) return;
   const auto lanes = static_cast<std::size_t>(state.range(0));
-  const mc::Study st = paper_study(lanes);  // a reference and a test crossing per sample: two full batches
+  const mc::Study st = paper_study(lanes / 2);  // a reference and a test crossing per sample: one full batch
   mc::EngineOptions o;
   o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   o.lanes = lanes;
@@ -145,17 +146,21 @@ void BM_CudaSolver(benchmark::State& state) {
   const vtbi::cuda::CrossingBatch gpu(batch);
   const std::vector<const vtbi::System*> s(lanes, &system);
   const std::vector<const irr::Profile*> p(lanes, &profile);
-  double wall = 0.0;
+  double wall = 0.0, loop = 0.0;
   long steps = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = gpu.run(s, p, options);
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    loop += gpu.loop_seconds();
     steps = r.front().steps;
     if (!r.front().status.ok) state.SkipWithError(r.front().status.message.c_str());
   }
-  state.counters["crossings_per_s"] = static_cast<double>(lanes * state.iterations()) / wall;
-  state.counters["lane_steps_per_s"] = static_cast<double>(lanes * state.iterations()) * static_cast<double>(steps) / wall;
+  const double n = static_cast<double>(lanes * state.iterations());
+  state.counters["crossings_per_s"] = n / wall;                 // set-up included
+  state.counters["loop_crossings_per_s"] = n / loop;            // the device loop alone
+  state.counters["lane_steps_per_s"] = n * static_cast<double>(steps) / loop;
+  state.counters["setup_s"] = (wall - loop) / static_cast<double>(state.iterations());
 }
 
 }  // namespace

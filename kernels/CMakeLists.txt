@@ -49,7 +49,7 @@ set(DRIVEBY_LANE_OBJECT_LIBRARIES ${DRIVEBY_LANE_OBJECT_LIBRARIES} PARENT_SCOPE)
 if(DRIVEBY_CUDA)
   add_library(driveby_cuda_kernel OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/cuda/lane_kernel.cu)
   target_include_directories(driveby_cuda_kernel PRIVATE ${PROJECT_BINARY_DIR}/include/kernels)
-  target_compile_options(driveby_cuda_kernel PRIVATE --fmad=false --expt-relaxed-constexpr)
+  target_compile_options(driveby_cuda_kernel PRIVATE --fmad=false --expt-relaxed-constexpr -Xcompiler=-ffp-contract=off)
   set_target_properties(driveby_cuda_kernel PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_sources(driveby_kernels PRIVATE $<TARGET_OBJECTS:driveby_cuda_kernel>)
   # The runtime library alone: no C++ source includes a CUDA header, and the

@@ -4,11 +4,12 @@
 # run the GPU tests, compare `driveby study` on examples/quickstart.toml on
 # the CPU and the GPU (samples.csv and crossings.csv must be identical on a
 # CPU with a fused lane kernel, AVX2 or AVX-512), and benchmark the paper
-# model on the GPU at 1k / 4k / 16k lanes. Everything it produces goes to
+# model on the GPU at 1k / 4k / 16k lanes (the quickstart run on the CPU gives
+# the CPU's crossings/s on the same machine). Everything it produces goes to
 # $OUT (default ./gpu-check-out): logs, CSV, JSON, and summary.txt.
 #
 #   scripts/gpu-check.sh                  # from anywhere; builds into build-gpu/
-#   OUT=/tmp/o LANES="1024 4096" JOBS=16 scripts/gpu-check.sh
+#   OUT=/tmp/o LANES="1024 4096" JOBS=16 STEP_TIMEOUT=300 BENCH_BUDGET=600 scripts/gpu-check.sh
 #
 # Exit status: 0 when every step passed, 1 otherwise (the later steps still
 # run where they can, so one run gives every number).
@@ -22,6 +23,7 @@ BUILD=${BUILD:-$ROOT/build-gpu}
 JOBS=${JOBS:-16}
 LANES=${LANES:-"1024 4096 16384"}
 STEP_TIMEOUT=${STEP_TIMEOUT:-420}
+BENCH_BUDGET=${BENCH_BUDGET:-720}  # seconds from the start after which no benchmark starts
 export PATH="$PATH:/usr/local/cuda/bin"
 exec > >(tee -a "$OUT/gpu-check.log") 2>&1
 
@@ -101,22 +103,24 @@ else
   summary "quickstart: FAILED (cpu ok=$cpu_ok, cuda ok=$gpu_ok; see quickstart-*.log)"
 fi
 
-# ---- benchmarks: the paper model on the GPU (study with MFCC, and the solver alone) ----
-filter=""
-for l in $LANES; do filter="$filter|lanes:$l\$"; done
-filter="BM_Cuda(Study|Solver)/(${filter#|})"
-if run bench-cuda "$BIN/bench_montecarlo" --benchmark_filter="$filter" \
-     --benchmark_out="$OUT/bench-cuda.json" --benchmark_out_format=json --benchmark_counters_tabular=true; then
-  summary "benchmark (crossings_per_s per lanes):"
-  grep -E '^BM_Cuda' "$OUT/bench-cuda.log" | tee -a "$OUT/summary.txt" || true
-else
-  summary "benchmark: FAILED (see bench-cuda.log)"
-fi
-# One CPU point on the same machine for scale (16 lanes, 2 threads).
-run bench-cpu "$BIN/bench_montecarlo" --benchmark_filter='BM_StudyCrossings/lanes:16/threads:2$' \
-  --benchmark_out="$OUT/bench-cpu.json" --benchmark_out_format=json --benchmark_counters_tabular=true &&
-  grep -E '^BM_Study' "$OUT/bench-cpu.log" | tee -a "$OUT/summary.txt" || true
-
+# ---- benchmarks: the paper model on the GPU, one program run per lane count
+# (the solver alone, then the study with MFCC + DI), each under its own
+# timeout, while the time budget lasts: a batch's host set-up is serial and
+# grows with its lanes (docs/gpu.md), so the largest may not fit ----
+for l in $LANES; do
+  for b in Solver Study; do
+    if (($(date +%s) - start > BENCH_BUDGET)); then
+      summary "BM_Cuda$b lanes $l: not run (past the ${BENCH_BUDGET} s budget; BENCH_BUDGET=... to allow more)"
+      continue
+    fi
+    if run "bench-cuda-$b-$l" "$BIN/bench_montecarlo" --benchmark_filter="BM_Cuda$b/lanes:$l\$" \
+         --benchmark_out="$OUT/bench-cuda-$b-$l.json" --benchmark_out_format=json --benchmark_counters_tabular=true; then
+      grep -E '^BM_Cuda' "$OUT/bench-cuda-$b-$l.log" | tee -a "$OUT/summary.txt" || true
+    else
+      summary "BM_Cuda$b lanes $l: FAILED (see bench-cuda-$b-$l.log)"
+    fi
+  done
+done
 cp "$BUILD/CMakeCache.txt" "$OUT/CMakeCache.txt" 2>/dev/null || true
 summary "done in $(($(date +%s) - start)) s, $failures failure(s); results in $OUT"
 [[ $failures == 0 ]]

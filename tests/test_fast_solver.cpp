@@ -3,6 +3,8 @@
 #include "kernels/linalg/skyline_cholesky.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 
+#include "paper_crossing.hpp"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -11,22 +13,10 @@
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
+using driveby::test::high_profile;
+using driveby::test::paper_two_damages;
 
 namespace {
-
-ModelParams paper_two_damages(double kmh) {
-  ModelParams p;
-  p.vehicle.speed = kmh / 3.6;
-  p.bridge.damage.push_back({11.25, 1.2, 0.15});
-  p.bridge.damage.push_back({22.5, 1.2, 0.25});
-  return p;
-}
-
-irr::Profile high_profile(const System& s, std::uint64_t sample) {
-  return irr::Profile::from_psd(irr::GermanPsd::high_disturbance(),
-                                driveby::random::Stream({5, driveby::random::Purpose::irregularity_phase, 0, sample, 0}), 0.0,
-                                s.front_position(s.crossing_end_time()) + 5.0);
-}
 
 /// Largest |difference| over the channel, relative to the channel's peak.
 double relative_difference(const CrossingRecord& a, const CrossingRecord& b, const std::string& name) {

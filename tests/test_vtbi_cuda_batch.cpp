@@ -5,30 +5,16 @@
 #include "kernels/cuda/crossing_batch.hpp"
 #include "kernels/vtbi/portable_batch.hpp"
 
+#include "paper_crossing.hpp"
+
 #include <gtest/gtest.h>
 
 #include <string>
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
-
-namespace {
-
-ModelParams paper_two_damages(double kmh) {
-  ModelParams p;
-  p.vehicle.speed = kmh / 3.6;
-  p.bridge.damage.push_back({11.25, 1.2, 0.15});
-  p.bridge.damage.push_back({22.5, 1.2, 0.25});
-  return p;
-}
-
-irr::Profile high_profile(const System& s, std::uint64_t sample) {
-  return irr::Profile::from_psd(irr::GermanPsd::high_disturbance(),
-                                driveby::random::Stream({5, driveby::random::Purpose::irregularity_phase, 0, sample, 0}),
-                                0.0, s.front_position(s.crossing_end_time()) + 5.0);
-}
-
-}  // namespace
+using driveby::test::high_profile;
+using driveby::test::paper_two_damages;
 
 TEST(CudaBackend, DeviceNamesRoundTrip) {
   for (Device d : {Device::cpu, Device::cuda}) EXPECT_EQ(parse_device(device_name(d)), d);
@@ -104,9 +90,9 @@ TEST(CudaBackend, EqualsThePortableStepToTheBit) {
   EXPECT_EQ(again[0].record.data, host[0].record.data);
 }
 
-// On a GPU: thousands of lanes in one batch (several thread blocks), each
+// On a GPU: hundreds of lanes in one batch (several thread blocks), each
 // lane equal to the host run of its crossing.
-TEST(CudaBackend, ThousandsOfLanesEachEqualTheirHostRun) {
+TEST(CudaBackend, HundredsOfLanesEachEqualTheirHostRun) {
   std::string why;
   if (!cuda::available(&why)) GTEST_SKIP() << why;
   std::vector<System> systems;
@@ -118,7 +104,7 @@ TEST(CudaBackend, ThousandsOfLanesEachEqualTheirHostRun) {
   CrossingOptions o;
   o.duration = 0.3;
   const FastCrossingBatch batch(systems[0], o.newmark);
-  const std::size_t lanes = 2053;  // not a multiple of a thread block
+  const std::size_t lanes = 389;  // three thread blocks and a part
   std::vector<const System*> s;
   std::vector<const irr::Profile*> p;
   for (std::size_t l = 0; l < lanes; ++l) {

@@ -5,6 +5,8 @@
 // on a machine without a GPU.
 #include "kernels/vtbi/portable_batch.hpp"
 
+#include "paper_crossing.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,25 +14,11 @@
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
+using driveby::test::high_profile;
+using driveby::test::paper_two_damages;
 namespace simd = driveby::simd;
 
 namespace {
-
-// The configuration of the fast-solver tests (tests/test_fast_solver.cpp):
-// the paper bridge with two damage regions, three cars, high disturbance.
-ModelParams paper_two_damages(double kmh) {
-  ModelParams p;
-  p.vehicle.speed = kmh / 3.6;
-  p.bridge.damage.push_back({11.25, 1.2, 0.15});
-  p.bridge.damage.push_back({22.5, 1.2, 0.25});
-  return p;
-}
-
-irr::Profile high_profile(const System& s, std::uint64_t sample) {
-  return irr::Profile::from_psd(irr::GermanPsd::high_disturbance(),
-                                driveby::random::Stream({5, driveby::random::Purpose::irregularity_phase, 0, sample, 0}),
-                                0.0, s.front_position(s.crossing_end_time()) + 5.0);
-}
 
 /// A fused instruction set of this CPU, if it has one.
 std::optional<simd::InstructionSet> fused_isa() {

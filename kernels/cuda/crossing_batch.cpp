@@ -8,6 +8,7 @@
 #endif
 
 #include <algorithm>
+#include <chrono>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -76,6 +77,7 @@ bool fits(const System&, std::size_t, std::size_t, std::string* why) { return av
 struct CrossingBatch::Resident {};
 CrossingBatch::CrossingBatch(const FastCrossingBatch& batch) : batch_(batch) {}
 CrossingBatch::~CrossingBatch() = default;
+double CrossingBatch::loop_seconds() const { return 0.0; }
 std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const>,
                                                std::span<const irregularity::Profile* const>,
                                                const CrossingOptions&) const {
@@ -165,10 +167,16 @@ struct CrossingBatch::Resident {
   bool ready = false;
   Uploads uploads;
   step::StepView constant;  // the shared fields only
+  double loop_seconds = 0.0;  // of the last run (under mu)
 };
 
 CrossingBatch::CrossingBatch(const FastCrossingBatch& batch) : batch_(batch), resident_(std::make_unique<Resident>()) {}
 CrossingBatch::~CrossingBatch() = default;
+
+double CrossingBatch::loop_seconds() const {
+  std::lock_guard lock(resident_->mu);
+  return resident_->loop_seconds;
+}
 
 namespace {
 
@@ -211,7 +219,13 @@ std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const> sy
   std::string why;
   if (!available(&why)) throw std::runtime_error("CUDA backend: " + why);
   return batch_.run_with_loop(systems, profiles, options,
-                              [&](lanes::Problem& p, std::span<const System* const> s) { device_loop(*resident_, p, s, options); });
+                              [&](lanes::Problem& p, std::span<const System* const> s) {
+                                const auto t0 = std::chrono::steady_clock::now();
+                                device_loop(*resident_, p, s, options);
+                                const std::chrono::duration<double> t = std::chrono::steady_clock::now() - t0;
+                                std::lock_guard lock(resident_->mu);
+                                resident_->loop_seconds = t.count();
+                              });
 }
 
 namespace {

@@ -65,6 +65,10 @@ class CrossingBatch {
                                   std::span<const irregularity::Profile* const> profiles,
                                   const CrossingOptions& options) const;
 
+  /// Seconds the last run() spent in its time loop on the device (uploads,
+  /// kernels, copies back, records), without the lanes' host set-up.
+  double loop_seconds() const;
+
   struct Resident;  // the constant data on the device (crossing_batch.cpp)
 
  private:
