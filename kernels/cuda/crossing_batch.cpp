@@ -35,8 +35,6 @@ constexpr const char* kNoBackend =
 constexpr std::size_t kRecordBytes = std::size_t{256} << 20;
 constexpr long kMaxBlockSteps = 256;
 
-std::size_t mib(std::size_t bytes) { return (bytes + (std::size_t{1} << 20) - 1) >> 20; }
-
 /// Distinct constrained-free DOFs of the contact beam and the bridge: the
 /// rows of the precomputed inverse block (FastCrossingBatch).
 std::size_t coupled_dofs(const System& s) {
@@ -94,6 +92,10 @@ bool available(std::string* why) {
 }
 
 std::string device_name() { return available() ? device::name() : std::string(); }
+
+namespace {
+std::size_t mib(std::size_t bytes) { return (bytes + (std::size_t{1} << 20) - 1) >> 20; }
+}  // namespace
 
 bool fits(const System& s, std::size_t lanes, std::size_t profile_nodes, std::string* why) {
   if (!available(why)) return false;
