@@ -96,12 +96,13 @@ if [[ $cpu_ok == 1 && $gpu_ok == 1 ]]; then
       failures=$((failures + 1))
     fi
   done
-  for d in cpu cuda; do
-    summary "quickstart ($d): $(/usr/bin/python3 -c "import json,sys; r=json.load(open(sys.argv[1]))['runs'][-1]; print(r.get('wall_seconds', '?'), 's,', r.get('crossings_per_second', '?'), 'crossings/s,', r.get('device', '?'), r.get('instruction_set', '?'))" "$OUT/quickstart-$d/study.json" 2>/dev/null || echo '?')"
-  done
 else
   summary "quickstart: FAILED (cpu ok=$cpu_ok, cuda ok=$gpu_ok; see quickstart-*.log)"
 fi
+for d in cpu cuda; do
+  [[ -f $OUT/quickstart-$d/study.json ]] || continue
+  summary "quickstart ($d): $(/usr/bin/python3 -c "import json,sys; r=json.load(open(sys.argv[1]))['runs'][-1]; print(r.get('wall_seconds', '?'), 's,', r.get('crossings_per_second', '?'), 'crossings/s,', r.get('device', '?'), r.get('instruction_set', '?'), r.get('threads', '?'), 'threads')" "$OUT/quickstart-$d/study.json" 2>/dev/null || echo '?')"
+done
 
 # ---- benchmarks: the paper model on the GPU, one program run per lane count
 # (the solver alone, then the study with MFCC + DI), each under its own
@@ -113,9 +114,15 @@ for l in $LANES; do
       summary "BM_Cuda$b lanes $l: not run (past the ${BENCH_BUDGET} s budget; BENCH_BUDGET=... to allow more)"
       continue
     fi
-    if run "bench-cuda-$b-$l" "$BIN/bench_montecarlo" --benchmark_filter="BM_Cuda$b/lanes:$l\$" \
+    log="$OUT/bench-cuda-$b-$l.log"
+    if run "bench-cuda-$b-$l" "$BIN/bench_montecarlo" --benchmark_filter="^BM_Cuda$b/lanes:$l/" \
          --benchmark_out="$OUT/bench-cuda-$b-$l.json" --benchmark_out_format=json --benchmark_counters_tabular=true; then
-      grep -E '^BM_Cuda' "$OUT/bench-cuda-$b-$l.log" | tee -a "$OUT/summary.txt" || true
+      if grep -qE '^BM_Cuda.*(ERROR|SKIPPED)|Failed to match' "$log" || ! grep -qE '^BM_Cuda' "$log"; then
+        summary "BM_Cuda$b lanes $l: no result: $(grep -m1 -E 'ERROR|SKIPPED|Failed to match' "$log" || echo 'no output')"
+        failures=$((failures + 1))
+      else
+        grep -E '^(Benchmark|BM_Cuda)' "$log" | tee -a "$OUT/summary.txt" || true
+      fi
     else
       summary "BM_Cuda$b lanes $l: FAILED (see bench-cuda-$b-$l.log)"
     fi
