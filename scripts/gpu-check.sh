@@ -9,10 +9,12 @@
 # $OUT (default ./gpu-check-out): logs, CSV, JSON, and summary.txt.
 #
 #   scripts/gpu-check.sh                  # from anywhere; builds into build-gpu/
-#   OUT=/tmp/o LANES="1024 4096" JOBS=16 STEP_TIMEOUT=300 BENCH_BUDGET=600 scripts/gpu-check.sh
+#   OUT=/tmp/o LANES="1024 4096" JOBS=16 STEP_TIMEOUT=300 DEADLINE=900 scripts/gpu-check.sh
 #
 # Exit status: 0 when every step passed, 1 otherwise (the later steps still
-# run where they can, so one run gives every number).
+# run where they can, so one run gives every number). Every step runs under
+# a timeout, and none runs past DEADLINE seconds from the start (default 570:
+# the whole check fits a 10-minute slot; what did not fit is named).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -22,8 +24,8 @@ OUT=$(cd "$OUT" && pwd)
 BUILD=${BUILD:-$ROOT/build-gpu}
 JOBS=${JOBS:-16}
 LANES=${LANES:-"1024 4096 16384"}
-STEP_TIMEOUT=${STEP_TIMEOUT:-420}
-BENCH_BUDGET=${BENCH_BUDGET:-720}  # seconds from the start after which no benchmark starts
+STEP_TIMEOUT=${STEP_TIMEOUT:-420}  # seconds per step at most
+DEADLINE=${DEADLINE:-570}          # seconds from the start by which every step has ended (a 10-minute slot)
 export PATH="$PATH:/usr/local/cuda/bin"
 exec > >(tee -a "$OUT/gpu-check.log") 2>&1
 
@@ -35,9 +37,17 @@ summary() { echo "$*" | tee -a "$OUT/summary.txt"; }
 run() {
   local name=$1
   shift
-  say "$name: $*"
+  local left=$((DEADLINE - ($(date +%s) - start)))
+  local limit=$((left < STEP_TIMEOUT ? left : STEP_TIMEOUT))
+  if ((limit < 20)); then
+    say "$name: not run (past the ${DEADLINE} s deadline; DEADLINE=... to allow more)"
+    echo "not run: past the ${DEADLINE} s deadline" > "$OUT/$name.log"
+    failures=$((failures + 1))
+    return 124
+  fi
+  say "$name (at most $limit s): $*"
   local rc=0
-  timeout "$STEP_TIMEOUT" "$@" > "$OUT/$name.log" 2>&1 || rc=$?
+  timeout "$limit" "$@" > "$OUT/$name.log" 2>&1 || rc=$?
   if [[ $rc == 0 ]]; then
     say "$name: ok"
     return 0
@@ -106,14 +116,10 @@ done
 
 # ---- benchmarks: the paper model on the GPU, one program run per lane count
 # (the solver alone, then the study with MFCC + DI), each under its own
-# timeout, while the time budget lasts: a batch's host set-up is serial and
-# grows with its lanes (docs/gpu.md), so the largest may not fit ----
+# timeout, until the deadline: a batch's host set-up is serial and grows
+# with its lanes (docs/gpu.md), so the largest may not fit ----
 for l in $LANES; do
   for b in Solver Study; do
-    if (($(date +%s) - start > BENCH_BUDGET)); then
-      summary "BM_Cuda$b lanes $l: not run (past the ${BENCH_BUDGET} s budget; BENCH_BUDGET=... to allow more)"
-      continue
-    fi
     log="$OUT/bench-cuda-$b-$l.log"
     if run "bench-cuda-$b-$l" "$BIN/bench_montecarlo" --benchmark_filter="^BM_Cuda$b/lanes:$l/" \
          --benchmark_out="$OUT/bench-cuda-$b-$l.json" --benchmark_out_format=json --benchmark_counters_tabular=true; then
