@@ -1,15 +1,34 @@
 #include "apps/simulation_run.hpp"
 
 #include "apps/commands.hpp"
+#include "apps/input_error.hpp"
+#include "kernels/cuda/crossing_batch.hpp"
+#include "kernels/vtbi/fast_solver.hpp"
 
 #include <chrono>
 #include <stdexcept>
 
 namespace driveby::app {
 
+namespace {
+
+/// One crossing with the fast solver's time loop on the GPU.
+vtbi::CrossingResult simulate_cuda(const vtbi::System& system, const irregularity::Profile& profile,
+                                   const vtbi::CrossingOptions& options) {
+  const vtbi::FastCrossingBatch batch(system, options.newmark);
+  const vtbi::System* s = &system;
+  const irregularity::Profile* p = &profile;
+  return std::move(vtbi::cuda::CrossingBatch(batch).run({&s, 1}, {&p, 1}, options).front());
+}
+
+}  // namespace
+
 PreparedSimulation prepare_simulation(const SimulationConfig& config) {
   PreparedSimulation p{build_system(config), {}, std::nullopt, {}};
   const std::string file = config.source.string();
+  std::string why;
+  if (config.device == vtbi::Device::cuda && !vtbi::cuda::available(&why))
+    throw InputError(file + ": simulation.device = \"cuda\": " + why + "; use device = \"cpu\" (nothing was written)");
   check_crossing_steps(p.system, config.crossing, *config.document, file, "simulation.dt");
   p.profile = build_profile(config, p.system);
   if (config.features.enabled) {
@@ -27,7 +46,8 @@ SimulationOutput run_simulation(const SimulationConfig& config, const PreparedSi
   vtbi::CrossingOptions options = config.crossing;
   options.progress = std::move(progress);
   SimulationOutput o;
-  o.result = vtbi::simulate(system, prepared.profile, options, solver_kind(config));
+  o.result = config.device == vtbi::Device::cuda ? simulate_cuda(system, prepared.profile, options)
+                                                 : vtbi::simulate(system, prepared.profile, options, solver_kind(config));
   if (!o.result.status.ok) throw std::runtime_error(o.result.status.message);
 
   nlohmann::json& run = o.run;
@@ -36,6 +56,7 @@ SimulationOutput run_simulation(const SimulationConfig& config, const PreparedSi
   run["config"] = config.resolved;
   run["solver"] = config.solver;
   if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
+  run["device"] = config.device == vtbi::Device::cuda ? vtbi::cuda::device_name() : "cpu";
   run["steps"] = o.result.steps;
   run["dofs"] = system.size();
   run["wall_seconds"] = o.result.wall_seconds;

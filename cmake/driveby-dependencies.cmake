@@ -36,6 +36,10 @@ if(NOT HDF5_FOUND)
   endif()
   message(FATAL_ERROR "${_driveby_hdf5_why}")
 endif()
+# the GPU backend's runtime, when the libraries were built with it
+if(DRIVEBY_CUDA)
+  _driveby_require(CUDAToolkit)
+endif()
 
 if(CMAKE_FIND_PACKAGE_NAME STREQUAL "driveby")
   pkg_check_modules(FFTW3 QUIET IMPORTED_TARGET fftw3)
