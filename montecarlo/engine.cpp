@@ -628,7 +628,22 @@ void check_study(const Study& st) {
   }
 }
 
+bool Partition::IsValid(std::string* error) const {
+  if (ranks >= 1 && rank >= 0 && rank < ranks) return true;
+  if (error)
+    *error = "partition: rank " + std::to_string(rank) + " of " + std::to_string(ranks) +
+             " (ranks >= 1, rank in [0, ranks))";
+  return false;
+}
+
+std::uint64_t chunk_samples(const Study& st, std::size_t lanes) {
+  const std::uint64_t per_sample =
+      st.assessment.max_crossings() + (st.reference == ReferenceMode::fresh ? st.assessment.reference_crossings : 0);
+  return std::max<std::uint64_t>(1, 4 * lanes / std::max<std::uint64_t>(2, per_sample));
+}
+
 EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleSink& sink) {
+  if (std::string why; !opt.partition.IsValid(&why)) throw std::invalid_argument(why);
   const auto start = Clock::now();
   EngineSummary sum;
   sum.total = total_samples(st);
@@ -699,27 +714,27 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
       sum.training_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     }
 
-    // A chunk holds about 4 x lanes crossings (2 x lanes samples of the
-    // paper's pairing), fewer samples when a sample has many crossings.
-    const std::uint64_t per_sample = maxn + (st.reference == ReferenceMode::fresh ? R : 0);
-    const std::uint64_t chunk = std::max<std::uint64_t>(1, 4 * sum.lanes / std::max<std::uint64_t>(2, per_sample));
+    const std::uint64_t chunk = chunk_samples(st, sum.lanes);
     const std::uint64_t limit =
         opt.stop_after >= sum.total - sum.next ? sum.total : sum.next + opt.stop_after;
-    std::uint64_t issued = sum.next;
+    const std::uint64_t first = sum.next;
+    const auto ranks = static_cast<std::uint64_t>(opt.partition.ranks);
+    const std::uint64_t chunks = (limit - first + chunk - 1) / chunk;
+    std::uint64_t next_chunk = static_cast<std::uint64_t>(opt.partition.rank);  // this rank's next chunk number
     std::uint64_t committed = 0;
     tbb::parallel_pipeline(
         static_cast<std::size_t>(threads) + 1,
         tbb::make_filter<void, std::shared_ptr<Chunk>>(
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<Chunk> {
-              if (issued >= limit || stop_requested()) {
+              if (next_chunk >= chunks || stop_requested()) {
                 fc.stop();
                 return nullptr;
               }
               auto c = std::make_shared<Chunk>();
-              c->begin = issued;
-              c->end = std::min(limit, issued + chunk);
-              issued = c->end;
+              c->begin = first + next_chunk * chunk;
+              c->end = std::min(limit, c->begin + chunk);
+              next_chunk += ranks;
               return c;
             }) &
             tbb::make_filter<std::shared_ptr<Chunk>, std::shared_ptr<Chunk>>(

@@ -91,6 +91,17 @@ struct Progress {
   double elapsed = 0.0;         ///< s, this run
 };
 
+/// A static share of the chunks among cooperating processes (the MPI ranks
+/// of apps/study_mpi): chunk k, the samples [first + k c, first + (k + 1) c)
+/// with c = chunk_samples(study, lanes), is computed by rank k % ranks. A
+/// rank's sink receives its own chunks only, in order; every rank must use
+/// the same study, lanes, first and stop_after, or the chunks do not tile.
+struct Partition {
+  int rank = 0;
+  int ranks = 1;
+  bool IsValid(std::string* error) const;
+};
+
 struct EngineOptions {
   int threads = 1;
   std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::default_lanes()
@@ -98,6 +109,7 @@ struct EngineOptions {
   std::uint64_t stop_after = std::numeric_limits<std::uint64_t>::max();  ///< test hook: stop after this many committed in this run
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT): schedule no more chunks
   std::function<void(const Progress&)> progress;  ///< after every commit, on the committing thread
+  Partition partition;                   ///< this process's chunks (all of them by default)
   /// Required when study.scores.enabled(): learns the detectors.
   ScoreLearner learner;
 };
@@ -105,6 +117,9 @@ struct EngineOptions {
 /// Receives finished samples, in global order, one call at a time.
 using SampleSink = std::function<void(std::span<const SampleResult>)>;
 
+/// Counts of this process; with a partition of several ranks, `next` is the
+/// end of this rank's last committed chunk and `interrupted` compares it with
+/// the total: the caller that gathers the ranks combines them.
 struct EngineSummary {
   std::uint64_t committed = 0;  ///< samples committed in this run
   std::uint64_t next = 0;       ///< first global index not committed
@@ -123,7 +138,12 @@ struct EngineSummary {
   std::vector<std::string> training_failures;
 };
 
-/// Runs samples [options.first, total) of the study.
+/// Samples per chunk, the unit the engine schedules, commits and partitions:
+/// about 4 x lanes crossings (2 x lanes samples of the paper's pairing),
+/// fewer samples when a sample has many crossings.
+std::uint64_t chunk_samples(const Study& study, std::size_t lanes);
+
+/// Runs samples [options.first, total) of the study (this rank's chunks of them).
 EngineSummary run_study(const Study& study, const EngineOptions& options, const SampleSink& sink);
 
 /// Checks the study against the nominal model: builds the nominal system,
