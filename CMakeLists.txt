@@ -25,6 +25,11 @@ include(driveby-dependencies)
 find_package(CLI11 REQUIRED)
 find_package(toml11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
+# Studies over the ranks of an MPI job (docs/cluster.md), when MPI is found.
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only: no deprecated MPI-2 C++ bindings
+find_package(MPI COMPONENTS CXX)
+include(CMakeDependentOption)
+cmake_dependent_option(DRIVEBY_MPI "Run studies over MPI ranks (mpirun, srun)" ON "MPI_CXX_FOUND" OFF)
 
 # Warnings for driveby's own sources only: never handed to a consumer.
 add_library(driveby_warnings INTERFACE)

@@ -1,5 +1,6 @@
 // driveby command line: one subcommand per job, each registered by its own file.
 #include "apps/commands.hpp"
+#include "apps/study_mpi.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -25,6 +26,8 @@ std::string version() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before anything else, as MPI asks; ends after every command has run.
+  const driveby::app::cluster::Session mpi(&argc, &argv);
   CLI::App app{"driveby: probabilistic drive-by damage detection of railway bridges"};
   app.set_version_flag("--version", version());
   app.require_subcommand(1);

@@ -10,6 +10,7 @@
 #include "apps/input_error.hpp"
 #include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
+#include "apps/study_mpi.hpp"
 #include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
@@ -44,6 +45,11 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};  // the first SIGINT / SIGTERM received
+// Under MPI: the workers print nothing on a signal (rank 0 speaks for the
+// job), and rank 0 marks study.json interrupted at the first signal, since
+// the launcher may kill every rank a moment later (mpirun: 1 s after it
+// forwards SIGTERM; Slurm: KillWait after it).
+volatile std::sig_atomic_t g_worker = 0, g_mark_at_first_signal = 0;
 
 // What a second signal writes before quitting at once: study.json saying
 // "interrupted", rendered before the run starts because a signal handler may
@@ -52,28 +58,38 @@ struct KilledMeta {
   std::string path, tmp, text;
 } g_killed;
 
+/// Writes g_killed (async-signal-safe calls only).
+void write_killed_meta() {
+  if (g_killed.path.empty()) return;
+  const int fd = ::open(g_killed.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    const char* p = g_killed.text.data();
+    std::size_t left = g_killed.text.size();
+    while (left > 0) {
+      const ssize_t w = ::write(fd, p, left);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) break;
+      p += w;
+      left -= static_cast<std::size_t>(w);
+    }
+    ::close(fd);
+    if (left == 0) ::rename(g_killed.tmp.c_str(), g_killed.path.c_str());
+  }
+}
+
 extern "C" void on_stop_signal(int sig) {
   if (g_signal.exchange(sig) != 0) {
     const char msg[] = "\ndriveby study: second signal: quitting at once; study.json says interrupted and --resume "
                        "continues (it drops a partial row at the end of samples.csv)\n";
-    [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
-    const int fd = ::open(g_killed.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd >= 0) {
-      const char* p = g_killed.text.data();
-      std::size_t left = g_killed.text.size();
-      while (left > 0) {
-        const ssize_t w = ::write(fd, p, left);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) break;
-        p += w;
-        left -= static_cast<std::size_t>(w);
-      }
-      ::close(fd);
-      if (left == 0) ::rename(g_killed.tmp.c_str(), g_killed.path.c_str());
+    if (!g_worker) {
+      [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
     }
+    write_killed_meta();
     ::_exit(128 + sig);
   }
   g_stop.store(true);
+  if (g_mark_at_first_signal) write_killed_meta();
+  if (g_worker) return;
   const char msg[] = "\ndriveby study: interrupt: no new samples are scheduled; finishing the samples in flight and "
                      "writing them in order (interrupt again to quit at once; --resume continues)\n";
   [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
@@ -175,11 +191,36 @@ void write_all(int fd, const std::string& text, const fs::path& path) {
   }
 }
 
-}  // namespace
+int resolved_threads(const StudyRunRequest& a) {
+  return a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
-StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
+std::size_t resolved_lanes(const StudyRunRequest& a, const StudyConfig& cfg) {
+  return a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::default_lanes());
+}
+
+/// What a rank's numbers depend on, for the other ranks to compare.
+cluster::Hello hello_of(const StudyConfig& cfg, std::size_t lanes) {
+  return {"", DRIVEBY_VERSION, std::string(simd::name(simd::active())), lanes, cfg.hash};
+}
+
+mc::EngineOptions engine_options(const mc::Study& st, int threads, std::size_t lanes, std::uint64_t first) {
+  mc::EngineOptions eo;
+  eo.threads = threads;
+  eo.lanes = lanes;
+  eo.first = first;
+  eo.stop = &g_stop;
+  if (st.scores.enabled()) eo.learner = novelty_learner();
+  return eo;
+}
+
+/// The study run of one process, or of rank 0 of an MPI job (co: the other
+/// ranks compute chunks too, rank 0 alone writes).
+StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator* co, int ranks) {
   const StudyConfig cfg = load_study_config(a.config);
   const mc::Study& st = cfg.study;
+  const std::size_t lanes = resolved_lanes(a, cfg);
+  if (co) co->greet(hello_of(cfg, lanes));
   const fs::path out = a.out;
   const fs::path study_json = out / "study.json", samples_csv = out / "samples.csv", scenarios_csv = out / "scenarios.csv";
   std::error_code ec;
@@ -235,8 +276,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
     }
   }
   const std::uint64_t total = mc::total_samples(st);
-  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t lanes = a.lanes > 0 ? a.lanes : (cfg.lanes > 0 ? cfg.lanes : vtbi::FastCrossingBatch::default_lanes());
+  const int threads = resolved_threads(a);
 
   nlohmann::json meta;
   meta["driveby_version"] = DRIVEBY_VERSION;
@@ -279,6 +319,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   meta["outputs"] = {"samples.csv", "scenarios.csv", "crossings.csv", "study.json"};
   nlohmann::json runs = previous.value("runs", nlohmann::json::array());
   nlohmann::json this_run = {{"started", now_utc()},
+                             {"ranks", ranks},
                              {"threads", threads},
                              {"lanes", lanes},
                              {"simd_width", vtbi::FastCrossingBatch::simd_width()},
@@ -297,7 +338,10 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   };
   {
     nlohmann::json killed = this_run;
-    killed["finished"] = "killed by a second signal; samples.csv may end in a partial row that --resume drops";
+    killed["finished"] = co ? "stopped by a signal; if the launcher then killed the ranks, samples.csv may end in a "
+                              "partial row that --resume drops"
+                            : "killed by a second signal; samples.csv may end in a partial row that --resume drops";
+    g_mark_at_first_signal = co != nullptr;
     g_killed = {study_json.string(), study_json.string() + ".killed." + std::to_string(::getpid()),
                 render_meta("interrupted", killed)};
   }
@@ -334,12 +378,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   if (!a.quiet && st.scores.enabled() && scan.samples_done < total)
     std::fprintf(stderr, "driveby study: first %ju training crossings per (speed, track class) for the scores\n",
                  st.scores.training_crossings);
-  mc::EngineOptions eo;
-  eo.threads = threads;
-  eo.lanes = lanes;
-  eo.first = scan.samples_done;
-  eo.stop = &g_stop;
-  if (st.scores.enabled()) eo.learner = novelty_learner();
+  mc::EngineOptions eo = engine_options(st, threads, lanes, scan.samples_done);
   if (const char* s = std::getenv("DRIVEBY_STUDY_STOP_AFTER")) eo.stop_after = std::strtoull(s, nullptr, 10);
   const bool tty = isatty(STDERR_FILENO);
   auto last = std::make_shared<double>(-1e9);
@@ -357,14 +396,15 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
     };
 
   std::string buffer;
-  const mc::EngineSummary sum = mc::run_study(st, eo, [&](std::span<const mc::SampleResult> rs) {
+  const mc::SampleSink sink = [&](std::span<const mc::SampleResult> rs) {
     buffer.clear();
     for (const auto& r : rs) mc::append_sample_rows(buffer, st, r);
     write_all(fd, buffer, samples_csv);
     buffer.clear();
     for (const auto& r : rs) mc::append_crossing_rows(buffer, st, r.index);
     write_all(cfd, buffer, crossings_csv);
-  });
+  };
+  const mc::EngineSummary sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
   if (tty && !a.quiet) std::fputc('\n', stderr);
 
   this_run["wall_seconds"] = sum.wall_seconds;
@@ -373,6 +413,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   this_run["crossings_per_second"] = sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0;
   this_run["structures_factorised"] = sum.structures_factorised;
   this_run["failed_samples"] = sum.failures;
+  this_run["peak_rss_kib"] = co ? co->peak_rss_kib() : std::vector<long>{cluster::peak_rss_kib()};
   if (st.scores.enabled()) {
     this_run["training_crossings"] = sum.training_crossings;
     this_run["training_seconds"] = sum.training_seconds;
@@ -382,6 +423,7 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
+  g_mark_at_first_signal = 0;  // the final study.json follows
   write_meta(complete ? "complete" : "interrupted", this_run);
   for (const std::string& w : sum.training_failures)
     std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
@@ -401,6 +443,53 @@ StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
                  sum.crossings, duration_text(sum.wall_seconds).c_str(),
                  sum.wall_seconds > 0 ? double(sum.crossings) / sum.wall_seconds : 0.0, out.c_str());
   return {0, true, sum};
+}
+
+/// A worker rank: loads the study, tells rank 0 what it runs, and computes
+/// the chunks of rank 0's plan. It touches no file.
+StudyRunOutcome run_worker(const StudyRunRequest& a, const cluster::World& world) {
+  g_worker = 1;
+  cluster::Worker worker(world);
+  std::optional<StudyConfig> cfg;
+  cluster::Hello hello;
+  try {
+    cfg.emplace(load_study_config(a.config));
+    hello = hello_of(*cfg, resolved_lanes(a, *cfg));
+  } catch (const std::exception& e) {
+    hello.error = e.what();
+  }
+  worker.greet(hello);
+  const cluster::Plan plan = worker.plan();
+  if (plan.refused) return {2, false, {}};  // rank 0 said why
+  mc::EngineOptions eo = engine_options(cfg->study, resolved_threads(a), plan.lanes, plan.first);
+  eo.stop_after = plan.stop_after;
+  const StopSignals signals;
+  const mc::EngineSummary sum = worker.run(cfg->study, eo, &g_stop);
+  const int code = worker.finish();
+  return {code, code == 0, sum};
+}
+
+}  // namespace
+
+StudyRunOutcome run_study_directory(const StudyRunRequest& a) {
+  const cluster::World world = cluster::world();
+  if (!world.distributed()) return run_in_directory(a, nullptr, 1);
+  if (world.rank != 0) return run_worker(a, world);
+  cluster::Coordinator co(world);
+  try {
+    const StudyRunOutcome outcome = run_in_directory(a, &co, world.size);
+    co.finish(outcome.exit_code);
+    return outcome;
+  } catch (const InputError&) {
+    co.refuse(2);
+    throw;
+  } catch (const std::invalid_argument&) {
+    co.refuse(2);
+    throw;
+  } catch (...) {
+    co.refuse(1);
+    throw;
+  }
 }
 
 }  // namespace driveby::app
