@@ -151,6 +151,8 @@ struct Chunks {
         limit(eo.stop_after >= total - first ? total : first + eo.stop_after),
         size(mc::chunk_samples(st, eo.lanes)), count((limit - first + size - 1) / size) {}
   std::uint64_t of(std::span<const mc::SampleResult> rs) const { return (rs.front().index - first) / size; }
+  std::uint64_t begin(std::uint64_t k) const { return first + k * size; }
+  std::uint64_t end(std::uint64_t k) const { return std::min(limit, begin(k) + size); }
 };
 
 }  // namespace
@@ -271,7 +273,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
     std::vector<char> ended(ranks, 0);
     rss_.assign(ranks, 0);
     std::uint64_t next = 0;  // the next chunk to commit
-    std::uint64_t committed = 0, failures = 0;
+    std::uint64_t committed = 0, failures = 0, reported = 0;
     bool broken = false;     // the committed prefix has ended: a chunk will not come
     bool told = false;       // the workers were asked to stop
     const auto progress = eo.progress;
@@ -282,11 +284,8 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
       for (int w = 1; w < R; ++w)
         if (!ended[static_cast<std::size_t>(w)]) send(std::string(), w, kStop);
     };
-    auto commit_chunk = [&](std::span<const mc::SampleResult> rs) {
-      commit(rs);
-      for (const auto& r : rs) failures += r.ok ? 0 : 1;
-      committed += rs.size();
-      ++next;
+    auto report = [&] {
+      reported = committed;
       if (progress) {
         mc::Progress p;
         p.done = chunks.first + committed;
@@ -296,6 +295,17 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
         p.elapsed = std::chrono::duration<double>(Clock::now() - start).count();
         progress(p);
       }
+    };
+    // A worker's chunk is reported at once; rank 0's own after the engine's
+    // progress call, which brings rank 0's crossing count up to date.
+    auto commit_chunk = [&](std::span<const mc::SampleResult> rs, bool own) {
+      const auto t0 = Clock::now();
+      commit(rs);
+      stats_.commit_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+      for (const auto& r : rs) failures += r.ok ? 0 : 1;
+      committed += rs.size();
+      ++next;
+      if (!own) report();
     };
     auto ended_with = [&](int w, const std::string& bytes) {
       const End e = end_of(bytes);
@@ -326,10 +336,17 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
         std::size_t pos = 0;
         const auto k = wire::read_value<std::uint64_t>(bytes, pos);
         crossings[static_cast<std::size_t>(owner)] = wire::read_value<std::uint64_t>(bytes, pos);
-        if (k != next)
-          throw std::runtime_error("rank " + std::to_string(owner) + " sent chunk " + std::to_string(k) +
-                                   ", expected chunk " + std::to_string(next));
-        commit_chunk(wire::read_samples(bytes, pos));
+        const std::vector<mc::SampleResult> rs = wire::read_samples(bytes, pos);
+        // A rank with another plan would tile other chunks: never commit them.
+        if (k != next || rs.size() != chunks.end(k) - chunks.begin(k) || rs.front().index != chunks.begin(k))
+          throw std::runtime_error("rank " + std::to_string(owner) + " sent chunk " + std::to_string(k) + " of " +
+                                   std::to_string(rs.size()) + " samples from sample " +
+                                   std::to_string(rs.empty() ? 0 : rs.front().index) + ", expected chunk " +
+                                   std::to_string(next) + ", samples [" + std::to_string(chunks.begin(next)) + ", " +
+                                   std::to_string(chunks.end(next)) + ")");
+        stats_.received_bytes += bytes.size();
+        stats_.received_samples += rs.size();
+        commit_chunk(rs, false);
       }
       if (broken) {
         stop->store(true);
@@ -338,10 +355,13 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
     };
 
     eo.partition = {0, R};
-    eo.progress = [&](const mc::Progress& p) { crossings[0] = p.crossings; };
+    eo.progress = [&](const mc::Progress& p) {
+      crossings[0] = p.crossings;
+      if (committed > reported) report();
+    };
     mc::EngineSummary sum = mc::run_study(st, eo, [&](std::span<const mc::SampleResult> rs) {
       receive_until(chunks.of(rs));
-      if (!broken) commit_chunk(rs);  // finished before the stop: written, as in one process
+      if (!broken) commit_chunk(rs, true);  // finished before the stop: written, as in one process
       if (stop->load()) tell_stop();
     });
     crossings[0] = sum.crossings;

@@ -109,6 +109,13 @@ class Coordinator {
                                 const montecarlo::SampleSink& commit, std::atomic<bool>* stop);
   /// Peak resident set per rank [KiB], rank 0 first: known after run.
   const std::vector<long>& peak_rss_kib() const { return rss_; }
+  /// What rank 0 received and how long it took to write, after run.
+  struct Stats {
+    std::uint64_t received_bytes = 0;    ///< the workers' chunk messages, headers included
+    std::uint64_t received_samples = 0;  ///< the samples in them that were committed
+    double commit_seconds = 0.0;         ///< in the sink (rows formatted and written), every rank's chunks
+  };
+  const Stats& stats() const { return stats_; }
   /// Tells every worker the job's exit code (they exit with it).
   void finish(int exit_code);
   /// Rank 0 failed: the workers are told to exit 2 (before run) or with
@@ -119,6 +126,7 @@ class Coordinator {
   struct State;
   std::unique_ptr<State> s_;
   std::vector<long> rss_;
+  Stats stats_;
 };
 
 /// A worker's side (rank > 0): greet, plan, run unless refused, finish.

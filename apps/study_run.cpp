@@ -414,6 +414,10 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   this_run["structures_factorised"] = sum.structures_factorised;
   this_run["failed_samples"] = sum.failures;
   this_run["peak_rss_kib"] = co ? co->peak_rss_kib() : std::vector<long>{cluster::peak_rss_kib()};
+  if (co)
+    this_run["rank0"] = {{"received_bytes", co->stats().received_bytes},
+                         {"received_samples", co->stats().received_samples},
+                         {"commit_seconds", co->stats().commit_seconds}};
   if (st.scores.enabled()) {
     this_run["training_crossings"] = sum.training_crossings;
     this_run["training_seconds"] = sum.training_seconds;

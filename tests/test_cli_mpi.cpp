@@ -218,6 +218,8 @@ TEST_F(MpiStudy, StoppedJobResumesUnderOtherRanksToTheSameBytes) {
   EXPECT_EQ(r.code, 130) << r.err;
   expect_interrupted_prefix(out, full);
   EXPECT_EQ(nlohmann::json::parse(slurp(out / "study.json"))["runs"][0]["next_sample"], 5);
+  const std::string part = slurp(out / "samples.csv");
+  EXPECT_EQ(std::count(part.begin(), part.end(), '\n'), 1 + 22 * 5) << "exactly the 5 samples, 22 frames each";
   r = run(2, cfg.string() + " --out " + out.string() + " --resume --threads 2");
   EXPECT_EQ(r.code, 0) << r.err;
   expect_same_results(one, out);
