@@ -37,12 +37,6 @@ long launched_ranks() {
   return 1;
 }
 
-bool launched_by_mpi() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMI_RANK", "PMIX_RANK"})
-    if (std::getenv(v)) return true;
-  return false;
-}
-
 }  // namespace
 
 long peak_rss_kib() {
@@ -62,6 +56,12 @@ bool built_with_mpi() {
 #if DRIVEBY_HAVE_MPI
 
 namespace {
+
+bool launched_by_mpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMI_RANK", "PMIX_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
 
 MPI_Comm g_comm = MPI_COMM_NULL;
 World g_world;

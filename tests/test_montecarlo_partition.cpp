@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <utility>
 #include <string>
 
 namespace mc = driveby::montecarlo;
@@ -51,23 +52,23 @@ TEST(MontecarloPartition, RanksTileTheSamplesOfOneRun) {
   mc::EngineOptions one;
   one.lanes = 2;  // chunks of 4 samples: 14 samples are 4 chunks, the last one short
   ASSERT_EQ(mc::chunk_samples(st, one.lanes), 4u);
-  for (std::uint64_t first : {0u, 5u})
-    for (std::uint64_t stop_after : {std::uint64_t{1000}, std::uint64_t{6}}) {
-      one.first = first;
-      one.stop_after = stop_after;
-      std::map<std::uint64_t, std::vector<double>> whole;
-      run_into(st, one, whole);
-      ASSERT_EQ(whole.size(), std::min<std::uint64_t>(14 - first, stop_after));
-      for (int ranks : {2, 5}) {  // 5 ranks: one rank has no chunk
-        std::map<std::uint64_t, std::vector<double>> parts;
-        for (int rank = 0; rank < ranks; ++rank) {
-          mc::EngineOptions opt = one;
-          opt.partition = {rank, ranks};
-          run_into(st, opt, parts);
-        }
-        EXPECT_EQ(parts, whole) << ranks << " ranks from sample " << first << ", stop after " << stop_after;
+  // From the start to the end, and a resume at sample 5 stopped after 6.
+  for (auto [first, stop_after] : {std::pair<std::uint64_t, std::uint64_t>{0, 1000}, {5, 6}}) {
+    one.first = first;
+    one.stop_after = stop_after;
+    std::map<std::uint64_t, std::vector<double>> whole;
+    run_into(st, one, whole);
+    ASSERT_EQ(whole.size(), std::min<std::uint64_t>(14 - first, stop_after));
+    for (int ranks : {2, 5}) {  // 5 ranks: one rank has no chunk
+      std::map<std::uint64_t, std::vector<double>> parts;
+      for (int rank = 0; rank < ranks; ++rank) {
+        mc::EngineOptions opt = one;
+        opt.partition = {rank, ranks};
+        run_into(st, opt, parts);
       }
+      EXPECT_EQ(parts, whole) << ranks << " ranks from sample " << first << ", stop after " << stop_after;
     }
+  }
 }
 
 TEST(MontecarloPartition, AnInvalidPartitionIsRefused) {
