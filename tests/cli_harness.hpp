@@ -3,6 +3,7 @@
 // and stderr, and files in a scratch directory. The binary's path is the
 // compile definition DRIVEBY_BINARY (tests/CMakeLists.txt).
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace driveby::test {
 
@@ -47,6 +49,23 @@ inline CommandResult run_driveby(const std::string& args, const fs::path& scratc
   r.out = slurp(out);
   r.err = slurp(err);
   return r;
+}
+
+/// Starts `argv` (argv[0]: the program's path) in the background, its stdout
+/// and stderr into `log`; returns its pid.
+inline pid_t spawn_logged(std::vector<std::string> argv, const fs::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  return pid;
 }
 
 /// `driveby study` on the study file `text` (written to dir/bad.toml) must

@@ -119,18 +119,7 @@ class MpiStudy : public driveby::test::ScratchDirTest {
     all.push_back("study");
     all.insert(all.end(), study_args.begin(), study_args.end());
     all.push_back("--quiet");
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      std::vector<char*> argv;
-      for (auto& a : all) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    return pid;
+    return driveby::test::spawn_logged(all, log);
   }
   /// Waits up to `seconds` for `pid`; a job that does not end is killed and fails the test.
   static int wait_for(pid_t pid, int seconds) {
@@ -187,7 +176,7 @@ TEST_F(MpiStudy, SameBytesAsOneProcessForAnyRanksAndThreads) {
   const fs::path one = alone(cfg, "alone");
   for (int ranks : {1, 2, 3})
     for (int threads : {1, 2}) {
-      const fs::path out = dir_ / ("r" + std::to_string(ranks) + "t" + std::to_string(threads));
+      const fs::path out = dir_ / (std::to_string(ranks) + "_ranks_" + std::to_string(threads) + "_threads");
       const CommandResult r =
           run(ranks, cfg.string() + " --out " + out.string() + " --lanes 2 --threads " + std::to_string(threads));
       ASSERT_EQ(r.code, 0) << ranks << " ranks x " << threads << " threads: " << r.err;
@@ -334,8 +323,8 @@ TEST_F(MpiStudy, PeakMemoryPerRankDoesNotGrowWithTheSamples) {
     variants += std::string("[[features]]\nname = \"") + v + "\"\nframes = 4\n";
   std::vector<std::vector<long>> rss;
   for (int samples : {250, 2500}) {
-    const fs::path cfg = write("m" + std::to_string(samples) + ".toml", short_study(samples, variants));
-    const fs::path out = dir_ / ("m" + std::to_string(samples));
+    const fs::path cfg = write(std::to_string(samples) + "_samples.toml", short_study(samples, variants));
+    const fs::path out = dir_ / (std::to_string(samples) + "_samples");
     const CommandResult r = run(2, cfg.string() + " --out " + out.string() + " --threads 1");
     ASSERT_EQ(r.code, 0) << r.err;
     rss.push_back(nlohmann::json::parse(slurp(out / "study.json"))["runs"][0]["peak_rss_kib"].get<std::vector<long>>());

@@ -69,18 +69,7 @@ class Study : public driveby::test::ScratchDirTest {
     std::vector<std::string> all{DRIVEBY_BINARY, "study"};
     all.insert(all.end(), args.begin(), args.end());
     all.push_back("--quiet");
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      std::vector<char*> argv;
-      for (auto& a : all) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    return pid;
+    return driveby::test::spawn_logged(all, log);
   }
   /// Stops `pid` (SIGSTOP) and returns once it has stopped: the signal is
   /// delivered asynchronously, and a study still running for a moment after
