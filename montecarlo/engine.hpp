@@ -12,8 +12,9 @@
 // 2 x threads + 2 chunks are alive, so memory does not grow with the number
 // of samples. With a Partition, a process computes only chunks k with
 // k % ranks == rank (the MPI driver of apps/ shares a study so).
-// Factorised structures are cached (16 entries, oldest dropped first): a (damage, EI) key is factorised once while it is cached,
-// by the first batch that needs it, however many threads ask at once (the
+// Factorised structures are cached (16 entries, oldest dropped first): a
+// (damage, EI) key is factorised once while it is cached, by the first
+// batch that needs it, however many threads ask at once (the
 // others wait for that build); EngineSummary::structures_factorised counts
 // the builds. Crossings of a random damage case (each sample its own
 // damage) are grouped on the healthy structure of their EI factor; a lane
