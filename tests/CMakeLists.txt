@@ -52,6 +52,9 @@ foreach(suite ${DRIVEBY_TEST_SUITES})
   if(suite STREQUAL "cli")
     target_compile_definitions(${target} PRIVATE DRIVEBY_BINARY="$<TARGET_FILE:driveby>")
     add_dependencies(${target} driveby)
+    if(DRIVEBY_MPI)  # the MPI study tests (test_cli_mpi.cpp) exist only then
+      target_compile_definitions(${target} PRIVATE DRIVEBY_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+    endif()
   endif()
   # Tests read samples.h5 with the HDF5 C API themselves (hdf5_reader.hpp).
   if(suite STREQUAL "cli" OR suite STREQUAL "montecarlo")
