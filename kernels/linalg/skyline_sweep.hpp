@@ -56,23 +56,11 @@ inline void sweep_row(const double* row, int lo, int hi, int last, const Pack* b
   for (int q = 0; q < NB; ++q) just[q] = nmadd<Fused>(l, just[q], t[q]);
 }
 
-/// What a caller may do with each row of the solution as the backward sweep
-/// finishes it: nothing here.
-struct NoRowHook {
-  template <class Pack>
-  void operator()(int /*row*/, std::size_t /*lane*/, const Pack& /*x*/) const {}
-};
-
 /// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null), for
 /// NB packs of lanes at a time from lane l0. Both sweeps run row by row
-/// (forward on L, backward on L^T). D^{-1} is applied as the backward sweep
-/// reads each row, and `done(i, lane, x_i)` is called for each pack of a
-/// row once it is final: the backward sweep waits on the chain from row to
-/// row, and work on the finished row (a Newmark corrector) fills that wait
-/// instead of a pass of its own over the vectors.
-template <class Pack, bool Fused, int NB, class Hook>
-void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const double* rhs, std::size_t l0,
-                      const Hook& done) {
+/// (forward on L, backward on L^T).
+template <class Pack, bool Fused, int NB>
+void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const double* rhs, std::size_t l0) {
   using T = simd::Lanes<Pack>;
   constexpr std::size_t w = T::width;
   const int n = f.n;
@@ -91,10 +79,12 @@ void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const 
     }
     for (int q = 0; q < NB; ++q) T::store(X(q, i), prev[q]);
   }
-  // Backward: x_i = w_i - sum_{k > i} L_ki x_k, w_i = z_i / D_ii.
+  // D^{-1}, then backward: x_i = w_i - sum_{k > i} L_ki x_k.
+  for (int i = 0; i < n; ++i)
+    for (int q = 0; q < NB; ++q) T::store(X(q, i), T::load(X(q, i)) * Pack(f.inv_d[i]));
   for (int q = 0; q < NB; ++q) prev[q] = Pack(0.0);
   for (int i = n - 1; i >= 0; --i) {
-    for (int q = 0; q < NB; ++q) b[q] = T::load(X(q, i)) * Pack(f.inv_d[i]);
+    for (int q = 0; q < NB; ++q) b[q] = T::load(X(q, i));
     if (f.last[i] > i) {
       // row[k] = L_ki for k in (i, last]; the k = i + 1 term is `prev`.
       const double* row = f.upper + f.ustart[i] - (i + 1);
@@ -102,24 +92,19 @@ void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const 
     } else {
       for (int q = 0; q < NB; ++q) prev[q] = b[q];
     }
-    for (int q = 0; q < NB; ++q) {
-      T::store(X(q, i), prev[q]);
-      done(i, l0 + q * w, prev[q]);
-    }
+    for (int q = 0; q < NB; ++q) T::store(X(q, i), prev[q]);
   }
 }
 
 /// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null),
-/// lanes a multiple of the pack width: two packs at a time, then one;
-/// `done` as in ldlt_solve_packs.
-template <class Pack, bool Fused, class Hook = NoRowHook>
-void ldlt_solve(const SkylineView& f, double* x, std::size_t lanes, const double* rhs = nullptr,
-                const Hook& done = Hook{}) {
+/// lanes a multiple of the pack width: two packs at a time, then one.
+template <class Pack, bool Fused>
+void ldlt_solve(const SkylineView& f, double* x, std::size_t lanes, const double* rhs = nullptr) {
   constexpr std::size_t w = simd::Lanes<Pack>::width;
   if (!rhs) rhs = x;
   std::size_t l0 = 0;
-  for (; l0 + 2 * w <= lanes; l0 += 2 * w) ldlt_solve_packs<Pack, Fused, 2>(f, x, lanes, rhs, l0, done);
-  for (; l0 < lanes; l0 += w) ldlt_solve_packs<Pack, Fused, 1>(f, x, lanes, rhs, l0, done);
+  for (; l0 + 2 * w <= lanes; l0 += 2 * w) ldlt_solve_packs<Pack, Fused, 2>(f, x, lanes, rhs, l0);
+  for (; l0 < lanes; l0 += w) ldlt_solve_packs<Pack, Fused, 1>(f, x, lanes, rhs, l0);
 }
 
 }  // namespace

@@ -123,30 +123,26 @@ void predict_structure(const Problem& p, double* __restrict pu, double* __restri
   }
 }
 
-/// Row i of r = -(K_ss u~ + C_ss v~) for one pack of lanes from l0.
+/// r = -(K_ss u~ + C_ss v~), all lanes.
 template <class Pack>
-void structure_forces_row(const Problem& p, const double* __restrict pu, const double* __restrict pv,
-                          double* __restrict r, std::size_t i, std::size_t l0) {
+void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
   using T = Lanes<Pack>;
+  const std::size_t ns = p.ns, Lp = p.Lp;
   const int* __restrict start = p.kc_start;
   const std::int64_t* __restrict at = p.kc_offset.data();
   const double* __restrict kk = p.kc_k;
   const double* __restrict cc = p.kc_c;
-  Pack ku(0.0), cvv(0.0);  // two independent chains
-  for (int k = start[i]; k < start[i + 1]; ++k) {
-    const std::size_t j = static_cast<std::size_t>(at[k]) + l0;
-    ku = madd<kFused>(Pack(kk[k]), T::load(&pu[j]), ku);
-    cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[j]), cvv);
-  }
-  T::store(&r[i * p.Lp + l0], Pack(0.0) - (ku + cvv));
-}
-
-/// r = -(K_ss u~ + C_ss v~), all lanes.
-template <class Pack>
-void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
-  for (std::size_t i = 0; i < p.ns; ++i)
-    for (std::size_t l0 = 0; l0 < p.Lp; l0 += Lanes<Pack>::width) structure_forces_row<Pack>(p, pu, pv, r, i, l0);
-  for (std::size_t l = 0; l < p.Lp; ++l) r[p.ns * p.Lp + l] = 0.0;
+  for (std::size_t i = 0; i < ns; ++i)
+    for (std::size_t l0 = 0; l0 < Lp; l0 += T::width) {
+      Pack ku(0.0), cvv(0.0);  // two independent chains
+      for (int k = start[i]; k < start[i + 1]; ++k) {
+        const std::size_t j = static_cast<std::size_t>(at[k]) + l0;
+        ku = madd<kFused>(Pack(kk[k]), T::load(&pu[j]), ku);
+        cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[j]), cvv);
+      }
+      T::store(&r[i * Lp + l0], Pack(0.0) - (ku + cvv));
+    }
+  for (std::size_t l = 0; l < Lp; ++l) r[ns * Lp + l] = 0.0;
 }
 
 /// y = M x (or y -= M x) for the lanes' nv x nv matrices (lane-innermost,
@@ -481,34 +477,18 @@ void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
   }
 }
 
-/// The end of a step on the structure, run by the second solve's backward
-/// sweep as it finishes each row (linalg::ldlt_solve), so that this work
-/// fills the sweep's wait on its chain from row to row instead of two passes
-/// of its own over the vectors:
-/// - the corrector of the row, given its new acceleration an: u = u~ + cK a,
-///   v = v~ + cC a, and the next step's predictors in place of u~, v~;
-/// - the next step's r = -(K_ss u~ + C_ss v~) of every row whose columns are
-///   all corrected by now (rows from the last down, `next_row` per pack;
-///   `finish` does the rest after the sweep).
+/// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a; and,
+/// while the state is at hand, the next step's predictors in place of u~, v~.
 template <class Pack>
-struct StructureStepEnd {
-  static constexpr std::size_t w = Lanes<Pack>::width;
-  const Problem& p;
-  double* __restrict u;
-  double* __restrict v;
-  double* __restrict a;
-  double* __restrict pu;
-  double* __restrict pv;
-  double* __restrict r;
-  const int* first_column;  // per row of K_ss, C_ss: its smallest column
-  long* next_row;           // per pack: the next row of r to compute, downwards
-
-  void begin() const {
-    for (std::size_t q = 0; q < p.Lp / w; ++q) next_row[q] = static_cast<long>(p.ns) - 1;
-  }
-  void correct(std::size_t k, const Pack& an) const {
-    using T = Lanes<Pack>;
-    const Pack uu = madd<kFused>(Pack(p.cK), an, T::load(&pu[k])), vv = madd<kFused>(Pack(p.cC), an, T::load(&pv[k]));
+void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv, const double* __restrict un) {
+  using T = Lanes<Pack>;
+  double* __restrict u = p.u.data();
+  double* __restrict v = p.v.data();
+  double* __restrict a = p.a.data();
+  const Pack cK(p.cK), cC(p.cC);
+  for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
+    const Pack an = T::load(&un[k]);
+    const Pack uu = madd<kFused>(cK, an, T::load(&pu[k])), vv = madd<kFused>(cC, an, T::load(&pv[k]));
     T::store(&u[k], uu);
     T::store(&v[k], vv);
     T::store(&a[k], an);
@@ -517,23 +497,7 @@ struct StructureStepEnd {
     T::store(&pu[k], up);
     T::store(&pv[k], vp);
   }
-  void operator()(int row, std::size_t lane, const Pack& an) const {
-    correct(static_cast<std::size_t>(row) * p.Lp + lane, an);
-    long& next = next_row[lane / w];
-    while (next >= 0 && first_column[next] >= row) {
-      structure_forces_row<Pack>(p, pu, pv, r, static_cast<std::size_t>(next), lane);
-      --next;
-    }
-  }
-  /// The zero row, then the rows of r the sweep left.
-  void finish(const double* un) const {
-    for (std::size_t l = 0; l < p.Lp; l += w) correct(p.ns * p.Lp + l, Lanes<Pack>::load(&un[p.ns * p.Lp + l]));
-    for (std::size_t q = 0; q < p.Lp / w; ++q)
-      for (long& next = next_row[q]; next >= 0; --next)
-        structure_forces_row<Pack>(p, pu, pv, r, static_cast<std::size_t>(next), q * w);
-    for (std::size_t l = 0; l < p.Lp; ++l) r[p.ns * p.Lp + l] = 0.0;
-  }
-};
+}
 
 /// The time loop with packs of type Pack, in the scratch of scratch_sizes:
 /// five structure vectors (the zero row of y and un stays zero), then the
@@ -550,17 +514,9 @@ void run_with(Problem& p) {
   double* r = pv + n;
   double* y = r + n;
   double* un = y + n;
-  std::vector<int> first_column(p.ns);
-  for (std::size_t i = 0; i < p.ns; ++i) {
-    first_column[i] = static_cast<int>(i);
-    for (int k = p.kc_start[i]; k < p.kc_start[i + 1]; ++k) first_column[i] = std::min(first_column[i], p.kc_col[k]);
-  }
-  std::vector<long> next_row(blocks);
-  const StructureStepEnd<Pack> step_end{p, p.u.data(), p.v.data(), p.a.data(), pu, pv, r, first_column.data(),
-                                        next_row.data()};
   predict_structure<Pack>(p, pu, pv);
-  structure_forces<Pack>(p, pu, pv, r);
   for (long step = 1; step <= p.max_steps; ++step) {
+    structure_forces<Pack>(p, pu, pv, r);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       couple_block(p, b, step, pu, pv, r);
@@ -570,15 +526,12 @@ void run_with(Problem& p) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       woodbury_block(p, b, y, r);
     }
-    // a_new = A^{-1} r; the structure's corrector and the next step's r as
-    // the rows are finished (r is read by the forward sweep only).
-    step_end.begin();
-    linalg::ldlt_solve<Pack, kFused>(p.factor, un, p.Lp, r, step_end);
-    step_end.finish(un);
+    linalg::ldlt_solve<Pack, kFused>(p.factor, un, p.Lp, r);  // a_new = A^{-1} r
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       correct_vehicle(p, b, un);
     }
+    correct_structure<Pack>(p, pu, pv, un);
     if (p.after_step) p.after_step(p.context, step, static_cast<double>(step) * p.dt);
   }
 }
