@@ -187,16 +187,16 @@ void upload_constant(const step::StepView& h, const lanes::Problem& p, Uploads& 
   const int n = h.ns;
   std::size_t lower = 0, upper = 0;
   for (int i = 0; i < n; ++i) {
-    lower = std::max(lower, h.start[i] + static_cast<std::size_t>(i - h.first[i]) + 1);
-    upper = std::max(upper, h.ustart[i] + static_cast<std::size_t>(h.last[i] - i));
+    lower = std::max(lower, h.factor.start[i] + static_cast<std::size_t>(i - h.factor.first[i]) + 1);
+    upper = std::max(upper, h.factor.ustart[i] + static_cast<std::size_t>(h.factor.last[i] - i));
   }
-  d.first = up.upload(h.first, static_cast<std::size_t>(n));
-  d.start = up.upload(h.start, static_cast<std::size_t>(n));
-  d.lower = up.upload(h.lower, lower);
-  d.last = up.upload(h.last, static_cast<std::size_t>(n));
-  d.ustart = up.upload(h.ustart, static_cast<std::size_t>(n));
-  d.upper = up.upload(h.upper, std::max<std::size_t>(upper, 1));
-  d.inv_d = up.upload(h.inv_d, static_cast<std::size_t>(n));
+  d.factor.first = up.upload(h.factor.first, static_cast<std::size_t>(n));
+  d.factor.start = up.upload(h.factor.start, static_cast<std::size_t>(n));
+  d.factor.lower = up.upload(h.factor.lower, lower);
+  d.factor.last = up.upload(h.factor.last, static_cast<std::size_t>(n));
+  d.factor.ustart = up.upload(h.factor.ustart, static_cast<std::size_t>(n));
+  d.factor.upper = up.upload(h.factor.upper, std::max<std::size_t>(upper, 1));
+  d.factor.inv_d = up.upload(h.factor.inv_d, static_cast<std::size_t>(n));
   const std::size_t nnz = static_cast<std::size_t>(h.kc_start[n]);
   d.kc_start = up.upload(h.kc_start, static_cast<std::size_t>(n) + 1);
   d.kc_col = up.upload(h.kc_col, nnz);
@@ -283,8 +283,8 @@ void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<cons
   Uploads up;
   step::StepView d = h;
   const step::StepView& c = res.constant;
-  d.first = c.first, d.start = c.start, d.lower = c.lower, d.last = c.last, d.ustart = c.ustart, d.upper = c.upper;
-  d.inv_d = c.inv_d, d.kc_start = c.kc_start, d.kc_col = c.kc_col, d.kc_k = c.kc_k, d.kc_c = c.kc_c, d.P = c.P;
+  d.factor = c.factor;
+  d.kc_start = c.kc_start, d.kc_col = c.kc_col, d.kc_k = c.kc_k, d.kc_c = c.kc_c, d.P = c.P;
   d.coupled = c.coupled, d.beam_w = c.beam_w, d.beam_theta = c.beam_theta;
   d.vehicle_start = up.upload(p.vehicle_start);
   d.vehicle_col = up.upload(p.vehicle_col.data(), std::max<std::size_t>(p.vehicle_col.size(), 1));

@@ -1,5 +1,7 @@
 #include "kernels/linalg/skyline_cholesky.hpp"
 
+#include "kernels/linalg/skyline_sweep.hpp"
+
 #include <xsimd/xsimd.hpp>
 
 #include <algorithm>

@@ -9,7 +9,7 @@
 // Cholesky creates no fill outside that envelope. The track-bridge matrix,
 // numbered along x, has envelopes of ~5 off the bridge and ~13 on it, so a
 // solve costs 4 sum_i (i - f_i) flops per lane instead of 4 n b_max.
-#include "kernels/linalg/skyline_sweep.hpp"
+#include "kernels/linalg/skyline_view.hpp"
 
 #include <Eigen/SparseCore>
 

@@ -14,26 +14,12 @@
 // against 8, docs/performance.md).
 //
 // Internal linkage (see kernels/simd/lanes.hpp): compiled per instruction set.
+#include "kernels/linalg/skyline_view.hpp"
 #include "kernels/simd/lanes.hpp"
 
 #include <cstddef>
 
 namespace driveby::linalg {
-
-/// The arrays of a factor (SkylineCholesky::view()): row i of L holds columns
-/// first[i] .. i-1 at lower[start[i] ..]; row i of L^T (column i of L) holds
-/// rows i+1 .. last[i] at upper[ustart[i] ..] (zero where row k's envelope
-/// starts after i); inv_d[i] = 1 / D_ii.
-struct SkylineView {
-  int n = 0;
-  const int* first = nullptr;
-  const std::size_t* start = nullptr;
-  const double* lower = nullptr;
-  const int* last = nullptr;
-  const std::size_t* ustart = nullptr;
-  const double* upper = nullptr;
-  const double* inv_d = nullptr;
-};
 
 namespace {
 

@@ -16,6 +16,7 @@
 // zero or non-finite pivot fails the lane rather than the batch.
 #include "kernels/vtbi/fast_solver_lanes.hpp"
 
+#include "kernels/linalg/skyline_sweep.hpp"
 #include "kernels/simd/lanes.hpp"
 #include "kernels/vtbi/wheel_physics.hpp"
 

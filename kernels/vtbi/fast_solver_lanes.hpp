@@ -20,7 +20,7 @@
 // right-hand side. Lanes with fewer columns are padded with zero columns
 // (their capacitance rows are the identity).
 #include "kernels/irregularity/profile.hpp"
-#include "kernels/linalg/skyline_sweep.hpp"
+#include "kernels/linalg/skyline_view.hpp"
 #include "kernels/simd/instruction_set.hpp"
 
 #include <cstddef>

@@ -20,6 +20,7 @@
 // those of the fused CPU kernel, whatever runs this code.
 #include "kernels/common/host_device.hpp"
 #include "kernels/irregularity/sample.hpp"
+#include "kernels/linalg/skyline_view.hpp"
 #include "kernels/vtbi/wheel_physics.hpp"
 
 #include <cmath>
@@ -83,16 +84,7 @@ struct StepView {
   std::int64_t nc = 0;
 
   // ---- shared by the lanes (read-only) ----
-  // A_ss = L D L^T (linalg::SkylineView): row i of L holds columns
-  // first[i] .. i-1 at lower[start[i] ..]; row i of L^T holds rows
-  // i+1 .. last[i] at upper[ustart[i] ..]; inv_d = 1 / D.
-  const int* first = nullptr;
-  const std::size_t* start = nullptr;
-  const double* lower = nullptr;
-  const int* last = nullptr;
-  const std::size_t* ustart = nullptr;
-  const double* upper = nullptr;
-  const double* inv_d = nullptr;
+  linalg::SkylineView factor;     // A_ss = L D L^T
   const int* kc_start = nullptr;  // K_ss, C_ss on their merged pattern (CSR)
   const int* kc_col = nullptr;
   const double* kc_k = nullptr;
@@ -394,24 +386,24 @@ DRIVEBY_HOST_DEVICE inline void ldlt_solve(const Lane& q, double* x, const doubl
   double prev = 0.0;
   for (int i = 0; i < n; ++i) {
     const double bi = b[q.at_dof(i)];
-    if (p.first[i] < i) {
-      const double* row = p.lower + p.start[i] - p.first[i];  // row[j] = L_ij
+    if (p.factor.first[i] < i) {
+      const double* row = p.factor.lower + p.factor.start[i] - p.factor.first[i];  // row[j] = L_ij
       double t = bi;
-      for (int j = p.first[i]; j < i - 1; ++j) t = nmadd(row[j], x[q.at_dof(j)], t);
+      for (int j = p.factor.first[i]; j < i - 1; ++j) t = nmadd(row[j], x[q.at_dof(j)], t);
       prev = nmadd(row[i - 1], prev, t);
     } else {
       prev = bi;
     }
     x[q.at_dof(i)] = prev;
   }
-  for (int i = 0; i < n; ++i) x[q.at_dof(i)] = x[q.at_dof(i)] * p.inv_d[i];
+  for (int i = 0; i < n; ++i) x[q.at_dof(i)] = x[q.at_dof(i)] * p.factor.inv_d[i];
   prev = 0.0;
   for (int i = n - 1; i >= 0; --i) {
     const double bi = x[q.at_dof(i)];
-    if (p.last[i] > i) {
-      const double* row = p.upper + p.ustart[i] - (i + 1);  // row[k] = L_ki
+    if (p.factor.last[i] > i) {
+      const double* row = p.factor.upper + p.factor.ustart[i] - (i + 1);  // row[k] = L_ki
       double t = bi;
-      for (int k = i + 2; k < p.last[i] + 1; ++k) t = nmadd(row[k], x[q.at_dof(k)], t);
+      for (int k = i + 2; k < p.factor.last[i] + 1; ++k) t = nmadd(row[k], x[q.at_dof(k)], t);
       prev = nmadd(row[i + 1], prev, t);
     } else {
       prev = bi;

@@ -46,13 +46,7 @@ step::StepView step_view(lanes::Problem& p, StepData& data) {
   v.R = p.R;
   v.nv = p.nv;
   v.nc = static_cast<std::int64_t>(p.nc);
-  v.first = p.factor.first;
-  v.start = p.factor.start;
-  v.lower = p.factor.lower;
-  v.last = p.factor.last;
-  v.ustart = p.factor.ustart;
-  v.upper = p.factor.upper;
-  v.inv_d = p.factor.inv_d;
+  v.factor = p.factor;
   v.kc_start = p.kc_start;
   v.kc_col = p.kc_col;
   v.kc_k = p.kc_k;
