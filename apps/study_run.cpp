@@ -80,7 +80,7 @@ void write_killed_meta() {
 extern "C" void on_stop_signal(int sig) {
   if (g_signal.exchange(sig) != 0) {
     const char msg[] = "\ndriveby study: second signal: quitting at once; study.json says interrupted and --resume "
-                       "continues (it drops a partial row at the end of samples.csv)\n";
+                       "continues (it drops what the samples file holds past its last whole sample)\n";
     if (!g_worker) {
       [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
     }
@@ -355,9 +355,11 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   };
   {
     nlohmann::json killed = this_run;
-    killed["finished"] = co ? "stopped by a signal; if the launcher then killed the ranks, samples.csv may end in a "
-                              "partial row that --resume drops"
-                            : "killed by a second signal; samples.csv may end in a partial row that --resume drops";
+    // Past the last whole sample: a partial row of samples.csv, rows of samples.h5 beyond rows_committed.
+    killed["finished"] = co ? "stopped by a signal; if the launcher then killed the ranks, the samples file may hold "
+                              "part of a sample past the last whole one, which --resume drops"
+                            : "killed by a second signal; the samples file may hold part of a sample past the last "
+                              "whole one, which --resume drops";
     g_mark_at_first_signal = co != nullptr;
     g_killed = {study_json.string(), study_json.string() + ".killed." + std::to_string(::getpid()),
                 render_meta("interrupted", killed)};
