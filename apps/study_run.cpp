@@ -181,20 +181,6 @@ std::string now_utc() {
   return buf;
 }
 
-void write_all(int fd, const std::string& text, const fs::path& path) {
-  const char* p = text.data();
-  std::size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error(path.string() + ": write failed: " + std::strerror(errno));
-    }
-    p += n;
-    left -= static_cast<std::size_t>(n);
-  }
-}
-
 int resolved_threads(const StudyRunRequest& a) {
   return a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
@@ -384,9 +370,12 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   }
   const fs::path crossings_csv = out / "crossings.csv";
   mc::write_crossings_head(crossings_csv, st, scan.samples_done);
-  const int cfd = ::open(crossings_csv.c_str(), O_WRONLY | O_APPEND);
-  if (cfd < 0) throw InputError(crossings_csv.string() + ": cannot open for appending: " + std::strerror(errno));
-  std::unique_ptr<int, void (*)(int*)> cfd_guard(new int(cfd), [](int* p) { ::close(*p); delete p; });
+  std::optional<mc::CrossingsWriter> crossings;
+  try {
+    crossings.emplace(crossings_csv, st);
+  } catch (const mc::ResultsError& e) {
+    throw InputError(e.what());
+  }
 
   if (scan.samples_done > 0)
     std::fprintf(stderr, "driveby study: resuming %s at sample %ju of %ju\n", out.c_str(), scan.samples_done, total);
@@ -414,15 +403,13 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                    rate, isa.c_str(), duration_text(p.elapsed).c_str(), duration_text(eta).c_str(), tty ? "   " : "\n");
     };
 
-  std::string buffer;
   const mc::SampleSink sink = [&](std::span<const mc::SampleResult> rs) {
     writer->append(rs);
-    buffer.clear();
-    for (const auto& r : rs) mc::append_crossing_rows(buffer, st, r.index);
-    write_all(cfd, buffer, crossings_csv);
+    crossings->append(rs);
   };
   const mc::EngineSummary sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
   writer->close();
+  crossings->close();
   if (tty && !a.quiet) std::fputc('\n', stderr);
 
   this_run["wall_seconds"] = sum.wall_seconds;

@@ -795,6 +795,41 @@ namespace driveby::montecarlo {
 const char* to_string(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "hdf5" : "csv"; }
 const char* samples_file_name(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "samples.h5" : "samples.csv"; }
 
+AppendedFile::AppendedFile(const std::filesystem::path& path) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) throw ResultsError(path.string() + ": cannot open for appending: " + std::strerror(errno));
+}
+
+AppendedFile::~AppendedFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void AppendedFile::write(std::string_view bytes) {
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw ResultsError(path_.string() + ": write failed: " + std::strerror(errno));
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+}
+
+void AppendedFile::close() {
+  const int fd = fd_;
+  fd_ = -1;
+  if (fd >= 0 && ::close(fd) != 0) throw ResultsError(path_.string() + ": close failed: " + std::strerror(errno));
+}
+
+void CrossingsWriter::append(std::span<const SampleResult> samples) {
+  buffer_.clear();
+  for (const auto& r : samples) append_crossing_rows(buffer_, study_, r.index);
+  file_.write(buffer_);
+}
+
 namespace {
 
 /// samples.csv: one write(2) per commit straight to the file, so a crash
@@ -803,43 +838,28 @@ namespace {
 class CsvSamplesWriter final : public SamplesWriter {
  public:
   CsvSamplesWriter(const std::filesystem::path& path, const Study& study, const ResumeScan& scan)
-      : path_(path), study_(study) {
+      : file_(prepared(path, study, scan)), study_(study) {}
+  void append(std::span<const SampleResult> samples) override {
+    buffer_.clear();
+    for (const auto& r : samples) append_sample_rows(buffer_, study_, r);
+    file_.write(buffer_);
+  }
+  void close() override { file_.close(); }
+
+ private:
+  /// The file cut back to the scanned prefix, or a fresh one with its header.
+  static const std::filesystem::path& prepared(const std::filesystem::path& path, const Study& study,
+                                               const ResumeScan& scan) {
     if (scan.valid_bytes > 0) {
       if (scan.valid_bytes != scan.file_bytes) std::filesystem::resize_file(path, scan.valid_bytes);
     } else {
       replace_file(path, [&](std::ofstream& f) { f << samples_header(study); });
     }
-    fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
-    if (fd_ < 0) throw ResultsError(path.string() + ": cannot open for appending: " + std::strerror(errno));
-  }
-  ~CsvSamplesWriter() override {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  void append(std::span<const SampleResult> samples) override {
-    buffer_.clear();
-    for (const auto& r : samples) append_sample_rows(buffer_, study_, r);
-    const char* p = buffer_.data();
-    std::size_t left = buffer_.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, p, left);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        throw ResultsError(path_.string() + ": write failed: " + std::strerror(errno));
-      }
-      p += n;
-      left -= static_cast<std::size_t>(n);
-    }
-  }
-  void close() override {
-    const int fd = fd_;
-    fd_ = -1;
-    if (fd >= 0 && ::close(fd) != 0) throw ResultsError(path_.string() + ": close failed: " + std::strerror(errno));
+    return path;
   }
 
- private:
-  std::filesystem::path path_;
+  AppendedFile file_;
   const Study& study_;
-  int fd_ = -1;
   std::string buffer_;
 };
 

@@ -344,6 +344,36 @@ class SamplesWriter {
   virtual void close() = 0;
 };
 
+/// A file rows are appended to, one write(2) per call (a crash leaves at
+/// worst a partial last row). Throws ResultsError naming the file.
+class AppendedFile {
+ public:
+  explicit AppendedFile(const std::filesystem::path& path);
+  AppendedFile(const AppendedFile&) = delete;
+  AppendedFile& operator=(const AppendedFile&) = delete;
+  ~AppendedFile();
+  void write(std::string_view bytes);
+  void close();
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
+
+/// The rows of crossings.csv for committed samples (after
+/// write_crossings_head), in sample order.
+class CrossingsWriter {
+ public:
+  CrossingsWriter(const std::filesystem::path& path, const Study& study) : file_(path), study_(study) {}
+  void append(std::span<const SampleResult> samples);
+  void close() { file_.close(); }
+
+ private:
+  AppendedFile file_;
+  const Study& study_;
+  std::string buffer_;
+};
+
 /// Opens samples.csv / samples.h5 (`path`) for a run: a fresh file when
 /// scan.samples_done == 0 and nothing valid is there, else the file cut back
 /// to the scanned prefix. Throws ResultsError naming the file.
