@@ -218,10 +218,13 @@ TEST_F(MpiStudy, StoppedJobResumesUnderOtherRanksToTheSameBytes) {
 TEST_F(MpiStudy, SigtermToMpirunLeavesAnInterruptedStudyThatResumes) {
   // mpirun forwards SIGTERM to the ranks and kills them 1 s later: study.json
   // says interrupted from the first signal on, and --resume drops a partial row.
+  // Chunks of 4 samples (--lanes 2): with the default lanes the few chunks in
+  // flight at the signal were the whole study on an idle machine.
   const fs::path cfg = write("s.toml", tiny_study(100));
   const std::string full = slurp(alone(cfg, "alone") / "samples.csv");
   const fs::path out = dir_ / "term";
-  const pid_t job = spawn(2, {cfg.string(), "--out", out.string(), "--threads", "1"}, dir_ / "term.log");
+  const pid_t job =
+      spawn(2, {cfg.string(), "--out", out.string(), "--threads", "1", "--lanes", "2"}, dir_ / "term.log");
   ASSERT_TRUE(wait_for_rows(out, 1)) << slurp(dir_ / "term.log");
   ASSERT_EQ(::kill(job, SIGTERM), 0);
   EXPECT_NE(wait_for(job, 60), 0) << slurp(dir_ / "term.log");

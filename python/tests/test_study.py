@@ -44,7 +44,8 @@ def test_run_study_releases_the_gil(tmp_path):
     # Python threads keep running while the study computes: the main thread
     # below never waits long for the GIL (held, it would wait the whole run).
     cfg = tmp_path / "s.toml"
-    cfg.write_text(tiny_study(samples=10))
+    # 40 samples: 10 ran in 0.44 s on an idle machine, too short to tell.
+    cfg.write_text(tiny_study(samples=40))
     t = threading.Thread(target=driveby.run_study, args=(cfg, tmp_path / "out"), kwargs={"threads": 1})
     start = time.monotonic()
     t.start()
