@@ -60,7 +60,15 @@ foreach(suite ${DRIVEBY_TEST_SUITES})
   if(suite STREQUAL "cli" OR suite STREQUAL "montecarlo")
     target_link_libraries(${target} PRIVATE HDF5::HDF5)
   endif()
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # A peak-memory measurement runs alone: beside other tests the worker's
+  # peak was seen 2.1 MiB higher in the longer run (twice in six suite runs),
+  # while alone it stays flat; the load, not the sample count, moved it.
+  set(serial_tests "MpiStudy.PeakMemoryPerRankDoesNotGrowWithTheSamples")
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${serial_tests}" PROPERTIES TIMEOUT 600)
+  if(suite STREQUAL "cli" AND DRIVEBY_MPI)
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_FILTER "${serial_tests}"
+                         PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+  endif()
 endforeach()
 
 # The layers hold: a source of layer A that includes a header of a layer A
