@@ -320,7 +320,9 @@ TEST_F(MpiStudy, PeakMemoryPerRankDoesNotGrowWithTheSamples) {
   // (about 2 KiB per finished sample in memory) on 2 ranks x 1 thread: a
   // rank that kept its chunks, or let rank 0's lag pile up in its send
   // queue, would grow by megabytes (seen: +5.5 MiB on the worker with an
-  // unbounded send window).
+  // unbounded send window). The feature pipeline's extractor per window
+  // length (speed jitter) must stay small for this to hold: when each kept
+  // its own FFT plan and bank the worker grew by up to 2.1 MiB here.
   std::string variants;
   for (const char* v : {"a", "b", "c", "d", "e", "f", "g", "h"})
     variants += std::string("[[features]]\nname = \"") + v + "\"\nframes = 4\n";

@@ -325,6 +325,44 @@ TEST(SignalMfcc, ConcurrentComputeIsBitIdentical) {
   EXPECT_EQ(f.n_fft, 4096u);
 }
 
+TEST(SignalMfcc, AnExtractorForAnotherWindowSharesThePlanAndEqualsAFreshOne) {
+  // A study's speed jitter gives hundreds of window lengths: each costs its
+  // Hann window, not a plan, a bank and a transform (a pipeline that kept
+  // one of each per window grew the peak RSS of a 5,000-sample study by 2 MiB).
+  const double fs = 2000;
+  const auto a = white(8000, 23);
+  const sig::MfccExtractor first(fs, 300, {});
+  for (std::size_t window : {299u, 301u, 417u, 2048u, 2049u}) {
+    const sig::MfccExtractor shared = first.for_window(window);
+    const sig::MfccExtractor fresh(fs, window, {});
+    EXPECT_EQ(shared.window(), window);
+    EXPECT_EQ(shared.n_fft(), fresh.n_fft()) << window;
+    EXPECT_EQ(&shared.filter_bank() == &first.filter_bank(), fresh.n_fft() == first.n_fft()) << window;
+    EXPECT_EQ(shared.warnings(), fresh.warnings());
+    sig::Framing fw;
+    fw.window = window;
+    fw.hop = 1000;
+    fw.count = 5;
+    auto ws = shared.make_workspace();
+    Eigen::MatrixXd s_out, f_out;
+    shared.compute(a, fw, ws, s_out);
+    // The workspace of any extractor of the same FFT length serves.
+    auto wf = fresh.make_workspace();
+    EXPECT_TRUE(fresh.accepts(ws));
+    fresh.compute(a, fw, wf, f_out);
+    EXPECT_EQ(s_out, f_out) << window;
+  }
+  EXPECT_EQ(sig::MfccExtractor(fs, 300, {}).for_window(5000).n_fft(), 8192u);
+  EXPECT_THROW(first.for_window(1), std::invalid_argument);
+
+  // The pipeline keeps one extractor per window, sharing a bank per FFT length.
+  const sig::FeaturePipeline p(fs, sig::FeatureOptions{});
+  EXPECT_EQ(&p.extractor(300).filter_bank(), &p.extractor(301).filter_bank());
+  EXPECT_EQ(&p.extractor(5000).filter_bank(), &p.extractor(5001).filter_bank());
+  EXPECT_NE(&p.extractor(300).filter_bank(), &p.extractor(5000).filter_bank());
+  EXPECT_EQ(p.extractor(301).window(), 301u);
+}
+
 // ------------------------------------------------------------ damage index
 
 TEST(SignalDamageIndex, ZeroForIdenticalRecords) {

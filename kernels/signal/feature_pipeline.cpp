@@ -3,6 +3,7 @@
 #include "kernels/signal/damage_index.hpp"
 #include "kernels/signal/noise.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -154,16 +155,18 @@ FeaturePipeline& FeaturePipeline::operator=(FeaturePipeline&&) noexcept = defaul
 
 const MfccExtractor& FeaturePipeline::extractor(std::size_t window) const {
   std::lock_guard lock(cache_->mu);
-  auto& e = cache_->extractors[window];
-  if (!e) {
-    try {
-      e = std::make_unique<MfccExtractor>(fs_, window, options_.mfcc);
-    } catch (...) {
-      cache_->extractors.erase(window);
-      throw;
-    }
-  }
-  return *e;
+  auto& extractors = cache_->extractors;
+  if (const auto it = extractors.find(window); it != extractors.end()) return *it->second;
+  // Another window's extractor lends its plan, bank and transform when the
+  // FFT length is the same (for_window decides), so the cache grows by a
+  // Hann window per window length, not by a plan and a bank.
+  const MfccOptions& o = options_.mfcc;
+  const std::size_t n_fft = o.n_fft != 0 ? o.n_fft : default_n_fft(fs_, window, o);
+  const auto same_fft = std::find_if(extractors.begin(), extractors.end(),
+                                     [&](const auto& kv) { return kv.second->n_fft() == n_fft; });
+  auto e = same_fft == extractors.end() ? std::make_unique<MfccExtractor>(fs_, window, o)
+                                        : std::make_unique<MfccExtractor>(same_fft->second->for_window(window));
+  return *extractors.emplace(window, std::move(e)).first->second;
 }
 
 void FeaturePipeline::compute(std::span<const double> channel, const Framing& framing,
@@ -212,10 +215,7 @@ void FeaturePipeline::noisy_record(std::span<const double> channel, const random
 }
 
 MfccWorkspace& FeatureWorkspace::mfcc_for(const MfccExtractor& ex) {
-  if (owner_ != &ex) {
-    mfcc_ = std::make_unique<MfccWorkspace>(ex.make_workspace());
-    owner_ = &ex;
-  }
+  if (!mfcc_ || !ex.accepts(*mfcc_)) mfcc_ = std::make_unique<MfccWorkspace>(ex.make_workspace());
   return *mfcc_;
 }
 

@@ -119,7 +119,6 @@ class FeatureWorkspace {
   std::vector<double> record_;
   std::vector<double> row_;
   std::unique_ptr<MfccWorkspace> mfcc_;
-  const MfccExtractor* owner_ = nullptr;  // the extractor mfcc_ was made by
   double channel_std_ = 0.0, noise_std_ = 0.0;
   std::size_t floored_ = 0;
   Eigen::MatrixXd log_energies_;
@@ -137,7 +136,7 @@ class FeaturePipeline {
   const FeatureOptions& options() const { return options_; }
 
   /// The extractor for frames of `window` samples, built on first use and
-  /// kept (one FFTW plan per window length). Thread-safe; throws OptionError
+  /// kept (window lengths of one FFT length share one plan and bank). Thread-safe; throws OptionError
   /// if the options do not fit this window (e.g. n_fft < window).
   const MfccExtractor& extractor(std::size_t window) const;
 

@@ -101,29 +101,20 @@ MfccWorkspace::~MfccWorkspace() {
 
 // ---------------------------------------------------------------- extractor
 
+MfccExtractor::Spectrum::~Spectrum() {
+  if (plan) {
+    std::lock_guard lock(fft::planner_mutex());
+    fftw_destroy_plan(static_cast<fftw_plan>(plan));
+  }
+}
+
 MfccExtractor::MfccExtractor(double fs, std::size_t window, const MfccOptions& o)
     : fs_(fs), window_(window), n_fft_(0), options_(o) {
   validate(fs, window, o);
   n_fft_ = o.n_fft != 0 ? o.n_fft : default_n_fft(fs, window, o);
-  bank_ = FilterBank(o.n_points, o.f_min, o.f_max, o.mel, fs, n_fft_);
-  dct_ = CepstralTransform(o.n_points - 2, o.dct);
-
-  hann_.resize(window);
-  const double denom = static_cast<double>(o.hann == HannKind::symmetric ? window - 1 : window);
-  for (std::size_t i = 0; i < window; ++i)
-    hann_[i] = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * static_cast<double>(i) / denom));
-
-  const auto empty = bank_.empty_filters();
-  if (!empty.empty()) {
-    std::ostringstream w;
-    w << "n_fft = " << n_fft_ << " (bin spacing " << fs / static_cast<double>(n_fft_) << " Hz) leaves "
-      << empty.size() << " of " << bank_.filters() << " filters without an FFT bin of positive weight (n =";
-    for (std::size_t k = 0; k < empty.size() && k < 8; ++k) w << ' ' << empty[k] + 2;
-    if (empty.size() > 8) w << " ...";
-    w << "); their energies are floored at " << o.energy_floor << " (log " << std::log(o.energy_floor)
-      << "). The default n_fft for this bank would be " << default_n_fft(fs, window, o) << ".";
-    warnings_.push_back(w.str());
-  }
+  auto spectrum = std::make_shared<Spectrum>();
+  spectrum->bank = FilterBank(o.n_points, o.f_min, o.f_max, o.mel, fs, n_fft_);
+  spectrum->dct = CepstralTransform(o.n_points - 2, o.dct);
 
   // Plan on scratch arrays with FFTW's own alignment; every workspace uses
   // fftw_alloc too, so fftw_execute_dft_r2c's alignment condition holds.
@@ -131,57 +122,73 @@ MfccExtractor::MfccExtractor(double fs, std::size_t window, const MfccOptions& o
   fftw_complex* out = fftw_alloc_complex(n_fft_ / 2 + 1);
   {
     std::lock_guard lock(fft::planner_mutex());
-    plan_ = fftw_plan_dft_r2c_1d(static_cast<int>(n_fft_), in, out, FFTW_ESTIMATE);
+    spectrum->plan = fftw_plan_dft_r2c_1d(static_cast<int>(n_fft_), in, out, FFTW_ESTIMATE);
   }
   fftw_free(in);
   fftw_free(out);
-  if (!plan_) throw std::runtime_error("mfcc: FFTW could not make a plan of length " + std::to_string(n_fft_));
+  if (!spectrum->plan)
+    throw std::runtime_error("mfcc: FFTW could not make a plan of length " + std::to_string(n_fft_));
+  spectrum_ = std::move(spectrum);
+  make_hann_and_warnings();
 }
 
-MfccExtractor::~MfccExtractor() {
-  if (plan_) {
-    std::lock_guard lock(fft::planner_mutex());
-    fftw_destroy_plan(static_cast<fftw_plan>(plan_));
+MfccExtractor::MfccExtractor(const MfccExtractor& same, std::size_t window)
+    : fs_(same.fs_), window_(window), n_fft_(same.n_fft_), options_(same.options_), spectrum_(same.spectrum_) {
+  make_hann_and_warnings();
+}
+
+MfccExtractor MfccExtractor::for_window(std::size_t window) const {
+  validate(fs_, window, options_);
+  const std::size_t n_fft = options_.n_fft != 0 ? options_.n_fft : default_n_fft(fs_, window, options_);
+  if (n_fft != n_fft_) return MfccExtractor(fs_, window, options_);
+  return MfccExtractor(*this, window);
+}
+
+void MfccExtractor::make_hann_and_warnings() {
+  const MfccOptions& o = options_;
+  hann_.resize(window_);
+  const double denom = static_cast<double>(o.hann == HannKind::symmetric ? window_ - 1 : window_);
+  for (std::size_t i = 0; i < window_; ++i)
+    hann_[i] = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * static_cast<double>(i) / denom));
+
+  const FilterBank& bank = spectrum_->bank;
+  const auto empty = bank.empty_filters();
+  if (!empty.empty()) {
+    std::ostringstream w;
+    w << "n_fft = " << n_fft_ << " (bin spacing " << fs_ / static_cast<double>(n_fft_) << " Hz) leaves "
+      << empty.size() << " of " << bank.filters() << " filters without an FFT bin of positive weight (n =";
+    for (std::size_t k = 0; k < empty.size() && k < 8; ++k) w << ' ' << empty[k] + 2;
+    if (empty.size() > 8) w << " ...";
+    w << "); their energies are floored at " << o.energy_floor << " (log " << std::log(o.energy_floor)
+      << "). The default n_fft for this bank would be " << default_n_fft(fs_, window_, o) << ".";
+    warnings_.push_back(w.str());
   }
 }
 
-MfccExtractor::MfccExtractor(MfccExtractor&& o) noexcept
-    : fs_(o.fs_), window_(o.window_), n_fft_(o.n_fft_), options_(o.options_), hann_(std::move(o.hann_)),
-      bank_(std::move(o.bank_)), dct_(std::move(o.dct_)), warnings_(std::move(o.warnings_)),
-      plan_(std::exchange(o.plan_, nullptr)) {}
-
-MfccExtractor& MfccExtractor::operator=(MfccExtractor&& o) noexcept {
-  if (this != &o) {
-    if (plan_) {
-      std::lock_guard lock(fft::planner_mutex());
-      fftw_destroy_plan(static_cast<fftw_plan>(plan_));
-    }
-    fs_ = o.fs_;
-    window_ = o.window_;
-    n_fft_ = o.n_fft_;
-    options_ = o.options_;
-    hann_ = std::move(o.hann_);
-    bank_ = std::move(o.bank_);
-    dct_ = std::move(o.dct_);
-    warnings_ = std::move(o.warnings_);
-    plan_ = std::exchange(o.plan_, nullptr);
-  }
-  return *this;
-}
+MfccExtractor::~MfccExtractor() = default;
+MfccExtractor::MfccExtractor(const MfccExtractor&) = default;
+MfccExtractor& MfccExtractor::operator=(const MfccExtractor&) = default;
+MfccExtractor::MfccExtractor(MfccExtractor&&) noexcept = default;
+MfccExtractor& MfccExtractor::operator=(MfccExtractor&&) noexcept = default;
 
 MfccWorkspace MfccExtractor::make_workspace() const {
-  return MfccWorkspace(n_fft_, bank_.bins_used(), bank_.filters());
+  return MfccWorkspace(n_fft_, spectrum_->bank.bins_used(), spectrum_->bank.filters());
+}
+
+bool MfccExtractor::accepts(const MfccWorkspace& ws) const {
+  const FilterBank& bank = spectrum_->bank;
+  return ws.n_fft_ == n_fft_ && ws.log_.size() == bank.filters() && ws.power_.size() == bank.bins_used();
 }
 
 void MfccExtractor::energies(std::span<const double> frame, MfccWorkspace& ws, std::span<double> out) const {
+  const FilterBank& bank = spectrum_->bank;
   if (frame.size() != window_)
     fail("frame has " + std::to_string(frame.size()) + " samples, the extractor was built for " +
          std::to_string(window_));
-  if (out.size() != bank_.filters())
+  if (out.size() != bank.filters())
     fail("output has room for " + std::to_string(out.size()) + " values, need " +
-         std::to_string(bank_.filters()));
-  if (ws.n_fft_ != n_fft_ || ws.log_.size() != bank_.filters() || ws.power_.size() != bank_.bins_used())
-    fail("workspace was made by an extractor with another configuration");
+         std::to_string(bank.filters()));
+  if (!accepts(ws)) fail("workspace was made by an extractor with another configuration");
 
   double mean = 0.0;
   if (options_.subtract_mean) {
@@ -193,16 +200,16 @@ void MfccExtractor::energies(std::span<const double> frame, MfccWorkspace& ws, s
   std::fill(in + window_, in + n_fft_, 0.0);
 
   auto* X = static_cast<fftw_complex*>(ws.out_);
-  fftw_execute_dft_r2c(static_cast<fftw_plan>(plan_), in, X);
+  fftw_execute_dft_r2c(static_cast<fftw_plan>(spectrum_->plan), in, X);
 
-  const std::size_t nb = bank_.bins_used();
+  const std::size_t nb = bank.bins_used();
   double* P = ws.power_.data();
   for (std::size_t k = 0; k < nb; ++k) P[k] = X[k][0] * X[k][0] + X[k][1] * X[k][1];
 
   double* L = out.data();
-  bank_.apply(P, L);
+  bank.apply(P, L);
   const double floor = options_.energy_floor;
-  for (std::size_t n = 0; n < bank_.filters(); ++n) {
+  for (std::size_t n = 0; n < bank.filters(); ++n) {
     // `!(e >= floor)` also catches a NaN from a non-finite input sample.
     if (!(L[n] >= floor)) {
       if (!std::isnan(L[n])) {
@@ -214,12 +221,13 @@ void MfccExtractor::energies(std::span<const double> frame, MfccWorkspace& ws, s
 }
 
 void MfccExtractor::cepstrum(std::span<const double> energies, MfccWorkspace& ws, std::span<double> out) const {
-  if (energies.size() != bank_.filters() || out.size() != coefficients() || ws.log_.size() != bank_.filters())
+  const FilterBank& bank = spectrum_->bank;
+  if (energies.size() != bank.filters() || out.size() != coefficients() || ws.log_.size() != bank.filters())
     fail("cepstrum: " + std::to_string(energies.size()) + " energies, room for " + std::to_string(out.size()) +
-         " coefficients; the bank has " + std::to_string(bank_.filters()) + " filters");
+         " coefficients; the bank has " + std::to_string(bank.filters()) + " filters");
   double* L = ws.log_.data();
-  for (std::size_t n = 0; n < bank_.filters(); ++n) L[n] = std::log(energies[n]);
-  dct_.apply(L, out.data());
+  for (std::size_t n = 0; n < bank.filters(); ++n) L[n] = std::log(energies[n]);
+  spectrum_->dct.apply(L, out.data());
 }
 
 void MfccExtractor::compute(std::span<const double> frame, MfccWorkspace& ws, std::span<double> out) const {

@@ -102,12 +102,23 @@ class MfccExtractor {
   /// non-positive floor.
   MfccExtractor(double fs, std::size_t window, const MfccOptions& options = {});
   ~MfccExtractor();
-  MfccExtractor(const MfccExtractor&) = delete;
-  MfccExtractor& operator=(const MfccExtractor&) = delete;
+  MfccExtractor(const MfccExtractor&);
+  MfccExtractor& operator=(const MfccExtractor&);
   MfccExtractor(MfccExtractor&&) noexcept;
   MfccExtractor& operator=(MfccExtractor&&) noexcept;
 
+  /// The extractor for frames of `window` samples with this one's fs and
+  /// options (the same checks as the constructor). When its FFT length is
+  /// this one's it shares the FFT plan, the filter bank and the transform
+  /// (immutable), so one extractor per window length costs its Hann window
+  /// only: the speed jitter of a study gives a few hundred window lengths.
+  /// Its coefficients equal a freshly built extractor's bit for bit.
+  MfccExtractor for_window(std::size_t window) const;
+
   MfccWorkspace make_workspace() const;
+  /// Whether `ws` has this extractor's FFT length and sizes (any extractor
+  /// of the same n_fft and options made it).
+  bool accepts(const MfccWorkspace& ws) const;
 
   /// Coefficients of one frame (frame.size() == window(), out.size() ==
   /// coefficients()). Thread-safe with distinct workspaces; no allocation.
@@ -127,11 +138,11 @@ class MfccExtractor {
   double fs() const { return fs_; }
   std::size_t window() const { return window_; }
   std::size_t n_fft() const { return n_fft_; }
-  std::size_t coefficients() const { return dct_.size(); }  ///< K = N_f - 2
-  int first_coefficient_index() const { return dct_.first_index(); }  ///< 1 (paper) or 0 (ortho)
+  std::size_t coefficients() const { return spectrum_->dct.size(); }  ///< K = N_f - 2
+  int first_coefficient_index() const { return spectrum_->dct.first_index(); }  ///< 1 (paper) or 0 (ortho)
   const MfccOptions& options() const { return options_; }
-  const FilterBank& filter_bank() const { return bank_; }
-  const CepstralTransform& transform() const { return dct_; }
+  const FilterBank& filter_bank() const { return spectrum_->bank; }
+  const CepstralTransform& transform() const { return spectrum_->dct; }
   const std::vector<double>& hann() const { return hann_; }
   /// Configuration warnings (at most one: the n_fft one), made once at
   /// construction; the kernel never prints.
@@ -143,10 +154,21 @@ class MfccExtractor {
   std::size_t n_fft_;
   MfccOptions options_;
   std::vector<double> hann_;
-  FilterBank bank_;
-  CepstralTransform dct_;
+  /// What depends on n_fft and the options but not on the window.
+  struct Spectrum {
+    FilterBank bank;
+    CepstralTransform dct;
+    void* plan = nullptr;  // fftw_plan, destroyed under the planner lock
+    Spectrum() = default;
+    Spectrum(const Spectrum&) = delete;
+    Spectrum& operator=(const Spectrum&) = delete;
+    ~Spectrum();
+  };
+  std::shared_ptr<const Spectrum> spectrum_;
   std::vector<std::string> warnings_;
-  void* plan_ = nullptr;  // fftw_plan
+
+  MfccExtractor(const MfccExtractor& same_spectrum, std::size_t window);
+  void make_hann_and_warnings();
 };
 
 /// Coefficient column names: "k1".."kK" (paper) or "k0".."k{K-1}" (ortho).
