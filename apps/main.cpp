@@ -4,6 +4,10 @@
 
 #include <CLI/CLI.hpp>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -26,6 +30,17 @@ std::string version() {
 }  // namespace
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+  // Keep freed memory for the next crossing rather than handing it back to
+  // the kernel. Each crossing's set-up (its model, the sparse LU of its static
+  // and mass matrices, its records) allocates and frees megabytes; by default
+  // glibc unmaps them and the next crossing faults them in again page by
+  // page: 57k page faults in the quickstart, 25k with these two settings,
+  // and 7 % of its CPU time (docs/performance.md). The peak is unchanged:
+  // what is kept is what the next crossing takes again.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
   // Before anything else, as MPI asks; ends after every command has run.
   const driveby::app::cluster::Session mpi(&argc, &argv);
   CLI::App app{"driveby: probabilistic drive-by damage detection of railway bridges"};

@@ -7,6 +7,7 @@
 #include "kernels/vtbi/fast_solver.hpp"
 #include "kernels/vtbi/system.hpp"
 
+#include <tbb/collaborative_call_once.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -674,11 +675,16 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
 
   tbb::task_arena arena(threads);
   arena.execute([&] {
-    // The fixed baseline reference sets, one per (speed, track class).
+    // The fixed baseline reference sets, one per (speed, track class): made
+    // by the first chunk that has simulated its crossings and needs them, so
+    // that they run beside the other threads' first chunks instead of before
+    // them (a lone baseline crossing runs on one lane of one thread). A thread
+    // that needs them meanwhile helps to make them (collaborative_call_once).
     const std::uint64_t R = st.assessment.reference_crossings;
     const std::uint64_t maxn = st.assessment.max_crossings();
     std::vector<Reference> baselines;
-    if (st.reference == ReferenceMode::baseline && sum.next < sum.total) {
+    tbb::collaborative_once_flag baselines_made;
+    auto make_baselines = [&] {
       std::vector<Crossing> set(st.speeds_kmh.size() * st.track_classes.size() * R);
       std::vector<Crossing*> ptrs;
       for (std::size_t v = 0; v < st.speeds_kmh.size(); ++v)
@@ -692,7 +698,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
       ctx.run(ptrs);
       for (std::size_t g = 0; g * R < set.size(); ++g)
         baselines.push_back(make_reference(st, ctx, std::span<const Crossing>(set.data() + g * R, R)));
-    }
+    };
 
     // The novelty detectors, per (speed, track class) x variant x n: the N
     // training crossings of one group are simulated at once, reduced to
@@ -783,6 +789,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
                       }
                   }
                   ctx.run(todo);
+                  if (!fresh) tbb::collaborative_call_once(baselines_made, make_baselines);
                   c->results.reserve(n);
                   for (std::size_t i = 0; i < n; ++i) {
                     const Scenario sc = scenario(st, draws[i].scenario);

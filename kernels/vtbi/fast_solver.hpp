@@ -28,6 +28,7 @@
 //   correct_vehicle,    vehicle acceleration, Newmark correctors
 //   correct_structure
 //   after_step          (fast_solver.cpp) record row, checks, observer, progress
+#include "kernels/common/huge_page_allocator.hpp"
 #include "kernels/linalg/skyline_cholesky.hpp"
 #include "kernels/vtbi/crossing.hpp"
 
@@ -119,7 +120,7 @@ class FastCrossingBatch {
   std::vector<double> element_factor_;        // EI factor per bridge element of the factorised system
   std::vector<std::int64_t> coupled_index_;   // structure DOF (and the zero row n_s) -> row of P
   std::size_t nc_ = 0;
-  std::vector<double> P_;                     // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
+  std::vector<double, HugePageAllocator<double>> P_;  // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
 };
 
 }  // namespace driveby::vtbi
