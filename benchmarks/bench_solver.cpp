@@ -17,8 +17,12 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <deque>
+#include <functional>
+#include <thread>
 
 using namespace driveby;
 using namespace driveby::vtbi;
@@ -169,6 +173,36 @@ void BM_PaperCrossingFast(benchmark::State& state) {
   state.counters["crossings_per_s"] = benchmark::Counter(double(lanes), benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_PaperCrossingFast)->Apply([](auto* b) { isa_args(b, {1, 8, 16}); })->Iterations(1)->Unit(benchmark::kSecond);
+
+/// The lanes' set-up (each lane's static equilibrium: two sparse LUs, its
+/// vehicle algebra) for a batch of 64 lanes and one time step, on the calling
+/// thread (parallel:0) or spread over every core through
+/// CrossingOptions::for_each_lane (parallel:1, std::thread here; the engine
+/// passes a TBB loop): what a GPU batch of thousands of lanes waits for.
+void BM_LaneSetUp(benchmark::State& state) {
+  constexpr std::size_t lanes = 64;
+  const System& s = paper_system();
+  std::vector<const System*> systems(lanes, &s);
+  std::vector<const irregularity::Profile*> profiles;
+  for (std::size_t l = 0; l < lanes; ++l) profiles.push_back(&paper_profile(l));
+  const FastCrossingBatch batch(s, NewmarkOptions{});
+  CrossingOptions o;
+  o.duration = NewmarkOptions{}.dt;
+  if (state.range(0) != 0)
+    o.for_each_lane = [](std::size_t n, const std::function<void(std::size_t)>& body) {
+      const std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
+      std::atomic<std::size_t> next{0};
+      std::vector<std::thread> pool;
+      for (std::size_t t = 0; t < threads; ++t)
+        pool.emplace_back([&] {
+          for (std::size_t i = next++; i < n; i = next++) body(i);
+        });
+      for (auto& t : pool) t.join();
+    };
+  for (auto _ : state) benchmark::DoNotOptimize(batch.run(systems, profiles, o));
+  state.counters["lanes_per_s"] = benchmark::Counter(double(lanes), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_LaneSetUp)->ArgName("parallel")->Arg(0)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -20,6 +20,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <tuple>
 
@@ -171,22 +172,32 @@ class Context {
       fail_all(cs, "factorisation: " + s->batch->status().message);
       return;
     }
+    // Each crossing's model and track profile, built at once (a few ms each;
+    // a GPU batch has thousands); a crossing whose model fails is left out.
+    std::vector<std::unique_ptr<vtbi::System>> built(cs.size());
+    std::vector<std::optional<irregularity::Profile>> drawn(cs.size());
+    tbb::parallel_for(std::size_t{0}, cs.size(), [&](std::size_t i) {
+      Crossing* c = cs[i];
+      try {
+        built[i] = std::make_unique<vtbi::System>(crossing_model(st_, c->draw));
+        drawn[i] = crossing_profile(st_, c->draw, x_end_);
+      } catch (const std::exception& e) {
+        built[i].reset();
+        c->ok = false;
+        c->message = std::string("model: ") + e.what();
+      }
+    });
     std::vector<std::unique_ptr<vtbi::System>> systems;
     std::vector<irregularity::Profile> profiles;
     std::vector<Crossing*> lanes;
     systems.reserve(cs.size());
     profiles.reserve(cs.size());
-    for (Crossing* c : cs) {
-      try {
-        systems.push_back(std::make_unique<vtbi::System>(crossing_model(st_, c->draw)));
-        profiles.push_back(crossing_profile(st_, c->draw, x_end_));
-        lanes.push_back(c);
-      } catch (const std::exception& e) {
-        if (systems.size() > profiles.size()) systems.pop_back();
-        c->ok = false;
-        c->message = std::string("model: ") + e.what();
+    for (std::size_t i = 0; i < cs.size(); ++i)
+      if (built[i] && drawn[i]) {
+        systems.push_back(std::move(built[i]));
+        profiles.push_back(std::move(*drawn[i]));
+        lanes.push_back(cs[i]);
       }
-    }
     if (lanes.empty()) return;
     // Lanes the group's batch does not take run on their own structure's.
     std::vector<std::pair<std::shared_ptr<Structure>, std::vector<std::size_t>>> parts;
@@ -237,6 +248,9 @@ class Context {
     std::vector<const irregularity::Profile*> pp(profiles.begin(), profiles.end());
     vtbi::CrossingOptions options;
     options.newmark = st_.newmark;
+    options.for_each_lane = [](std::size_t n, const std::function<void(std::size_t)>& body) {
+      tbb::parallel_for(std::size_t{0}, n, body);
+    };
     std::vector<vtbi::CrossingResult> results;
     try {
       results = s.gpu ? s.gpu->run(sp, pp, options) : s.batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);

@@ -9,7 +9,10 @@
 
 #include <Eigen/Cholesky>
 
+#include <atomic>
 #include <cmath>
+#include <functional>
+#include <thread>
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
@@ -110,6 +113,49 @@ TEST(FastSolver, LanesAreIndependentOfTheirBatch) {
       const auto r = batch.run(s, p, o, simd);
       for (std::size_t l = 0; l < count; ++l) EXPECT_EQ(r[l].record.data, solo[l]) << "lane " << l << " of " << count;
     }
+}
+
+TEST(FastSolver, LanesSetUpAtOnceOrInAnyOrderGiveTheSameBatch) {
+  // CrossingOptions::for_each_lane may set the lanes up in any order and at
+  // once (the engine's TBB loop): three threads taking lanes last-first give
+  // the records of the lanes set up in order, bit for bit, padding lanes
+  // (5 lanes in packs of 2, 4 or 8) included.
+  std::vector<System> systems;
+  for (int l = 0; l < 5; ++l) {
+    ModelParams p = paper_two_damages(130 + 10 * l);
+    p.vehicle.car.body_mass *= 1.0 + 0.03 * l;
+    systems.emplace_back(p);
+  }
+  std::vector<irr::Profile> profiles;
+  for (int l = 0; l < 5; ++l) profiles.push_back(high_profile(systems[l], 10 + l));
+  std::vector<const System*> s;
+  std::vector<const irr::Profile*> p;
+  for (int l = 0; l < 5; ++l) {
+    s.push_back(&systems[l]);
+    p.push_back(&profiles[l]);
+  }
+  CrossingOptions o;
+  o.duration = 0.3;
+  const FastCrossingBatch batch(systems[0], o.newmark);
+  const auto in_order = batch.run(s, p, o, true);
+  std::atomic<int> calls{0};
+  o.for_each_lane = [&](std::size_t n, const std::function<void(std::size_t)>& body) {
+    ++calls;
+    std::atomic<std::size_t> taken{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < 3; ++t)
+      pool.emplace_back([&] {
+        for (std::size_t k = taken++; k < n; k = taken++) body(n - 1 - k);
+      });
+    for (auto& t : pool) t.join();
+  };
+  const auto at_once = batch.run(s, p, o, true);
+  EXPECT_EQ(calls.load(), 1);
+  ASSERT_EQ(at_once.size(), in_order.size());
+  for (std::size_t l = 0; l < in_order.size(); ++l) {
+    ASSERT_TRUE(in_order[l].status.ok) << in_order[l].status.message;
+    EXPECT_EQ(at_once[l].record.data, in_order[l].record.data) << "lane " << l;
+  }
 }
 
 TEST(FastSolver, SprungMassOnBareBridgeMatchesReference) {

@@ -28,6 +28,12 @@ struct CrossingOptions {
   /// The fast solver's instruction set; empty = simd::active() (the widest
   /// the CPU has, or DRIVEBY_SIMD).
   std::optional<simd::InstructionSet> instruction_set;
+  /// Runs body(0), ..., body(count - 1), in any order and possibly at once
+  /// (the engine passes a TBB loop); empty = in order on the calling thread.
+  /// The fast solver sets its lanes up with it: each lane's static
+  /// equilibrium is two sparse LU factorisations (~10 ms), which a GPU batch
+  /// of thousands of lanes would otherwise make one after another.
+  std::function<void(std::size_t count, const std::function<void(std::size_t)>& body)> for_each_lane;
 };
 
 /// Recorded channels, one row per time step (t = 0 included), row-major.

@@ -340,8 +340,11 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   rec.steps.assign(Lp, 0);
   rec.results.resize(L);
   rec.failed.assign(L, 0);
+  // Every lane's set-up writes its own lane of each array (and its own
+  // record), so the lanes can be set up at once (options.for_each_lane);
+  // the padding lanes reuse lane 0's equilibrium afterwards.
   InitialState first;  // lane 0's equilibrium (two sparse LUs), reused by the padding lanes
-  for (std::size_t l = 0; l < Lp; ++l) {
+  auto set_up_lane = [&](std::size_t l) {
     const std::size_t from = lane_of(l);
     const System& s = *systems[from];
     rec.sys[l] = &s;
@@ -350,7 +353,6 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
     p.gravity[l] = s.params().vehicle.gravity;
     const long steps = crossing_steps(s, options);
     rec.steps[l] = steps;
-    p.max_steps = std::max(p.max_steps, steps);
     const int n_v = s.vehicle_size();
     const auto& wheels = s.wheels();
     Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n_v, static_cast<Eigen::Index>(wheels.size()));
@@ -406,7 +408,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
         rec.failed[l] = 1;
         rec.results[l].status = {false, "fast solver: " + init.status.message};
       }
-      continue;
+      return;
     }
     for (std::size_t i = 0; i < p.ns; ++i) {
       p.u[i * Lp + l] = init.u[static_cast<Eigen::Index>(i)];
@@ -418,7 +420,12 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
       p.v_v[static_cast<std::size_t>(j) * Lp + l] = init.v[n_s_ + j];
       p.a_v[static_cast<std::size_t>(j) * Lp + l] = init.a[n_s_ + j];
     }
-  }
+  };
+  if (options.for_each_lane) options.for_each_lane(L, set_up_lane);
+  else
+    for (std::size_t l = 0; l < L; ++l) set_up_lane(l);
+  for (std::size_t l = L; l < Lp; ++l) set_up_lane(l);
+  for (std::size_t l = 0; l < Lp; ++l) p.max_steps = std::max(p.max_steps, rec.steps[l]);
   // The lanes' common patterns of the vehicle matrices and of G.
   auto pattern = [&](std::size_t n, std::initializer_list<const std::vector<double>*> ms, std::vector<int>& start,
                      std::vector<int>& col) {
