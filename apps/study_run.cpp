@@ -248,16 +248,30 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
       throw InputError(out.string() + ": --resume: the directory holds another study (study_hash " + theirs + " from " +
                        previous.value("study_file", std::string("?")) + ", this study " + a.config + " has " + cfg.hash +
                        "); refusing to touch its results");
-    // AVX2 and AVX-512 round alike (both fuse); SSE2 does not: a study must
-    // not mix the two arithmetics in one samples.csv.
+    // AVX2, AVX-512 and the GPU's lane step round alike (all fuse their
+    // multiply-adds); SSE2 does not: a study must not mix the two
+    // arithmetics in one samples.csv. A run's device is "cpu" or the GPU's
+    // name (study.json runs[].device); on a GPU the host's instruction set
+    // does not compute the crossings.
+    const simd::InstructionSet now = simd::active();
+    const bool gpu_now = device.device == vtbi::Device::cuda;
+    const bool fused_now = gpu_now || simd::fused_multiply_add(now);
+    const std::string kernel_now = gpu_now ? "the GPU's lane step" : "the " + std::string(simd::name(now)) + " lane kernel";
     for (const auto& run : previous.value("runs", nlohmann::json::array())) {
       const std::optional<simd::InstructionSet> then = simd::parse(run.value("instruction_set", std::string("sse2")));
-      const simd::InstructionSet now = simd::active();
-      if (then && simd::fused_multiply_add(*then) != simd::fused_multiply_add(now))
-        throw InputError(out.string() + ": --resume: the study was run with the " + std::string(simd::name(*then)) +
-                         " lane kernel, this process uses " + std::string(simd::name(now)) +
-                         ", which rounds differently; set DRIVEBY_SIMD=" + std::string(simd::name(*then)) +
-                         " to resume it (nothing was changed)");
+      const bool gpu_then = run.value("device", std::string("cpu")) != "cpu";
+      if (!then && !gpu_then) continue;
+      const bool fused_then = gpu_then || simd::fused_multiply_add(*then);
+      if (fused_then == fused_now) continue;
+      const std::string kernel_then =
+          gpu_then ? "the GPU's lane step" : "the " + std::string(simd::name(*then)) + " lane kernel";
+      const std::string how = gpu_then   ? "resume it on the GPU (--device cuda) or on a CPU with AVX2"
+                              : !gpu_now ? "set DRIVEBY_SIMD=" + std::string(simd::name(*then)) + " to resume it"
+                                         : "resume it on the CPU with DRIVEBY_SIMD=" + std::string(simd::name(*then));
+      throw InputError(out.string() + ": --resume: the study was run with " + kernel_then + ", this process uses " +
+                       kernel_now + ", which rounds differently (" + (fused_then ? "fused" : "unfused") +
+                       " multiply-adds then, " + (fused_now ? "fused" : "unfused") + " now); " + how +
+                       " (nothing was changed)");
     }
     const fs::path other = out / mc::samples_file_name(output.format == mc::SamplesFormat::csv ? mc::SamplesFormat::hdf5
                                                                                                 : mc::SamplesFormat::csv);

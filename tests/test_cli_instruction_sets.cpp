@@ -91,6 +91,29 @@ TEST_F(InstructionSets, ResumeThatWouldMixRoundingsIsRefused) {
   EXPECT_EQ(study("sse2", "cut", "--resume").code, 0);
 }
 
+TEST_F(InstructionSets, ARunOnTheGpuCountsAsFusedWhateverTheHostsSet) {
+  // study.json names a GPU run by its device (its instruction_set is the
+  // host's, which computed nothing); the GPU's lane step fuses like AVX2 and
+  // AVX-512. A run recorded with the host at sse2 on a GPU is resumed by a
+  // fused CPU kernel and refused to sse2.
+  const simd::InstructionSet wide = simd::widest_supported();
+  if (!simd::fused_multiply_add(wide)) GTEST_SKIP() << "no fused set on this CPU";
+  const std::string isa(simd::name(wide));
+  ASSERT_EQ(study(isa, "cut", "--threads 2", "DRIVEBY_STUDY_STOP_AFTER=3").code, 130);
+  nlohmann::json j = nlohmann::json::parse(slurp(dir_ / "cut" / "study.json"));
+  j["runs"][0]["device"] = "NVIDIA H100 80GB HBM3";
+  j["runs"][0]["instruction_set"] = "sse2";
+  write("cut/study.json", j.dump(2));
+  const std::string before = slurp(dir_ / "cut" / "samples.csv");
+  const CommandResult refused = study("sse2", "cut", "--resume");
+  EXPECT_EQ(refused.code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("the GPU's lane step"), std::string::npos) << refused.err;
+  EXPECT_EQ(slurp(dir_ / "cut" / "samples.csv"), before);
+  const CommandResult r = study(isa, "cut", "--resume");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(slurp(dir_ / "cut" / "samples.csv"), samples(isa, "whole", "--threads 1"));
+}
+
 TEST_F(InstructionSets, UnknownOrMissingSetStopsBeforeAnythingIsWritten) {
   for (const std::string& bad : {std::string("avx1024"), std::string("")}) {
     if (bad.empty()) {
