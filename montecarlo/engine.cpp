@@ -101,7 +101,7 @@ class Context {
 
   /// Groups the crossings by structure, splits the groups into lane batches
   /// and runs the batches as parallel tasks.
-  void run(std::vector<Crossing*>& all) {
+  void run(std::vector<Crossing*>& all, const std::function<bool()>& stopped = {}) {
     std::vector<std::pair<StructureKey, std::vector<Crossing*>>> groups;
     for (Crossing* c : all) {
       const StructureKey k = group_key(st_, c->draw);
@@ -115,7 +115,11 @@ class Context {
         batches.push_back({k, std::vector<Crossing*>(cs.begin() + static_cast<std::ptrdiff_t>(i),
                                                      cs.begin() + static_cast<std::ptrdiff_t>(std::min(cs.size(), i + lanes_)))});
     tbb::task_group tg;
-    for (auto& b : batches) tg.run([this, &b] { run_batch(b.first, b.second); });
+    for (auto& b : batches)
+      tg.run([this, &b, &stopped] {
+        if (stopped && stopped()) fail_all(b.second, "stopped before it ran");
+        else run_batch(b.first, b.second);
+      });
     tg.wait();
   }
 
@@ -726,7 +730,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
       const std::uint64_t before = ctx.crossings();
       const std::uint64_t N = st.scores.training_crossings;
       trained.resize(st.speeds_kmh.size() * st.track_classes.size() * V * A);
-      for (std::size_t sv = 0; sv < st.speeds_kmh.size(); ++sv)
+      for (std::size_t sv = 0; sv < st.speeds_kmh.size() && !stop_requested(); ++sv)
         for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
           std::vector<Crossing> set(N);
           std::vector<Crossing*> ptrs;
@@ -735,13 +739,17 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
             set[j].role = Role::reference;  // own noise, whatever the variant's pairing
             ptrs.push_back(&set[j]);
           }
-          ctx.run(ptrs);
+          // A stop during training ends it at the next batch: the detectors
+          // are not kept (a resumed run trains them again), and no chunk is
+          // scheduled after it.
+          ctx.run(ptrs, stop_requested);
+          if (stop_requested()) break;
           const std::size_t g = baseline_group(st, sv, tc);
           tbb::parallel_for(std::size_t{0}, V * A, [&](std::size_t i) {
             trained[g * V * A + i] = train(st, ctx, opt.learner, set, i / A, st.assessment.crossings[i % A]);
           });
         }
-      for (std::size_t i = 0; i < trained.size(); ++i)
+      for (std::size_t i = 0; i < trained.size() && !stop_requested(); ++i)
         if (!trained[i].ok) {
           const std::size_t g = i / (V * A), sv = g / st.track_classes.size(), tc = g % st.track_classes.size();
           sum.training_failures.push_back("speed " + readable_number(st.speeds_kmh[sv]) + " km/h, track " +

@@ -7,6 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -140,6 +144,29 @@ TEST_F(StudyScores, ThreadsLanesAndResumeGiveIdenticalBytes) {
     EXPECT_EQ(slurp(out / "samples.csv"), a);
     EXPECT_EQ(slurp(out / "crossings.csv"), slurp(dir_ / ("a" + reference) / "crossings.csv"));
   }
+}
+
+TEST_F(StudyScores, ASignalDuringTrainingEndsItAtTheNextBatch) {
+  // 4,096 training crossings on one thread take seconds; Ctrl-C 0.3 s in
+  // stops the training at its next batch (before, the whole training ran
+  // first): exit 130, the study interrupted with no sample, and fewer
+  // training crossings simulated than asked for.
+  const fs::path cfg = write("long.toml", study("[scores]\ntraining_crossings = 4096\nkinds = [\"mahalanobis\"]\n"));
+  const fs::path out = dir_ / "long";
+  const pid_t pid = driveby::test::spawn_logged(
+      {DRIVEBY_BINARY, "study", cfg.string(), "--out", out.string(), "--threads", "1", "--quiet"}, dir_ / "long.log");
+  ::usleep(300000);
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << driveby::test::slurp(dir_ / "long.log");
+  EXPECT_EQ(WEXITSTATUS(status), 130) << driveby::test::slurp(dir_ / "long.log");
+  const auto meta = nlohmann::json::parse(driveby::test::slurp(out / "study.json"));
+  EXPECT_EQ(meta["status"], "interrupted");
+  ASSERT_EQ(meta["runs"].size(), 1u);
+  EXPECT_EQ(meta["runs"][0]["samples"], 0);
+  EXPECT_LT(meta["runs"][0]["training_crossings"].get<long>(), 4096);
+  EXPECT_FALSE(meta["runs"][0].contains("training_failures"));
 }
 
 TEST_F(StudyScores, BadKeysExitTwoNamingTheKey) {
