@@ -38,6 +38,14 @@ struct AssessmentResultFields {
 };
 static_assert(sizeof(mc::AssessmentResult) == sizeof(AssessmentResultFields),
               "AssessmentResult has a new field: serialise it in apps/sample_wire.cpp");
+struct TrainingCrossingFields {
+  bool ok;
+  std::string message;
+  std::vector<Eigen::MatrixXd> features;
+  std::vector<std::size_t> window;
+};
+static_assert(sizeof(mc::TrainingCrossing) == sizeof(TrainingCrossingFields),
+              "TrainingCrossing has a new field: serialise it in apps/sample_wire.cpp");
 // The draws are plain values (ids, doubles, enums): copied as their bytes.
 static_assert(std::is_trivially_copyable_v<mc::SampleDraw>);
 
@@ -60,6 +68,11 @@ void put(std::string& out, const std::vector<Eigen::MatrixXd>& v) {
     append_value<std::uint64_t>(out, static_cast<std::uint64_t>(m.cols()));
     out.append(reinterpret_cast<const char*>(m.data()), static_cast<std::size_t>(m.size()) * sizeof(double));
   }
+}
+
+void put(std::string& out, const std::vector<std::size_t>& v) {
+  append_value<std::uint64_t>(out, v.size());
+  for (std::size_t x : v) append_value<std::uint64_t>(out, x);
 }
 
 struct Reader {
@@ -96,6 +109,11 @@ struct Reader {
   std::vector<std::vector<double>> real_lists() {
     std::vector<std::vector<double>> v(count(sizeof(std::uint64_t)));
     for (auto& x : v) x = reals();
+    return v;
+  }
+  std::vector<std::size_t> sizes() {
+    std::vector<std::size_t> v(count(sizeof(std::uint64_t)));
+    for (std::size_t& x : v) x = static_cast<std::size_t>(value<std::uint64_t>());
     return v;
   }
   std::vector<Eigen::MatrixXd> matrices() {
@@ -163,6 +181,27 @@ std::vector<mc::SampleResult> read_samples(std::string_view in, std::size_t& pos
     r.features = rd.matrices();
   }
   return out;
+}
+
+void append_training(std::string& out, std::uint64_t j, const mc::TrainingCrossing& t) {
+  append_value(out, j);
+  append_value<std::uint8_t>(out, t.ok);
+  put(out, t.message);
+  put(out, t.features);
+  put(out, t.window);
+}
+
+void read_training(std::string_view in, std::size_t& pos, std::vector<mc::TrainingCrossing>& set) {
+  Reader rd{in, pos};
+  const auto j = rd.value<std::uint64_t>();
+  if (j >= set.size())
+    throw std::runtime_error("training bytes: crossing " + std::to_string(j) + " of a set of " +
+                             std::to_string(set.size()));
+  mc::TrainingCrossing& t = set[static_cast<std::size_t>(j)];
+  t.ok = rd.value<std::uint8_t>() != 0;
+  t.message = rd.text();
+  t.features = rd.matrices();
+  t.window = rd.sizes();
 }
 
 }  // namespace driveby::app::wire

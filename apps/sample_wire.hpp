@@ -7,6 +7,7 @@
 // the layout is the host's: no byte swapping, no versioning.
 #include "montecarlo/engine.hpp"
 
+#include <cstdint>
 #include <cstring>
 #include <span>
 #include <stdexcept>
@@ -23,6 +24,12 @@ void append_samples(std::string& out, std::span<const montecarlo::SampleResult> 
 /// The samples of append_samples, read from `in` at `pos` (advanced past
 /// them). Throws std::runtime_error on truncated or malformed bytes.
 std::vector<montecarlo::SampleResult> read_samples(std::string_view in, std::size_t& pos);
+
+/// Appends training crossing j (its index, then its fields) to `out`.
+void append_training(std::string& out, std::uint64_t j, const montecarlo::TrainingCrossing& t);
+/// Reads one training crossing of append_training into `set` at its index;
+/// throws std::runtime_error on malformed bytes or an index past the set.
+void read_training(std::string_view in, std::size_t& pos, std::vector<montecarlo::TrainingCrossing>& set);
 
 /// Fixed-size values (integers, doubles) as their bytes: for the message
 /// headers that travel with the samples.

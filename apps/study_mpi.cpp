@@ -16,9 +16,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #if DRIVEBY_HAVE_MPI
 #include <mpi.h>
@@ -97,6 +99,42 @@ std::string receive(int from, Tag expected) {
   return bytes;
 }
 
+/// EngineOptions::share_training across the ranks: each rank's training
+/// crossings (j % ranks == rank) and its stop flag to every rank, in one
+/// MPI_Allgatherv per (speed, track class) group.
+bool exchange_training(std::vector<mc::TrainingCrossing>& set, bool stopped, const World& w) {
+  std::string mine;
+  wire::append_value<std::uint8_t>(mine, stopped);
+  const auto R = static_cast<std::size_t>(w.size);
+  for (std::size_t j = static_cast<std::size_t>(w.rank); j < set.size(); j += R) wire::append_training(mine, j, set[j]);
+  constexpr auto kMax = static_cast<std::size_t>(std::numeric_limits<int>::max());
+  if (mine.size() > kMax)
+    throw std::runtime_error("training crossings of " + std::to_string(mine.size()) + " bytes on one rank (an MPI " +
+                             "message holds at most 2^31 - 1): lower scores.training_crossings or use more ranks");
+  const int n = static_cast<int>(mine.size());
+  std::vector<int> sizes(R), at(R);
+  MPI_Allgather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, g_comm);
+  std::size_t total = 0;
+  for (std::size_t r = 0; r < R; ++r) {
+    at[r] = static_cast<int>(total);
+    total += static_cast<std::size_t>(sizes[r]);
+    if (total > kMax)
+      throw std::runtime_error("training crossings of " + std::to_string(total) + "+ bytes across the ranks (at most " +
+                               "2^31 - 1 in one exchange): lower scores.training_crossings");
+  }
+  std::string all(total, '\0');
+  MPI_Allgatherv(mine.data(), n, MPI_BYTE, all.data(), sizes.data(), at.data(), MPI_BYTE, g_comm);
+  bool any = false;
+  for (std::size_t r = 0; r < R; ++r) {
+    const std::string_view part(all.data() + at[r], static_cast<std::size_t>(sizes[r]));
+    std::size_t pos = 0;
+    any = wire::read_value<std::uint8_t>(part, pos) != 0 || any;
+    if (r == static_cast<std::size_t>(w.rank)) continue;  // this rank's own are in place
+    while (pos < part.size()) wire::read_training(part, pos, set);
+  }
+  return any;
+}
+
 /// An error past the point where the ranks can agree on an exit code: the
 /// job ends (MPI_Abort kills every rank), which leaves the written prefix
 /// resumable, as a killed single process does.
@@ -130,7 +168,7 @@ Plan plan_of(const std::string& bytes) {
 
 /// A worker's end marker: the chunk it would have sent next and its counts.
 struct End {
-  std::uint64_t next_chunk = 0, crossings = 0, structures = 0;
+  std::uint64_t next_chunk = 0, crossings = 0, structures = 0, training_crossings = 0;
   long rss_kib = 0;
 };
 std::string to_bytes(const End& e) {
@@ -269,7 +307,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
     const auto start = Clock::now();
     const Chunks chunks(st, eo);
     const auto ranks = static_cast<std::size_t>(R);
-    std::vector<std::uint64_t> crossings(ranks, 0), structures(ranks, 0);
+    std::vector<std::uint64_t> crossings(ranks, 0), structures(ranks, 0), training(ranks, 0);
     std::vector<char> ended(ranks, 0);
     rss_.assign(ranks, 0);
     std::uint64_t next = 0;  // the next chunk to commit
@@ -313,6 +351,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
       ended[i] = 1;
       crossings[i] = e.crossings;
       structures[i] = e.structures;
+      training[i] = e.training_crossings;
       rss_[i] = e.rss_kib;
     };
     // Commits the workers' chunks [next, until) while they come; rank 0's
@@ -355,6 +394,9 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
     };
 
     eo.partition = {0, R};
+    eo.share_training = [&](std::vector<mc::TrainingCrossing>& set, bool stopped) {
+      return exchange_training(set, stopped, s.world);
+    };
     eo.progress = [&](const mc::Progress& p) {
       crossings[0] = p.crossings;
       if (committed > reported) report();
@@ -379,6 +421,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
     sum.next = std::min(chunks.limit, chunks.first + next * chunks.size);
     sum.failures = failures;
     sum.crossings = std::accumulate(crossings.begin(), crossings.end(), std::uint64_t{0});
+    sum.training_crossings = std::accumulate(training.begin() + 1, training.end(), sum.training_crossings);
     sum.structures_factorised = static_cast<std::size_t>(std::accumulate(structures.begin() + 1, structures.end(),
                                                                          std::uint64_t{sum.structures_factorised}));
     sum.interrupted = sum.next < sum.total;
@@ -413,6 +456,9 @@ mc::EngineSummary Worker::run(const mc::Study& st, mc::EngineOptions eo, std::at
     std::deque<Pending> pending;  // deque: elements keep their address
     std::uint64_t crossings = 0, next_chunk = static_cast<std::uint64_t>(s_->world.rank);
     eo.partition = {s_->world.rank, R};
+    eo.share_training = [&](std::vector<mc::TrainingCrossing>& set, bool stopped) {
+      return exchange_training(set, stopped, s_->world);
+    };
     eo.progress = [&](const mc::Progress& p) { crossings = p.crossings; };
     mc::EngineSummary sum = mc::run_study(st, eo, [&](std::span<const mc::SampleResult> rs) {
       int asked = 0;
@@ -434,7 +480,8 @@ mc::EngineSummary Worker::run(const mc::Study& st, mc::EngineOptions eo, std::at
       MPI_Isend(p.bytes.data(), static_cast<int>(p.bytes.size()), MPI_BYTE, 0, kData, g_comm, &p.request);
     });
     for (Pending& p : pending) MPI_Wait(&p.request, MPI_STATUS_IGNORE);
-    send(to_bytes(End{next_chunk, sum.crossings, sum.structures_factorised, peak_rss_kib()}), 0, kEnd);
+    send(to_bytes(End{next_chunk, sum.crossings, sum.structures_factorised, sum.training_crossings, peak_rss_kib()}), 0,
+         kEnd);
     return sum;
   } catch (const std::exception& e) {
     abort_job(e.what());

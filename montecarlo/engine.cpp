@@ -723,33 +723,56 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
     // training vectors and models, and dropped before the next group.
     const std::size_t V = ctx.variants().size(), A = st.assessment.crossings.size();
     std::vector<Trained> trained;
+    bool training_stopped = false;  // on every rank alike when the ranks share the training
     std::atomic<std::int64_t> scoring_ns{0};
     if (st.scores.enabled() && sum.next < sum.total) {
       if (!opt.learner) throw std::invalid_argument("scores: the engine needs a score learner (EngineOptions::learner)");
       const auto t0 = Clock::now();
       const std::uint64_t before = ctx.crossings();
       const std::uint64_t N = st.scores.training_crossings;
+      const bool shared = opt.share_training && opt.partition.ranks > 1;
+      const auto rank = static_cast<std::uint64_t>(opt.partition.rank),
+                 ranks = static_cast<std::uint64_t>(opt.partition.ranks);
       trained.resize(st.speeds_kmh.size() * st.track_classes.size() * V * A);
-      for (std::size_t sv = 0; sv < st.speeds_kmh.size() && !stop_requested(); ++sv)
+      for (std::size_t sv = 0; sv < st.speeds_kmh.size() && !training_stopped; ++sv)
         for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
           std::vector<Crossing> set(N);
           std::vector<Crossing*> ptrs;
           for (std::uint64_t j = 0; j < N; ++j) {
             set[j].draw = training_crossing(st, sv, tc, static_cast<std::uint32_t>(j));
             set[j].role = Role::reference;  // own noise, whatever the variant's pairing
-            ptrs.push_back(&set[j]);
+            if (!shared || j % ranks == rank) ptrs.push_back(&set[j]);
           }
           // A stop during training ends it at the next batch: the detectors
           // are not kept (a resumed run trains them again), and no chunk is
-          // scheduled after it.
+          // scheduled after it. Ranks that share the training agree on it.
           ctx.run(ptrs, stop_requested);
-          if (stop_requested()) break;
+          if (shared) {
+            std::vector<TrainingCrossing> share(N);
+            for (Crossing* c : ptrs) {
+              TrainingCrossing& t = share[static_cast<std::size_t>(c - set.data())];
+              t.ok = c->ok;
+              t.message = std::move(c->message);
+              t.features = std::move(c->features);
+              t.window = std::move(c->window);
+            }
+            training_stopped = opt.share_training(share, stop_requested());
+            for (std::uint64_t j = 0; j < N; ++j) {
+              set[j].ok = share[j].ok;
+              set[j].message = std::move(share[j].message);
+              set[j].features = std::move(share[j].features);
+              set[j].window = std::move(share[j].window);
+            }
+          } else {
+            training_stopped = stop_requested();
+          }
+          if (training_stopped) break;
           const std::size_t g = baseline_group(st, sv, tc);
           tbb::parallel_for(std::size_t{0}, V * A, [&](std::size_t i) {
             trained[g * V * A + i] = train(st, ctx, opt.learner, set, i / A, st.assessment.crossings[i % A]);
           });
         }
-      for (std::size_t i = 0; i < trained.size() && !stop_requested(); ++i)
+      for (std::size_t i = 0; i < trained.size() && !training_stopped; ++i)
         if (!trained[i].ok) {
           const std::size_t g = i / (V * A), sv = g / st.track_classes.size(), tc = g % st.track_classes.size();
           sum.training_failures.push_back("speed " + readable_number(st.speeds_kmh[sv]) + " km/h, track " +
@@ -774,7 +797,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
         tbb::make_filter<void, std::shared_ptr<Chunk>>(
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<Chunk> {
-              if (next_chunk >= chunks || stop_requested()) {
+              if (next_chunk >= chunks || training_stopped || stop_requested()) {
                 fc.stop();
                 return nullptr;
               }

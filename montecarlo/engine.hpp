@@ -109,6 +109,24 @@ struct Partition {
   bool IsValid(std::string* error) const;
 };
 
+/// One training crossing of the novelty scores as the detectors see it:
+/// what a rank that simulated it hands to the others (share_training).
+struct TrainingCrossing {
+  bool ok = false;
+  std::string message;                  ///< why it failed
+  std::vector<Eigen::MatrixXd> features;  ///< per feature variant
+  std::vector<std::size_t> window;      ///< per variant: samples per frame
+};
+
+/// Completes the training set of one (speed, track class) group across the
+/// ranks: on entry, this rank's crossings j with j % ranks == rank are
+/// filled; on return, all of them, the same on every rank (so every rank
+/// learns the same detectors as one process would). `stopped` says whether
+/// this rank was asked to stop; the result, whether any rank was (then every
+/// rank ends its training there). Called for every group on every rank, in
+/// the same order.
+using TrainingExchange = std::function<bool(std::vector<TrainingCrossing>& set, bool stopped)>;
+
 struct EngineOptions {
   int threads = 1;
   std::size_t lanes = 0;                 ///< crossings per batch; 0 = FastCrossingBatch::default_lanes() (cuda: cuda::kDefaultLanes)
@@ -125,6 +143,10 @@ struct EngineOptions {
   /// Keep every test crossing's MFCC in SampleResult::features (samples.h5
   /// /features); off, nothing is copied.
   bool keep_features = false;
+  /// With a partition of several ranks: each rank simulates its share of the
+  /// training crossings and this completes the set (apps/study_mpi: an
+  /// MPI_Allgatherv). Empty: every rank simulates all of them.
+  TrainingExchange share_training;
 };
 
 /// Receives finished samples, in global order, one call at a time.
@@ -143,7 +165,7 @@ struct EngineSummary {
   bool interrupted = false;
   std::size_t lanes = 0;
   std::size_t structures_factorised = 0;
-  std::uint64_t training_crossings = 0;  ///< of the novelty scores (in `crossings` too)
+  std::uint64_t training_crossings = 0;  ///< of the novelty scores this process simulated (in `crossings` too)
   double training_seconds = 0.0;         ///< simulating them and learning the detectors
   double scoring_seconds = 0.0;          ///< scoring every assessment, summed over threads
   /// Detectors that could not be learned ("speed 144 km/h, track low,

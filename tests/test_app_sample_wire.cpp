@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace mc = driveby::montecarlo;
@@ -157,6 +158,48 @@ TEST(AppSampleWire, EveryFieldRoundTripsBitForBit) {
   }
   EXPECT_TRUE(wire::read_samples(bytes, pos).empty());
   EXPECT_EQ(pos, bytes.size());
+}
+
+TEST(AppSampleWire, TrainingCrossingsRoundTripIntoTheirPlaces) {
+  std::vector<mc::TrainingCrossing> in(5);
+  in[1].ok = true;
+  in[1].features = {Eigen::MatrixXd::Random(4, 3), Eigen::MatrixXd::Random(4, 2)};
+  in[1].features[0](2, 1) = -0.0;
+  in[1].window = {123, 45};
+  in[3].ok = false;
+  in[3].message = "solver: non-finite state at t = 0.5 s";
+  in[3].features = {Eigen::MatrixXd(0, 0)};
+  in[3].window = {7};
+  std::string bytes;
+  for (std::uint64_t j : {3u, 1u}) wire::append_training(bytes, j, in[j]);
+  std::vector<mc::TrainingCrossing> out(5);
+  std::size_t pos = 0;
+  while (pos < bytes.size()) wire::read_training(bytes, pos, out);
+  for (std::size_t j = 0; j < in.size(); ++j) {
+    SCOPED_TRACE("crossing " + std::to_string(j));
+    EXPECT_EQ(out[j].ok, in[j].ok);
+    EXPECT_EQ(out[j].message, in[j].message);
+    EXPECT_EQ(out[j].window, in[j].window);
+    ASSERT_EQ(out[j].features.size(), in[j].features.size());
+    for (std::size_t v = 0; v < in[j].features.size(); ++v) {
+      ASSERT_EQ(out[j].features[v].rows(), in[j].features[v].rows());
+      ASSERT_EQ(out[j].features[v].cols(), in[j].features[v].cols());
+      EXPECT_EQ(std::memcmp(out[j].features[v].data(), in[j].features[v].data(),
+                            static_cast<std::size_t>(in[j].features[v].size()) * sizeof(double)),
+                0);
+    }
+  }
+  // An index past the set, and a cut message, are refused.
+  std::vector<mc::TrainingCrossing> small(2);
+  pos = 0;
+  EXPECT_THROW(wire::read_training(bytes, pos, small), std::runtime_error);
+  const std::string part = bytes.substr(0, bytes.size() - 3);
+  pos = 0;
+  EXPECT_THROW(
+      {
+        while (pos < part.size()) wire::read_training(part, pos, out);
+      },
+      std::runtime_error);
 }
 
 TEST(AppSampleWire, TruncatedBytesAreRefused) {

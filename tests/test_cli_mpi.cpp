@@ -193,6 +193,12 @@ TEST_F(MpiStudy, SameBytesAsOneProcessForAnyRanksAndThreads) {
   const CommandResult r = run(3, scored.string() + " --out " + out.string() + " --lanes 1 --threads 1");
   ASSERT_EQ(r.code, 0) << r.err;
   expect_same_results(scored_one, out);
+  // The ranks share the training: each of the 12 training crossings is
+  // simulated once in the job, as in one process (not once per rank).
+  const auto alone_run = nlohmann::json::parse(slurp(scored_one / "study.json"))["runs"][0];
+  const auto job_run = nlohmann::json::parse(slurp(out / "study.json"))["runs"][0];
+  EXPECT_EQ(alone_run["training_crossings"], 12);
+  EXPECT_EQ(job_run["training_crossings"], 12);
 }
 
 TEST_F(MpiStudy, StoppedJobResumesUnderOtherRanksToTheSameBytes) {
