@@ -91,7 +91,8 @@ extern "C" void on_stop_signal(int sig) {
   if (g_mark_at_first_signal) write_killed_meta();
   if (g_worker) return;
   const char msg[] = "\ndriveby study: interrupt: no new samples are scheduled; finishing the samples in flight and "
-                     "writing them in order (interrupt again to quit at once; --resume continues)\n";
+                     "writing them in order, or ending the scores' training at its next batch (interrupt again to "
+                     "quit at once; --resume continues)\n";
   [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
 }
 
