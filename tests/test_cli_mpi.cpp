@@ -274,22 +274,23 @@ TEST_F(MpiStudy, ASignalToOneRankDuringTheSharedTrainingEndsItOnEveryRank) {
   // share first) and the job, with no sample; a rank that left without the
   // exchange would leave rank 0 waiting in it for ever.
   const fs::path cfg = write("t.toml", scores_study(4).replace(scores_study(4).find("training_crossings = 12"), 23,
-                                                                "training_crossings = 2048"));
+                                                                "training_crossings = 4096"));
   const fs::path out = dir_ / "training";
   const pid_t job = spawn(2, {cfg.string(), "--out", out.string(), "--threads", "1"}, dir_ / "training.log");
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (slurp(out / "study.json").find("\"running\"") == std::string::npos &&
          std::chrono::steady_clock::now() < until)
     ::usleep(5000);
-  ::usleep(300000);  // into the training
+  ::usleep(1000000);  // rank 1 has its plan and its signal handlers, and trains (rank 0's share alone takes ~8 s here)
   const pid_t rank1 = rank_pid(job, 1);
   ASSERT_GT(rank1, 0) << "rank 1 not found among mpirun's children";
   ASSERT_EQ(::kill(rank1, SIGTERM), 0);
   EXPECT_NE(wait_for(job, 90), 0) << slurp(dir_ / "training.log");
   const auto meta = nlohmann::json::parse(slurp(out / "study.json"));
   EXPECT_EQ(meta["status"], "interrupted") << slurp(dir_ / "training.log");
+  ASSERT_TRUE(meta.contains("runs") && meta["runs"].size() == 1) << slurp(dir_ / "training.log");
   EXPECT_EQ(meta["runs"][0]["samples"], 0);
-  EXPECT_LT(meta["runs"][0]["training_crossings"].get<long>(), 2048);
+  EXPECT_LT(meta["runs"][0]["training_crossings"].get<long>(), 4096);
   EXPECT_FALSE(meta["runs"][0].contains("training_failures"));
 }
 
