@@ -257,15 +257,17 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     const simd::InstructionSet now = simd::active();
     const bool gpu_now = device.device == vtbi::Device::cuda;
     const bool fused_now = gpu_now || simd::fused_multiply_add(now);
-    const std::string kernel_now = gpu_now ? "the GPU's lane step" : "the " + std::string(simd::name(now)) + " lane kernel";
+    auto kernel = [](bool gpu, simd::InstructionSet isa) {
+      return gpu ? std::string("the GPU's lane step") : "the " + std::string(simd::name(isa)) + " lane kernel";
+    };
+    const std::string kernel_now = kernel(gpu_now, now);
     for (const auto& run : previous.value("runs", nlohmann::json::array())) {
       const std::optional<simd::InstructionSet> then = simd::parse(run.value("instruction_set", std::string("sse2")));
       const bool gpu_then = run.value("device", std::string("cpu")) != "cpu";
       if (!then && !gpu_then) continue;
       const bool fused_then = gpu_then || simd::fused_multiply_add(*then);
       if (fused_then == fused_now) continue;
-      const std::string kernel_then =
-          gpu_then ? "the GPU's lane step" : "the " + std::string(simd::name(*then)) + " lane kernel";
+      const std::string kernel_then = kernel(gpu_then, then.value_or(now));
       const std::string how = gpu_then   ? "resume it on the GPU (--device cuda) or on a CPU with AVX2"
                               : !gpu_now ? "set DRIVEBY_SIMD=" + std::string(simd::name(*then)) + " to resume it"
                                          : "resume it on the CPU with DRIVEBY_SIMD=" + std::string(simd::name(*then));

@@ -21,18 +21,18 @@ template <class T>
 struct HugePageAllocator {
   using value_type = T;
   static constexpr std::size_t kHugePage = std::size_t{2} << 20;
+  /// Below a huge page: a cache line (or T's own alignment, if larger).
+  static constexpr std::align_val_t kSmallAlign{alignof(T) > 64 ? alignof(T) : 64};
 
   HugePageAllocator() noexcept = default;
   template <class U>
   HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
 
   T* allocate(std::size_t n) {
-    if (n > static_cast<std::size_t>(-1) / sizeof(T) - kHugePage) throw std::bad_array_new_length();
+    // Room to round the bytes up to a whole huge page without overflow.
+    if (n > (static_cast<std::size_t>(-1) - kHugePage) / sizeof(T)) throw std::bad_array_new_length();
     const std::size_t bytes = n * sizeof(T);
-    if (bytes < kHugePage) {
-      void* p = ::operator new(bytes, std::align_val_t{alignof(T) > 64 ? alignof(T) : 64});
-      return static_cast<T*>(p);
-    }
+    if (bytes < kHugePage) return static_cast<T*>(::operator new(bytes, kSmallAlign));
     const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
     void* p = std::aligned_alloc(kHugePage, rounded);
     if (!p) throw std::bad_alloc();
@@ -43,7 +43,7 @@ struct HugePageAllocator {
   }
 
   void deallocate(T* p, std::size_t n) noexcept {
-    if (n * sizeof(T) < kHugePage) ::operator delete(p, std::align_val_t{alignof(T) > 64 ? alignof(T) : 64});
+    if (n * sizeof(T) < kHugePage) ::operator delete(p, kSmallAlign);
     else std::free(p);
   }
 

@@ -161,7 +161,7 @@ const MfccExtractor& FeaturePipeline::extractor(std::size_t window) const {
   // FFT length is the same (for_window decides), so the cache grows by a
   // Hann window per window length, not by a plan and a bank.
   const MfccOptions& o = options_.mfcc;
-  const std::size_t n_fft = o.n_fft != 0 ? o.n_fft : default_n_fft(fs_, window, o);
+  const std::size_t n_fft = fft_length(fs_, window, o);
   const auto same_fft = std::find_if(extractors.begin(), extractors.end(),
                                      [&](const auto& kv) { return kv.second->n_fft() == n_fft; });
   auto e = same_fft == extractors.end() ? std::make_unique<MfccExtractor>(fs_, window, o)

@@ -61,6 +61,10 @@ std::size_t default_n_fft(double fs, std::size_t window, const MfccOptions& o) {
        " puts an FFT bin in every filter; lower N_f or raise f_max");
 }
 
+std::size_t fft_length(double fs, std::size_t window, const MfccOptions& o) {
+  return o.n_fft != 0 ? o.n_fft : default_n_fft(fs, window, o);
+}
+
 // ---------------------------------------------------------------- workspace
 
 MfccWorkspace::MfccWorkspace(std::size_t n_fft, std::size_t bins_used, std::size_t n_filters)
@@ -111,7 +115,7 @@ MfccExtractor::Spectrum::~Spectrum() {
 MfccExtractor::MfccExtractor(double fs, std::size_t window, const MfccOptions& o)
     : fs_(fs), window_(window), n_fft_(0), options_(o) {
   validate(fs, window, o);
-  n_fft_ = o.n_fft != 0 ? o.n_fft : default_n_fft(fs, window, o);
+  n_fft_ = fft_length(fs, window, o);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->bank = FilterBank(o.n_points, o.f_min, o.f_max, o.mel, fs, n_fft_);
   spectrum->dct = CepstralTransform(o.n_points - 2, o.dct);
@@ -139,8 +143,7 @@ MfccExtractor::MfccExtractor(const MfccExtractor& same, std::size_t window)
 
 MfccExtractor MfccExtractor::for_window(std::size_t window) const {
   validate(fs_, window, options_);
-  const std::size_t n_fft = options_.n_fft != 0 ? options_.n_fft : default_n_fft(fs_, window, options_);
-  if (n_fft != n_fft_) return MfccExtractor(fs_, window, options_);
+  if (fft_length(fs_, window, options_) != n_fft_) return MfccExtractor(fs_, window, options_);
   return MfccExtractor(*this, window);
 }
 

@@ -61,6 +61,9 @@ struct MfccOptions {
 /// The automatic n_fft for this configuration (throws std::invalid_argument
 /// if no power of two up to kMaxFftLength works).
 std::size_t default_n_fft(double fs, std::size_t window, const MfccOptions& options);
+/// The FFT length of an extractor for this window: options.n_fft when set,
+/// else default_n_fft.
+std::size_t fft_length(double fs, std::size_t window, const MfccOptions& options);
 
 class MfccExtractor;
 
