@@ -64,12 +64,51 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
   upper_.assign(ustart_[n_], 0.0);
   for (int k = 0; k < n_; ++k)
     for (int j = first_[k]; j < k; ++j) upper_[ustart_[j] + (k - j - 1)] = unit_[start_[k] + (j - first_[k])];
+  // The rows for the register window (WindowedRows), in the order of
+  // summation of the sweeps before it, so that the window changes no bit:
+  // forward row i: far columns ascending, then the near ones i-K .. i-1;
+  // backward row i (swept from n-1 down): near i+2 .. i+K, far ascending,
+  // then i+1 (the newest, last).
+  constexpr int K = kSweepWindow;
+  auto reset = [&](Windowed& w) {
+    w = Windowed{};
+    w.far_start.assign(1, 0);
+    w.near.assign(static_cast<std::size_t>(n_) * K, 0.0);
+  };
+  reset(forward_);
+  for (int i = 0; i < n_; ++i) {
+    for (int j = first_[i]; j < i; ++j) {
+      const double l = unit_[start_[i] + (j - first_[i])];
+      if (j < i - K) {
+        forward_.far_col.push_back(j);
+        forward_.far_value.push_back(l);
+      } else {
+        forward_.near[static_cast<std::size_t>(i) * K + (j - (i - K))] = l;  // slot k: column i-K+k
+      }
+    }
+    forward_.far_start.push_back(static_cast<int>(forward_.far_col.size()));
+  }
+  reset(backward_);
+  for (int r = 0; r < n_; ++r) {
+    const int i = n_ - 1 - r;
+    for (int k = i + 1; k <= last_[i]; ++k) {
+      const double l = upper_[ustart_[i] + (k - i - 1)];
+      if (k > i + K) {
+        backward_.far_col.push_back(k);
+        backward_.far_value.push_back(l);
+      } else {
+        backward_.near[static_cast<std::size_t>(r) * K + (k - i - 1)] = l;  // slot k: column i+1+k
+      }
+    }
+    backward_.far_start.push_back(static_cast<int>(backward_.far_col.size()));
+  }
   message_.clear();
   return true;
 }
 
 SkylineView SkylineCholesky::view() const {
-  return {n_, first_.data(), start_.data(), unit_.data(), last_.data(), ustart_.data(), upper_.data(), inv_d_.data()};
+  return {n_,           first_.data(),  start_.data(), unit_.data(),      last_.data(),
+          ustart_.data(), upper_.data(), inv_d_.data(), forward_.view(), backward_.view()};
 }
 
 void SkylineCholesky::solve_in_place(double* x, std::size_t lanes) const {

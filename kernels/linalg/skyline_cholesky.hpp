@@ -51,6 +51,12 @@ class SkylineCholesky {
   std::vector<std::size_t> ustart_;  // offset of column i (row i + 1) in upper_
   std::vector<double> upper_;        // L'^T by rows (column i of L' from row i + 1 to last_[i])
   std::vector<double> inv_d_;        // 1 / D_ii = 1 / L_ii^2
+  struct Windowed {                  // WindowedRows' arrays
+    std::vector<int> far_start, far_col;
+    std::vector<double> far_value, near;
+    WindowedRows view() const { return {far_start.data(), far_col.data(), far_value.data(), near.data()}; }
+  };
+  Windowed forward_, backward_;
   std::string message_;
 };
 

@@ -3,15 +3,15 @@
 // many right-hand sides stored lane-contiguous (entry (i, lane) at
 // x[i * lanes + lane]), one pack of lanes at a time.
 //
-// Why unit L and D apart, L^T kept by rows, and two packs at a time: the
-// rows are short (3.5 entries on average), so a sweep is bound by the chain
-// from one row to the next, not by its flops. With unit L the forward
-// sweep's only dependence on the row before is one multiply-add (z_{i-1}
-// kept in a register, the older terms summed while it is computed); the
-// backward sweep on L^T by rows is the same, where by columns it went
-// through a store and a load per row; and two independent packs of lanes
-// in one pass fill the time one chain leaves idle (1.4x per lane at 16 lanes
-// against 8, docs/performance.md).
+// Why unit L and D apart, L^T kept by rows, a register window and two packs
+// at a time: the rows are short (3.5 entries on average), so a sweep is
+// bound by the chain from one row to the next, not by its flops. With unit L
+// and the newest values of the solution kept in registers, a row depends on
+// the rows just before it through multiply-adds only (a value that went
+// through a store and a load costs the chain the store-to-load latency); L^T
+// by rows gives the backward sweep the same form; and two independent packs
+// of lanes in one pass fill the time one chain leaves idle
+// (docs/performance.md).
 //
 // Internal linkage (see kernels/simd/lanes.hpp): compiled per instruction set.
 #include "kernels/linalg/skyline_view.hpp"
@@ -23,62 +23,73 @@ namespace driveby::linalg {
 
 namespace {
 
-/// z = b - sum_j row[j] x_j over j in [lo, hi), then - row[last] z_last with
-/// z_last the value just computed (kept in a register): the only dependence
-/// on the row before is that last multiply-add. For NB packs of lanes at
-/// once (NB independent chains hide each other's latency); pack q's x_j at
-/// x(q, j). Ascending j (forward sweep) or descending (backward).
+/// t -= sum over one row's far columns of value * x(q, col), in the stored
+/// order, for NB packs.
 template <class Pack, bool Fused, int NB, class X>
-inline void sweep_row(const double* row, int lo, int hi, int last, const Pack* b, Pack* just, X&& x) {
-  using simd::nmadd;
+inline void far_terms(const WindowedRows& w, int r, Pack* t, X&& x) {
   using T = simd::Lanes<Pack>;
-  Pack t[NB];
-  for (int q = 0; q < NB; ++q) t[q] = b[q];
-  for (int j = lo; j < hi; ++j) {
-    const Pack l(row[j]);
-    for (int q = 0; q < NB; ++q) t[q] = nmadd<Fused>(l, T::load(x(q, j)), t[q]);
+  for (int e = w.far_start[r]; e < w.far_start[r + 1]; ++e) {
+    const Pack l(w.far_value[e]);
+    const int j = w.far_col[e];
+    for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(l, T::load(x(q, j)), t[q]);
   }
-  const Pack l(row[last]);
-  for (int q = 0; q < NB; ++q) just[q] = nmadd<Fused>(l, just[q], t[q]);
+}
+
+/// t -= near[k] * win[k] for k in [k0, k1), ascending.
+template <class Pack, bool Fused, int NB>
+inline void near_terms(const double* near, int k0, int k1, Pack (*win)[kSweepWindow], Pack* t) {
+  for (int k = k0; k < k1; ++k) {
+    const Pack l(near[k]);
+    for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(l, win[q][k], t[q]);
+  }
 }
 
 /// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null), for
 /// NB packs of lanes at a time from lane l0. Both sweeps run row by row
-/// (forward on L, backward on L^T).
+/// (forward on L, backward on L^T), the kSweepWindow newest values of the
+/// solution in registers (WindowedRows): a row waits on the one before
+/// through a multiply-add only, never through a store and a load, and
+/// rows of up to kSweepWindow entries take no branch. D^{-1} is applied as
+/// the backward sweep reads a row. The padded slots add exact zeros, and the
+/// order of summation is that of the plain row-by-row sweeps.
 template <class Pack, bool Fused, int NB>
 void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const double* rhs, std::size_t l0) {
   using T = simd::Lanes<Pack>;
   constexpr std::size_t w = T::width;
+  constexpr int K = kSweepWindow;
   const int n = f.n;
   auto X = [&](int q, int i) { return x + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto B = [&](int q, int i) { return rhs + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  // Forward: z_i = b_i - sum_{j < i} L_ij z_j.
-  Pack prev[NB], b[NB];
-  for (int q = 0; q < NB; ++q) prev[q] = Pack(0.0);
+  Pack win[NB][K], t[NB];
+  // Forward: z_i = b_i - sum_{j < i} L_ij z_j; win[q][k] = z_{i-K+k}.
+  for (int q = 0; q < NB; ++q)
+    for (int k = 0; k < K; ++k) win[q][k] = Pack(0.0);
   for (int i = 0; i < n; ++i) {
-    for (int q = 0; q < NB; ++q) b[q] = T::load(B(q, i));
-    if (f.first[i] < i) {
-      const double* row = f.lower + f.start[i] - f.first[i];  // row[j] = L_ij
-      sweep_row<Pack, Fused, NB>(row, f.first[i], i - 1, i - 1, b, prev, X);
-    } else {
-      for (int q = 0; q < NB; ++q) prev[q] = b[q];
+    for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, i));
+    far_terms<Pack, Fused, NB>(f.forward, i, t, X);
+    near_terms<Pack, Fused, NB>(f.forward.near + static_cast<std::size_t>(i) * K, 0, K, win, t);
+    for (int q = 0; q < NB; ++q) {
+      for (int k = 0; k + 1 < K; ++k) win[q][k] = win[q][k + 1];
+      win[q][K - 1] = t[q];
+      T::store(X(q, i), t[q]);
     }
-    for (int q = 0; q < NB; ++q) T::store(X(q, i), prev[q]);
   }
-  // D^{-1}, then backward: x_i = w_i - sum_{k > i} L_ki x_k.
-  for (int i = 0; i < n; ++i)
-    for (int q = 0; q < NB; ++q) T::store(X(q, i), T::load(X(q, i)) * Pack(f.inv_d[i]));
-  for (int q = 0; q < NB; ++q) prev[q] = Pack(0.0);
-  for (int i = n - 1; i >= 0; --i) {
-    for (int q = 0; q < NB; ++q) b[q] = T::load(X(q, i));
-    if (f.last[i] > i) {
-      // row[k] = L_ki for k in (i, last]; the k = i + 1 term is `prev`.
-      const double* row = f.upper + f.ustart[i] - (i + 1);
-      sweep_row<Pack, Fused, NB>(row, i + 2, f.last[i] + 1, i + 1, b, prev, X);
-    } else {
-      for (int q = 0; q < NB; ++q) prev[q] = b[q];
+  // Backward: x_i = D_ii^{-1} z_i - sum_{k > i} L_ki x_k; win[q][k] = x_{i+1+k}.
+  for (int q = 0; q < NB; ++q)
+    for (int k = 0; k < K; ++k) win[q][k] = Pack(0.0);
+  for (int r = 0; r < n; ++r) {
+    const int i = n - 1 - r;
+    const Pack inv_d(f.inv_d[i]);
+    for (int q = 0; q < NB; ++q) t[q] = T::load(X(q, i)) * inv_d;
+    const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
+    near_terms<Pack, Fused, NB>(near, 1, K, win, t);
+    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
+    near_terms<Pack, Fused, NB>(near, 0, 1, win, t);
+    for (int q = 0; q < NB; ++q) {
+      for (int k = K - 1; k > 0; --k) win[q][k] = win[q][k - 1];
+      win[q][0] = t[q];
+      T::store(X(q, i), t[q]);
     }
-    for (int q = 0; q < NB; ++q) T::store(X(q, i), prev[q]);
   }
 }
 
