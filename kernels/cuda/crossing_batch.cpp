@@ -197,11 +197,13 @@ void upload_constant(const step::StepView& h, const lanes::Problem& p, Uploads& 
   d.factor.ustart = up.upload(h.factor.ustart, static_cast<std::size_t>(n));
   d.factor.upper = up.upload(h.factor.upper, std::max<std::size_t>(upper, 1));
   d.factor.inv_d = up.upload(h.factor.inv_d, static_cast<std::size_t>(n));
-  const std::size_t nnz = static_cast<std::size_t>(h.kc_start[n]);
-  d.kc_start = up.upload(h.kc_start, static_cast<std::size_t>(n) + 1);
-  d.kc_col = up.upload(h.kc_col, nnz);
-  d.kc_k = up.upload(h.kc_k, nnz);
-  d.kc_c = up.upload(h.kc_c, nnz);
+  d.factor.forward = {}, d.factor.backward = {};  // the CPU sweeps' rows: not on the device
+  for (auto [from, to] : {std::pair{&h.K, &d.K}, std::pair{&h.C, &d.C}}) {
+    const std::size_t nnz = static_cast<std::size_t>(from->start[n]);
+    to->start = up.upload(from->start, static_cast<std::size_t>(n) + 1);
+    to->col = up.upload(from->col, std::max<std::size_t>(nnz, 1));
+    to->value = up.upload(from->value, std::max<std::size_t>(nnz, 1));
+  }
   d.P = up.upload(h.P, static_cast<std::size_t>(h.nc * h.nc));
   d.coupled = up.upload(h.coupled, static_cast<std::size_t>(n) + 1);
   d.beam_w = up.upload(h.beam_w, static_cast<std::size_t>(p.beam_elements) + 1);
@@ -284,7 +286,7 @@ void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<cons
   step::StepView d = h;
   const step::StepView& c = res.constant;
   d.factor = c.factor;
-  d.kc_start = c.kc_start, d.kc_col = c.kc_col, d.kc_k = c.kc_k, d.kc_c = c.kc_c, d.P = c.P;
+  d.K = c.K, d.C = c.C, d.P = c.P;
   d.coupled = c.coupled, d.beam_w = c.beam_w, d.beam_theta = c.beam_theta;
   d.vehicle_start = up.upload(p.vehicle_start);
   d.vehicle_col = up.upload(p.vehicle_col.data(), std::max<std::size_t>(p.vehicle_col.size(), 1));

@@ -15,19 +15,19 @@ namespace driveby::vtbi {
 namespace {
 
 /// K_ss and C_ss on their merged pattern (CSR), for one pass of K u~ + C v~.
-void merge_rows(const SparseMatrix& K, const SparseMatrix& C, std::vector<int>& start, std::vector<int>& col,
-                std::vector<double>& k, std::vector<double>& c) {
-  const std::size_t ns = static_cast<std::size_t>(K.rows());
-  start.assign(ns + 1, 0);
-  const Eigen::SparseMatrix<double, Eigen::RowMajor> pattern = (K + C).eval();
-  for (std::size_t i = 0; i < ns; ++i) {
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(pattern, static_cast<int>(i)); it; ++it) {
-      col.push_back(static_cast<int>(it.col()));
-      k.push_back(K.coeff(static_cast<int>(i), static_cast<int>(it.col())));
-      c.push_back(C.coeff(static_cast<int>(i), static_cast<int>(it.col())));
-    }
-    start[i + 1] = static_cast<int>(col.size());
-  }
+/// A's non-zeros by rows, compressed, columns ascending. Stored zeros (the
+/// damping matrix is zero on two thirds of the stiffness pattern) are dropped:
+/// a product 0 x added to a sum changes no bit of it, so the mat-vec skips
+/// them for free.
+Eigen::SparseMatrix<double, Eigen::RowMajor> nonzero_rows(const SparseMatrix& A) {
+  Eigen::SparseMatrix<double, Eigen::RowMajor> rows = A;
+  rows.prune(0.0, 0.0);
+  rows.makeCompressed();
+  return rows;
+}
+
+linalg::CsrView csr_view(const Eigen::SparseMatrix<double, Eigen::RowMajor>& A) {
+  return {A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr()};
 }
 
 Eigen::MatrixXd dense_block(const SparseMatrix& A, int first, int size) {
@@ -176,7 +176,8 @@ FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptio
   }
   K_ss_ = structure.K0().topLeftCorner(n_s_, n_s_);
   const SparseMatrix C_ss = structure.C0().topLeftCorner(n_s_, n_s_);
-  merge_rows(K_ss_, C_ss, kc_start_, kc_col_, kc_k_, kc_c_);
+  K_rows_ = nonzero_rows(K_ss_);
+  C_rows_ = nonzero_rows(C_ss);
   for (int e = 0; e < structure.bridge_mesh().elements; ++e) element_factor_.push_back(structure.bridge_element_factor(e));
 
   // A_ss^{-1} between the DOFs the low-rank columns touch: the beam the
@@ -219,7 +220,7 @@ FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptio
 double FastCrossingBatch::flops_per_lane_step(int W) const {
   const double n = n_s_, od = static_cast<double>(chol_.stored_off_diagonal());
   const double solves = 2 * (4 * od + 3 * n);       // forward 2 od + n, D^{-1} n, backward 2 od + n
-  const double matvec = 4.0 * static_cast<double>(kc_col_.size());
+  const double matvec = 2.0 * static_cast<double>(K_rows_.nonZeros() + C_rows_.nonZeros());
   const double newmark = 6 * n + 4 * n;              // predictors, correctors
   const double R = W, nv = 10.0 * W / 4.0;           // car10: 10 DOFs per four wheels
   const double coupling = 48 * R * R + 2 * W * W * R + 2.0 / 3.0 * R * R * R + 2 * R * R + 24 * R + 2.0 * W * W +
@@ -295,12 +296,13 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   const std::size_t W = static_cast<std::size_t>(p.W), nv = static_cast<std::size_t>(p.nv);
   const std::size_t nd = static_cast<std::size_t>(D), n1 = (p.ns + 1) * Lp;
   p.factor = chol_.view();
-  p.kc_start = kc_start_.data();
-  p.kc_col = kc_col_.data();
-  p.kc_k = kc_k_.data();
-  p.kc_c = kc_c_.data();
-  p.kc_offset.resize(kc_col_.size());
-  for (std::size_t k = 0; k < kc_col_.size(); ++k) p.kc_offset[k] = static_cast<std::int64_t>(kc_col_[k]) * static_cast<std::int64_t>(Lp);
+  p.K = csr_view(K_rows_);
+  p.C = csr_view(C_rows_);
+  for (auto [rows, offset] : {std::pair{&K_rows_, &p.k_offset}, std::pair{&C_rows_, &p.c_offset}}) {
+    offset->resize(static_cast<std::size_t>(rows->nonZeros()));
+    for (std::size_t k = 0; k < offset->size(); ++k)
+      (*offset)[k] = static_cast<std::int64_t>(rows->innerIndexPtr()[k]) * static_cast<std::int64_t>(Lp);
+  }
   p.P = P_.data();
   p.nc = nc_;
   p.coupled = coupled_index_.data();

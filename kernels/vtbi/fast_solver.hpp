@@ -115,8 +115,7 @@ class FastCrossingBatch {
   int n_s_ = 0;
   linalg::SkylineCholesky chol_;
   SparseMatrix K_ss_;
-  std::vector<int> kc_start_, kc_col_;  // K_ss and C_ss on their merged pattern (CSR)
-  std::vector<double> kc_k_, kc_c_;
+  Eigen::SparseMatrix<double, Eigen::RowMajor> K_rows_, C_rows_;  // K_ss, C_ss: their non-zeros by rows
   std::vector<double> element_factor_;        // EI factor per bridge element of the factorised system
   std::vector<std::int64_t> coupled_index_;   // structure DOF (and the zero row n_s) -> row of P
   std::size_t nc_ = 0;

@@ -129,18 +129,17 @@ template <class Pack>
 void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
   using T = Lanes<Pack>;
   const std::size_t ns = p.ns, Lp = p.Lp;
-  const int* __restrict start = p.kc_start;
-  const std::int64_t* __restrict at = p.kc_offset.data();
-  const double* __restrict kk = p.kc_k;
-  const double* __restrict cc = p.kc_c;
+  const int* __restrict ks = p.K.start;
+  const int* __restrict cs = p.C.start;
+  const std::int64_t* __restrict kat = p.k_offset.data();
+  const std::int64_t* __restrict cat = p.c_offset.data();
+  const double* __restrict kk = p.K.value;
+  const double* __restrict cc = p.C.value;
   for (std::size_t i = 0; i < ns; ++i)
     for (std::size_t l0 = 0; l0 < Lp; l0 += T::width) {
       Pack ku(0.0), cvv(0.0);  // two independent chains
-      for (int k = start[i]; k < start[i + 1]; ++k) {
-        const std::size_t j = static_cast<std::size_t>(at[k]) + l0;
-        ku = madd<kFused>(Pack(kk[k]), T::load(&pu[j]), ku);
-        cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[j]), cvv);
-      }
+      for (int k = ks[i]; k < ks[i + 1]; ++k) ku = madd<kFused>(Pack(kk[k]), T::load(&pu[static_cast<std::size_t>(kat[k]) + l0]), ku);
+      for (int k = cs[i]; k < cs[i + 1]; ++k) cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[static_cast<std::size_t>(cat[k]) + l0]), cvv);
       T::store(&r[i * Lp + l0], Pack(0.0) - (ku + cvv));
     }
   for (std::size_t l = 0; l < Lp; ++l) r[ns * Lp + l] = 0.0;

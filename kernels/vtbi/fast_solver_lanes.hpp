@@ -20,6 +20,7 @@
 // right-hand side. Lanes with fewer columns are padded with zero columns
 // (their capacitance rows are the identity).
 #include "kernels/irregularity/profile.hpp"
+#include "kernels/linalg/csr_view.hpp"
 #include "kernels/linalg/skyline_view.hpp"
 #include "kernels/simd/instruction_set.hpp"
 
@@ -38,11 +39,8 @@ struct Problem {
 
   // ---- shared by the lanes ----
   linalg::SkylineView factor;                        // A_ss = L D L^T
-  const int* kc_start = nullptr;                     // K_ss, C_ss on their merged pattern (CSR)
-  const int* kc_col = nullptr;
-  const double* kc_k = nullptr;
-  const double* kc_c = nullptr;
-  std::vector<std::int64_t> kc_offset;               // kc_col * Lp
+  linalg::CsrView K, C;                              // K_ss, C_ss: their non-zeros by rows
+  std::vector<std::int64_t> k_offset, c_offset;      // K.col * Lp, C.col * Lp
   const double* P = nullptr;                         // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
   std::size_t nc = 0;
   const std::int64_t* coupled = nullptr;             // structure DOF -> row of P (ns + 1 entries; zero row -> 0)

@@ -20,6 +20,7 @@
 // those of the fused CPU kernel, whatever runs this code.
 #include "kernels/common/host_device.hpp"
 #include "kernels/irregularity/sample.hpp"
+#include "kernels/linalg/csr_view.hpp"
 #include "kernels/linalg/skyline_view.hpp"
 #include "kernels/vtbi/wheel_physics.hpp"
 
@@ -85,10 +86,7 @@ struct StepView {
 
   // ---- shared by the lanes (read-only) ----
   linalg::SkylineView factor;     // A_ss = L D L^T
-  const int* kc_start = nullptr;  // K_ss, C_ss on their merged pattern (CSR)
-  const int* kc_col = nullptr;
-  const double* kc_k = nullptr;
-  const double* kc_c = nullptr;
+  linalg::CsrView K, C;           // K_ss, C_ss: their non-zeros by rows
   const double* P = nullptr;                // A_ss^{-1} between coupled DOFs, nc x nc
   const std::int64_t* coupled = nullptr;    // structure DOF (and the zero row ns) -> row of P
   double dt = 0, pred_a = 0, pred_v = 0, cM = 1, cC = 0, cK = 0;
@@ -187,11 +185,8 @@ DRIVEBY_HOST_DEVICE inline void structure_forces(const Lane& q) {
   const StepView& p = q.p;
   for (int row = 0; row < p.ns; ++row) {
     double ku = 0.0, cv = 0.0;
-    for (int k = p.kc_start[row]; k < p.kc_start[row + 1]; ++k) {
-      const std::int64_t j = q.at_dof(p.kc_col[k]);
-      ku = madd(p.kc_k[k], p.pu[j], ku);
-      cv = madd(p.kc_c[k], p.pv[j], cv);
-    }
+    for (int k = p.K.start[row]; k < p.K.start[row + 1]; ++k) ku = madd(p.K.value[k], p.pu[q.at_dof(p.K.col[k])], ku);
+    for (int k = p.C.start[row]; k < p.C.start[row + 1]; ++k) cv = madd(p.C.value[k], p.pv[q.at_dof(p.C.col[k])], cv);
     p.r[q.at_dof(row)] = 0.0 - (ku + cv);
   }
   p.r[q.at_dof(p.ns)] = 0.0;

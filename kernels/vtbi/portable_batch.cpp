@@ -47,10 +47,8 @@ step::StepView step_view(lanes::Problem& p, StepData& data) {
   v.nv = p.nv;
   v.nc = static_cast<std::int64_t>(p.nc);
   v.factor = p.factor;
-  v.kc_start = p.kc_start;
-  v.kc_col = p.kc_col;
-  v.kc_k = p.kc_k;
-  v.kc_c = p.kc_c;
+  v.K = p.K;
+  v.C = p.C;
   v.P = p.P;
   v.coupled = p.coupled;
   v.dt = p.dt;
