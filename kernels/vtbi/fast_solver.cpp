@@ -428,6 +428,22 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
     for (std::size_t l = 0; l < L; ++l) set_up_lane(l);
   for (std::size_t l = L; l < Lp; ++l) set_up_lane(l);
   for (std::size_t l = 0; l < Lp; ++l) p.max_steps = std::max(p.max_steps, rec.steps[l]);
+  // What Records reads of the structure's state: the probes' rows at every
+  // step; all of it for the finiteness checks (every 256 steps and at a
+  // lane's last) and for an observer.
+  p.full_state_always = static_cast<bool>(options.observer);
+  p.full_state_steps.clear();
+  for (long step = 256; step <= p.max_steps; step += 256) p.full_state_steps.push_back(step);
+  for (std::size_t l = 0; l < L; ++l) p.full_state_steps.push_back(rec.steps[l]);
+  std::sort(p.full_state_steps.begin(), p.full_state_steps.end());
+  p.full_state_steps.erase(std::unique(p.full_state_steps.begin(), p.full_state_steps.end()), p.full_state_steps.end());
+  p.watched.clear();
+  for (std::size_t l = 0; l < L; ++l)
+    for (const Probe& probe : systems[l]->probes())
+      for (auto [i, w] : probe.weights.terms)
+        if (static_cast<std::size_t>(i) < p.ns) p.watched.push_back(i);
+  std::sort(p.watched.begin(), p.watched.end());
+  p.watched.erase(std::unique(p.watched.begin(), p.watched.end()), p.watched.end());
   // The lanes' common patterns of the vehicle matrices and of G.
   auto pattern = [&](std::size_t n, std::initializer_list<const std::vector<double>*> ms, std::vector<int>& start,
                      std::vector<int>& col) {

@@ -479,19 +479,31 @@ void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
 
 /// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a; and,
 /// while the state is at hand, the next step's predictors in place of u~, v~.
-template <class Pack>
+/// The state itself is stored in full when Full, else at p.watched only
+/// (first: the predictors are overwritten below).
+template <class Pack, bool Full>
 void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv, const double* __restrict un) {
   using T = Lanes<Pack>;
   double* __restrict u = p.u.data();
   double* __restrict v = p.v.data();
   double* __restrict a = p.a.data();
   const Pack cK(p.cK), cC(p.cC);
+  if (!Full)
+    for (const std::int64_t row : p.watched)
+      for (std::size_t k = static_cast<std::size_t>(row) * p.Lp; k < static_cast<std::size_t>(row + 1) * p.Lp; k += T::width) {
+        const Pack an = T::load(&un[k]);
+        T::store(&u[k], madd<kFused>(cK, an, T::load(&pu[k])));
+        T::store(&v[k], madd<kFused>(cC, an, T::load(&pv[k])));
+        T::store(&a[k], an);
+      }
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
     const Pack an = T::load(&un[k]);
     const Pack uu = madd<kFused>(cK, an, T::load(&pu[k])), vv = madd<kFused>(cC, an, T::load(&pv[k]));
-    T::store(&u[k], uu);
-    T::store(&v[k], vv);
-    T::store(&a[k], an);
+    if (Full) {
+      T::store(&u[k], uu);
+      T::store(&v[k], vv);
+      T::store(&a[k], an);
+    }
     Pack up, vp;
     predict(p, uu, vv, an, up, vp);
     T::store(&pu[k], up);
@@ -515,6 +527,7 @@ void run_with(Problem& p) {
   double* y = r + n;
   double* un = y + n;
   predict_structure<Pack>(p, pu, pv);
+  auto next_full = p.full_state_steps.begin();
   for (long step = 1; step <= p.max_steps; ++step) {
     structure_forces<Pack>(p, pu, pv, r);
     for (std::size_t k = 0; k < blocks; ++k) {
@@ -531,7 +544,11 @@ void run_with(Problem& p) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       correct_vehicle(p, b, un);
     }
-    correct_structure<Pack>(p, pu, pv, un);
+    while (next_full != p.full_state_steps.end() && *next_full < step) ++next_full;
+    if (p.full_state_always || (next_full != p.full_state_steps.end() && *next_full == step))
+      correct_structure<Pack, true>(p, pu, pv, un);
+    else
+      correct_structure<Pack, false>(p, pu, pv, un);
     if (p.after_step) p.after_step(p.context, step, static_cast<double>(step) * p.dt);
   }
 }

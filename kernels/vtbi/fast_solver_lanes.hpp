@@ -66,7 +66,15 @@ struct Problem {
   std::vector<int> vehicle_start, vehicle_col, g_start, g_col;
 
   // ---- state: written by the set-up, advanced by the kernel ----
-  std::vector<double> u, v, a;     // (ns + 1) x Lp
+  // u, v, a: (ns + 1) x Lp. After a step the CPU kernels write them in full
+  // only where the after-step callback reads them in full (full_state_always,
+  // or the steps in full_state_steps), else at the rows in `watched` alone:
+  // of the eight structure vectors a step streams through, three stores are
+  // then saved (the predictors carry the state to the next step).
+  std::vector<double> u, v, a;
+  std::vector<std::int64_t> watched;  // structure rows the callback reads every step
+  std::vector<long> full_state_steps;  // ascending
+  bool full_state_always = true;
   std::vector<double> u_v, v_v, a_v;  // nv x Lp
   std::vector<int> failed;         // Lp: the kernel sets 1 when a lane's capacitance has a zero pivot
   std::vector<double> scratch;     // sized by scratch_sizes, before the time loop
