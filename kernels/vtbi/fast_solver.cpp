@@ -101,6 +101,7 @@ struct Records {
   std::vector<char> failed;
   const CrossingOptions* options = nullptr;
   Eigen::VectorXd seen_u, seen_v, seen_a;  // the observed lane's full state (observer only)
+  static constexpr long kFiniteCheckEvery = 256;  // steps between a lane's finiteness checks
 
   double value(std::size_t l, Quantity q, int i) const {
     const std::size_t ns = p->ns, Lp = p->Lp;
@@ -147,14 +148,14 @@ struct Records {
         continue;
       }
       r.record(l, time);
-      if ((step % 256 == 0 || step == r.steps[l]) && !r.finite(l)) {
+      if ((step % kFiniteCheckEvery == 0 || step == r.steps[l]) && !r.finite(l)) {
         r.failed[l] = 1;
         r.results[l].status = {false, "fast solver: non-finite state at t = " + std::to_string(time) + " s"};
         continue;
       }
       r.observe(l, time);
     }
-    if (r.options->progress && (step % 256 == 0 || step == r.p->max_steps)) r.options->progress(step, r.p->max_steps);
+    if (r.options->progress && (step % kFiniteCheckEvery == 0 || step == r.p->max_steps)) r.options->progress(step, r.p->max_steps);
   }
 };
 
@@ -432,9 +433,8 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   // step; all of it for the finiteness checks (every 256 steps and at a
   // lane's last) and for an observer.
   p.full_state_always = static_cast<bool>(options.observer);
-  p.full_state_steps.clear();
-  for (long step = 256; step <= p.max_steps; step += 256) p.full_state_steps.push_back(step);
-  for (std::size_t l = 0; l < L; ++l) p.full_state_steps.push_back(rec.steps[l]);
+  p.full_state_every = Records::kFiniteCheckEvery;
+  p.full_state_steps.assign(rec.steps.begin(), rec.steps.begin() + static_cast<std::ptrdiff_t>(L));
   std::sort(p.full_state_steps.begin(), p.full_state_steps.end());
   p.full_state_steps.erase(std::unique(p.full_state_steps.begin(), p.full_state_steps.end()), p.full_state_steps.end());
   p.watched.clear();

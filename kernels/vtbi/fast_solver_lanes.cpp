@@ -545,7 +545,8 @@ void run_with(Problem& p) {
       correct_vehicle(p, b, un);
     }
     while (next_full != p.full_state_steps.end() && *next_full < step) ++next_full;
-    if (p.full_state_always || (next_full != p.full_state_steps.end() && *next_full == step))
+    if (p.full_state_always || (p.full_state_every > 0 && step % p.full_state_every == 0) ||
+        (next_full != p.full_state_steps.end() && *next_full == step))
       correct_structure<Pack, true>(p, pu, pv, un);
     else
       correct_structure<Pack, false>(p, pu, pv, un);

@@ -67,14 +67,16 @@ struct Problem {
 
   // ---- state: written by the set-up, advanced by the kernel ----
   // u, v, a: (ns + 1) x Lp. After a step the CPU kernels write them in full
-  // only where the after-step callback reads them in full (full_state_always,
-  // or the steps in full_state_steps), else at the rows in `watched` alone:
-  // of the eight structure vectors a step streams through, three stores are
-  // then saved (the predictors carry the state to the next step).
+  // only where the after-step callback reads them in full (always, or at
+  // every full_state_every-th step and the steps in full_state_steps), else
+  // at the rows in `watched` alone: of the eight structure vectors a step
+  // streams through, three stores are then saved (the predictors carry the
+  // state to the next step).
   std::vector<double> u, v, a;
   std::vector<std::int64_t> watched;  // structure rows the callback reads every step
-  std::vector<long> full_state_steps;  // ascending
   bool full_state_always = true;
+  long full_state_every = 0;
+  std::vector<long> full_state_steps;  // ascending
   std::vector<double> u_v, v_v, a_v;  // nv x Lp
   std::vector<int> failed;         // Lp: the kernel sets 1 when a lane's capacitance has a zero pivot
   std::vector<double> scratch;     // sized by scratch_sizes, before the time loop
