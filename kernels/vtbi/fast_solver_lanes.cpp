@@ -60,7 +60,7 @@ struct BlockLayout {
   // doubles
   std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, doubles;
   // indices
-  std::size_t idx, prow, indices;
+  std::size_t idx, prow, prow_nc, indices;
 
   BlockLayout(int W, int R, int nv) {
     std::size_t o = 0;
@@ -75,7 +75,7 @@ struct BlockLayout {
     pv = take(nv), qv = take(nv), rv = take(nv), z = take(nv), fv = take(W), beam = take(W);
     doubles = o;
     o = 0;
-    idx = take(4 * R), prow = take(4 * R);
+    idx = take(4 * R), prow = take(4 * R), prow_nc = take(4 * R);
     indices = o;
   }
 };
@@ -221,6 +221,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
         b.D(L.mask, 4 * i + a)[k] = live ? 1.0 : 0.0;
         b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
         b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
+        b.I(L.prow_nc, 4 * i + a)[k] = b.I(L.prow, 4 * i + a)[k] * static_cast<std::int64_t>(p.nc);
       }
     }
 
@@ -298,6 +299,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
         const std::int64_t dof = p.damage_dof[(dc * 4 + a) * Lp + l];
         b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
+        b.I(L.prow_nc, 4 * cc + a)[k] = p.coupled[dof] * static_cast<std::int64_t>(p.nc);
       }
     const Pack lambda = lane_load<Pack>(p.damage_lambda, dc, Lp, l0);
     Pack phiu(0.0);
@@ -326,13 +328,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
     for (int c2 = c1; c2 < R; ++c2) {
       Pack B[4][4];
       for (int a = 0; a < 4; ++a)
-        for (int e = 0; e < 4; ++e) {
-          alignas(64) std::int64_t id[w];
-          const std::int64_t* ra = b.I(L.prow, col(c1, a));
-          const std::int64_t* rb = b.I(L.prow, col(c2, e));
-          for (std::size_t k = 0; k < w; ++k) id[k] = ra[k] * static_cast<std::int64_t>(p.nc) + rb[k];
-          B[a][e] = T::gather(p.P, id);
-        }
+        for (int e = 0; e < 4; ++e) B[a][e] = T::gather(p.P, b.I(L.prow_nc, col(c1, a)), b.I(L.prow, col(c2, e)));
       // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
       auto pair = [&](int ca, int cb, bool transpose) {
         Pack q[4];
