@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <functional>
 #include <thread>
@@ -80,7 +81,10 @@ void BM_PeakFmaFlops(benchmark::State& state) {
 }
 BENCHMARK(BM_PeakFmaFlops)->DenseRange(1, 2)->ArgName("isa");
 
-/// Two triangular sweeps of the track-bridge factor for L lanes.
+/// Two triangular sweeps of the track-bridge factor for L lanes, from one
+/// fixed right-hand side (solving in place again and again would take the
+/// solution down to subnormal numbers and zeros, whose timing is not a
+/// step's).
 void BM_SkylineSolve(benchmark::State& state) {
   if (skip_unsupported(state)) return;
   const std::size_t lanes = static_cast<std::size_t>(state.range(1));
@@ -90,9 +94,10 @@ void BM_SkylineSolve(benchmark::State& state) {
   const SparseMatrix A = (nm.cM * s.M0() + nm.cC * s.C0() + nm.cK * s.K0()).topLeftCorner(n, n);
   linalg::SkylineCholesky chol;
   chol.factorize(A);
-  std::vector<double> x(static_cast<std::size_t>(n) * lanes, 1.0);
+  std::vector<double> b(static_cast<std::size_t>(n) * lanes), x(b.size());
+  for (std::size_t k = 0; k < b.size(); ++k) b[k] = std::sin(0.37 * static_cast<double>(k)) * 1e3;
   for (auto _ : state) {
-    vtbi::lanes::solve(isa_of(state), chol.view(), x.data(), lanes);
+    vtbi::lanes::solve(isa_of(state), chol.view(), x.data(), lanes, b.data());
     benchmark::DoNotOptimize(x.data());
   }
   const double flops = (4.0 * chol.stored_off_diagonal() + 3.0 * n) * lanes;

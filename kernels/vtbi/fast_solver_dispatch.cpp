@@ -11,7 +11,8 @@ namespace driveby::vtbi::lanes {
   void run(Problem& p);                                                                \
   std::size_t pack_width(std::size_t lanes);                                           \
   void scratch_sizes(const Problem& p, std::size_t& doubles, std::size_t& indices);    \
-  void solve(const linalg::SkylineView& factor, double* x, std::size_t lanes);         \
+  void solve(const linalg::SkylineView& factor, double* x, std::size_t lanes,          \
+             const double* rhs);                                                       \
   double peak_flops(long reps);                                                        \
   }
 DRIVEBY_DECLARE_KERNEL(sse2)
@@ -53,8 +54,9 @@ void scratch_sizes(simd::InstructionSet isa, const Problem& p, std::size_t& doub
   with_kernel(isa, [&](auto, auto, auto sizes, auto, auto) { sizes(p, doubles, indices); });
 }
 
-void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes) {
-  with_kernel(isa, [&](auto, auto, auto, auto sweep, auto) { sweep(factor, x, lanes); });
+void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes,
+           const double* rhs) {
+  with_kernel(isa, [&](auto, auto, auto, auto sweep, auto) { sweep(factor, x, lanes, rhs); });
 }
 
 }  // namespace driveby::vtbi::lanes

@@ -580,9 +580,9 @@ double peak_flops(long reps) {
   return sink > 0 ? 2.0 * kWide * 12 * static_cast<double>(reps) : 0.0;
 }
 
-void solve(const linalg::SkylineView& f, double* x, std::size_t lanes) {
-  if (lanes % kWide == 0) linalg::ldlt_solve<WidePack, kFused>(f, x, lanes);
-  else linalg::ldlt_solve<double, kFused>(f, x, lanes);
+void solve(const linalg::SkylineView& f, double* x, std::size_t lanes, const double* rhs) {
+  if (lanes % kWide == 0) linalg::ldlt_solve<WidePack, kFused>(f, x, lanes, rhs);
+  else linalg::ldlt_solve<double, kFused>(f, x, lanes, rhs);
 }
 
 }  // namespace driveby::vtbi::lanes::DRIVEBY_LANE_ISA

@@ -92,14 +92,16 @@ struct Problem {
 //   pack_width(lanes)        lanes per pack for a batch of that many (1 for a single lane,
 //                            whose pack would be mostly padding)
 //   scratch_sizes(p, d, i)   the sizes run needs of p.scratch and p.iscratch
-//   solve(factor, x, lanes)  its triangular sweeps alone (benchmarks, tests)
+//   solve(factor, x, lanes, rhs)  its triangular sweeps alone, x = A^{-1} rhs (in place
+//                            when rhs is null; benchmarks, tests)
 //   peak_flops(reps)         runs 12 independent multiply-add chains of its widest pack
 //                            reps times; returns the flops done (the machine's peak)
 // and these call the one `isa` names:
 void run(simd::InstructionSet isa, Problem& p);
 std::size_t pack_width(simd::InstructionSet isa, std::size_t lanes);
 void scratch_sizes(simd::InstructionSet isa, const Problem& p, std::size_t& doubles, std::size_t& indices);
-void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes);
+void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes,
+           const double* rhs = nullptr);
 double peak_flops(simd::InstructionSet isa, long reps);
 
 }  // namespace driveby::vtbi::lanes
