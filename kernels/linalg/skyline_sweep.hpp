@@ -44,43 +44,55 @@ inline void near_terms(const double* near, int k0, int k1, Pack (*win)[kSweepWin
   }
 }
 
-/// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null), for
-/// NB packs of lanes at a time from lane l0. Both sweeps run row by row
-/// (forward on L, backward on L^T), the kSweepWindow newest values of the
-/// solution in registers (WindowedRows): a row waits on the one before
-/// through a multiply-add only, never through a store and a load, and
-/// rows of up to kSweepWindow entries take no branch. D^{-1} is applied as
-/// the backward sweep reads a row. The padded slots add exact zeros, and the
-/// order of summation is that of the plain row-by-row sweeps.
+// The sweeps run row by row (forward on L, backward on L^T), the
+// kSweepWindow newest values of the solution in registers (WindowedRows): a
+// row waits on the one before through a multiply-add only, never through a
+// store and a load, and rows of up to kSweepWindow entries take no branch.
+// D^{-1} is applied as the backward sweep reads a row. The padded slots add
+// exact zeros, and the order of summation is that of plain row-by-row
+// sweeps, so a row's value does not depend on where a sweep starts or stops.
+
+/// z = L^{-1} b over rows [from, n) for NB packs of lanes from lane l0 (z
+/// may be b); rows below `from` of z must already hold L^{-1} b.
 template <class Pack, bool Fused, int NB>
-void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const double* rhs, std::size_t l0) {
+void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const double* b, std::size_t l0, int from) {
+  using T = simd::Lanes<Pack>;
+  constexpr std::size_t w = T::width;
+  constexpr int K = kSweepWindow;
+  auto Z = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
+  auto B = [&](int q, int i) { return b + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
+  Pack win[NB][K], t[NB];  // win[q][k] = z_{i-K+k}
+  for (int q = 0; q < NB; ++q)
+    for (int k = 0; k < K; ++k) win[q][k] = from - K + k >= 0 ? T::load(Z(q, from - K + k)) : Pack(0.0);
+  for (int i = from; i < f.n; ++i) {
+    for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, i));
+    far_terms<Pack, Fused, NB>(f.forward, i, t, Z);
+    near_terms<Pack, Fused, NB>(f.forward.near + static_cast<std::size_t>(i) * K, 0, K, win, t);
+    for (int q = 0; q < NB; ++q) {
+      for (int k = 0; k + 1 < K; ++k) win[q][k] = win[q][k + 1];
+      win[q][K - 1] = t[q];
+      T::store(Z(q, i), t[q]);
+    }
+  }
+}
+
+/// x = L^{-T} D^{-1} z over rows n-1 down to `to` for NB packs of lanes from
+/// lane l0 (x may be z): rows below `to` are left as they are.
+template <class Pack, bool Fused, int NB>
+void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const double* z, std::size_t l0, int to) {
   using T = simd::Lanes<Pack>;
   constexpr std::size_t w = T::width;
   constexpr int K = kSweepWindow;
   const int n = f.n;
   auto X = [&](int q, int i) { return x + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  auto B = [&](int q, int i) { return rhs + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  Pack win[NB][K], t[NB];
-  // Forward: z_i = b_i - sum_{j < i} L_ij z_j; win[q][k] = z_{i-K+k}.
+  auto Zr = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
+  Pack win[NB][K], t[NB];  // win[q][k] = x_{i+1+k}
   for (int q = 0; q < NB; ++q)
     for (int k = 0; k < K; ++k) win[q][k] = Pack(0.0);
-  for (int i = 0; i < n; ++i) {
-    for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, i));
-    far_terms<Pack, Fused, NB>(f.forward, i, t, X);
-    near_terms<Pack, Fused, NB>(f.forward.near + static_cast<std::size_t>(i) * K, 0, K, win, t);
-    for (int q = 0; q < NB; ++q) {
-      for (int k = 0; k + 1 < K; ++k) win[q][k] = win[q][k + 1];
-      win[q][K - 1] = t[q];
-      T::store(X(q, i), t[q]);
-    }
-  }
-  // Backward: x_i = D_ii^{-1} z_i - sum_{k > i} L_ki x_k; win[q][k] = x_{i+1+k}.
-  for (int q = 0; q < NB; ++q)
-    for (int k = 0; k < K; ++k) win[q][k] = Pack(0.0);
-  for (int r = 0; r < n; ++r) {
+  for (int r = 0; r < n - to; ++r) {
     const int i = n - 1 - r;
     const Pack inv_d(f.inv_d[i]);
-    for (int q = 0; q < NB; ++q) t[q] = T::load(X(q, i)) * inv_d;
+    for (int q = 0; q < NB; ++q) t[q] = T::load(Zr(q, i)) * inv_d;
     const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
     near_terms<Pack, Fused, NB>(near, 1, K, win, t);
     far_terms<Pack, Fused, NB>(f.backward, r, t, X);
@@ -93,15 +105,29 @@ void ldlt_solve_packs(const SkylineView& f, double* x, std::size_t lanes, const 
   }
 }
 
+/// Both sweeps over all lanes (a multiple of the pack width): two packs at
+/// a time (independent chains), then one.
+template <class Pack, bool Fused>
+void forward(const SkylineView& f, double* z, std::size_t lanes, const double* b, int from = 0) {
+  constexpr std::size_t w = simd::Lanes<Pack>::width;
+  std::size_t l0 = 0;
+  for (; l0 + 2 * w <= lanes; l0 += 2 * w) forward_packs<Pack, Fused, 2>(f, z, lanes, b, l0, from);
+  for (; l0 < lanes; l0 += w) forward_packs<Pack, Fused, 1>(f, z, lanes, b, l0, from);
+}
+template <class Pack, bool Fused>
+void backward(const SkylineView& f, double* x, std::size_t lanes, const double* z, int to = 0) {
+  constexpr std::size_t w = simd::Lanes<Pack>::width;
+  std::size_t l0 = 0;
+  for (; l0 + 2 * w <= lanes; l0 += 2 * w) backward_packs<Pack, Fused, 2>(f, x, lanes, z, l0, to);
+  for (; l0 < lanes; l0 += w) backward_packs<Pack, Fused, 1>(f, x, lanes, z, l0, to);
+}
+
 /// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null),
-/// lanes a multiple of the pack width: two packs at a time, then one.
+/// lanes a multiple of the pack width.
 template <class Pack, bool Fused>
 void ldlt_solve(const SkylineView& f, double* x, std::size_t lanes, const double* rhs = nullptr) {
-  constexpr std::size_t w = simd::Lanes<Pack>::width;
-  if (!rhs) rhs = x;
-  std::size_t l0 = 0;
-  for (; l0 + 2 * w <= lanes; l0 += 2 * w) ldlt_solve_packs<Pack, Fused, 2>(f, x, lanes, rhs, l0);
-  for (; l0 < lanes; l0 += w) ldlt_solve_packs<Pack, Fused, 1>(f, x, lanes, rhs, l0);
+  forward<Pack, Fused>(f, x, lanes, rhs ? rhs : x);
+  backward<Pack, Fused>(f, x, lanes, x);
 }
 
 }  // namespace

@@ -220,6 +220,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
         const bool live = on && dofs[a] >= 0;
         b.D(L.mask, 4 * i + a)[k] = live ? 1.0 : 0.0;
         b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
+        if (live) p.lowest_coupled = std::min<std::int64_t>(p.lowest_coupled, dofs[a]);
         b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
         b.I(L.prow_nc, 4 * i + a)[k] = b.I(L.prow, 4 * i + a)[k] * static_cast<std::int64_t>(p.nc);
       }
@@ -297,6 +298,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
       for (std::size_t k = 0; k < w; ++k) {
         const std::size_t l = l0 + k;
         const std::int64_t dof = p.damage_dof[(dc * 4 + a) * Lp + l];
+        p.lowest_coupled = std::min(p.lowest_coupled, dof);
         b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
         b.I(L.prow_nc, 4 * cc + a)[k] = p.coupled[dof] * static_cast<std::int64_t>(p.nc);
@@ -526,16 +528,24 @@ void run_with(Problem& p) {
   auto next_full = p.full_state_steps.begin();
   for (long step = 1; step <= p.max_steps; ++step) {
     structure_forces<Pack>(p, pu, pv, r);
+    p.lowest_coupled = static_cast<std::int64_t>(p.ns);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       couple_block(p, b, step, pu, pv, r);
     }
-    linalg::ldlt_solve<Pack, kFused>(p.factor, y, p.Lp, r);  // y = A^{-1} r
+    // y = A^{-1} r is read at the coupled rows only, all at or after
+    // `lowest`; the second solve's right-hand side differs from r there only,
+    // so its forward sweep starts there from the first one's (bit for bit
+    // what a whole sweep gives: summation by rows).
+    const int lowest = static_cast<int>(p.lowest_coupled);
+    linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r);
+    linalg::backward<Pack, kFused>(p.factor, y, p.Lp, un, lowest);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       woodbury_block(p, b, y, r);
     }
-    linalg::ldlt_solve<Pack, kFused>(p.factor, un, p.Lp, r);  // a_new = A^{-1} r
+    linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r, lowest);
+    linalg::backward<Pack, kFused>(p.factor, un, p.Lp, un);  // a_new = A^{-1} r
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
       correct_vehicle(p, b, un);
