@@ -1,6 +1,7 @@
 // The fast batched solver against the reference solver (the oracle), and
 // the independence of lanes.
 #include "kernels/linalg/skyline_cholesky.hpp"
+#include "kernels/linalg/skyline_sweep.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 
 #include "paper_crossing.hpp"
@@ -12,6 +13,8 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <limits>
+#include <cstring>
 #include <thread>
 
 using namespace driveby::vtbi;
@@ -54,6 +57,47 @@ TEST(SkylineCholesky, SolvesLikeDenseCholeskyForManyLanes) {
   for (int i = 0; i < n; ++i)
     for (std::size_t l = 0; l < lanes; ++l)
       EXPECT_NEAR(x[i * lanes + l], X(i, l), 1e-9 * X.col(l).cwiseAbs().maxCoeff());
+}
+
+// The sweeps keep the newest values in registers, pad rows with exact
+// zeros, and can start or stop at any row (the fast solver's second solve
+// starts where its right-hand side first differs). None of that may change a
+// bit: against plain row-by-row sweeps written out here, in the same order of
+// summation, from and to rows across the envelope.
+TEST(SkylineCholesky, WindowedSweepsEqualPlainRowSweepsFromAndToAnyRow) {
+  namespace la = driveby::linalg;
+  const System s(paper_two_damages(144));
+  const int n = s.structure_size();
+  const SparseMatrix A = (s.M0() + 1e-3 * s.C0() + 1e-7 * s.K0()).topLeftCorner(n, n);
+  la::SkylineCholesky chol;
+  ASSERT_TRUE(chol.factorize(A)) << chol.message();
+  const la::SkylineView f = chol.view();
+  std::vector<double> b(n), z(n), x(n);
+  for (int i = 0; i < n; ++i) b[i] = std::sin(0.37 * i) * (1.0 + i % 5);
+  for (int i = 0; i < n; ++i) {  // z = L^{-1} b, columns ascending
+    double t = b[i];
+    for (int j = f.first[i]; j < i; ++j) t = t - f.lower[f.start[i] + (j - f.first[i])] * z[j];
+    z[i] = t;
+  }
+  for (int i = n - 1; i >= 0; --i) {  // x = L^{-T} D^{-1} z: rows i+2 .. last ascending, then i+1
+    double t = z[i] * f.inv_d[i];
+    const double* row = f.upper + f.ustart[i] - (i + 1);
+    for (int k = i + 2; k <= f.last[i]; ++k) t = t - row[k] * x[k];
+    if (f.last[i] > i) t = t - row[i + 1] * x[i + 1];
+    x[i] = t;
+  }
+  auto same_bits = [](double a, double c) { return std::memcmp(&a, &c, sizeof a) == 0; };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const int row : {0, 1, 3, 5, n / 3, n / 2, n - 2, n - 1, n}) {
+    std::vector<double> zz(z);
+    for (int i = row; i < n; ++i) zz[i] = nan;
+    la::forward<double, false>(f, zz.data(), 1, b.data(), row);
+    std::vector<double> xx(n, nan);
+    la::backward<double, false>(f, xx.data(), 1, z.data(), row);
+    int wrong = 0;
+    for (int i = 0; i < n; ++i) wrong += !same_bits(zz[i], z[i]) + (i >= row ? !same_bits(xx[i], x[i]) : !std::isnan(xx[i]));
+    EXPECT_EQ(wrong, 0) << "sweeps from / to row " << row;
+  }
 }
 
 // The check on the full crossing: the paper configuration with two

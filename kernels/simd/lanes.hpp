@@ -52,7 +52,8 @@ struct Lanes {
   static Pack gather(const double* p, const std::int64_t* row, const std::int64_t* col) {
 #if defined(__AVX512F__)
     if constexpr (Pack::size == 8)
-      return _mm512_i64gather_pd(_mm512_add_epi64(_mm512_loadu_si512(row), _mm512_loadu_si512(col)), p, 8);
+      return _mm512_mask_i64gather_pd(_mm512_setzero_pd(), 0xFF,
+                                      _mm512_add_epi64(_mm512_loadu_si512(row), _mm512_loadu_si512(col)), p, 8);
 #endif
 #if defined(__AVX2__)
     if constexpr (Pack::size == 4)

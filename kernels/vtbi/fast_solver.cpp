@@ -14,7 +14,6 @@ namespace driveby::vtbi {
 
 namespace {
 
-/// K_ss and C_ss on their merged pattern (CSR), for one pass of K u~ + C v~.
 /// A's non-zeros by rows, compressed, columns ascending. Stored zeros (the
 /// damping matrix is zero on two thirds of the stiffness pattern) are dropped:
 /// a product 0 x added to a sum changes no bit of it, so the mat-vec skips
