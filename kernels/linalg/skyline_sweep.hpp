@@ -18,6 +18,7 @@
 #include "kernels/simd/lanes.hpp"
 
 #include <cstddef>
+#include <type_traits>
 
 namespace driveby::linalg {
 
@@ -105,21 +106,24 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
   }
 }
 
-/// Both sweeps over all lanes (a multiple of the pack width): two packs at
-/// a time (independent chains), then one.
-template <class Pack, bool Fused>
-void forward(const SkylineView& f, double* z, std::size_t lanes, const double* b, int from = 0) {
+/// run(NB, l0) over all lanes (a multiple of the pack width): two packs at
+/// a time (independent chains), then one; NB a std::integral_constant.
+template <class Pack, class Run>
+void in_pack_pairs(std::size_t lanes, Run&& run) {
   constexpr std::size_t w = simd::Lanes<Pack>::width;
   std::size_t l0 = 0;
-  for (; l0 + 2 * w <= lanes; l0 += 2 * w) forward_packs<Pack, Fused, 2>(f, z, lanes, b, l0, from);
-  for (; l0 < lanes; l0 += w) forward_packs<Pack, Fused, 1>(f, z, lanes, b, l0, from);
+  for (; l0 + 2 * w <= lanes; l0 += 2 * w) run(std::integral_constant<int, 2>{}, l0);
+  for (; l0 < lanes; l0 += w) run(std::integral_constant<int, 1>{}, l0);
+}
+
+/// The sweeps over all lanes.
+template <class Pack, bool Fused>
+void forward(const SkylineView& f, double* z, std::size_t lanes, const double* b, int from = 0) {
+  in_pack_pairs<Pack>(lanes, [&](auto nb, std::size_t l0) { forward_packs<Pack, Fused, nb()>(f, z, lanes, b, l0, from); });
 }
 template <class Pack, bool Fused>
 void backward(const SkylineView& f, double* x, std::size_t lanes, const double* z, int to = 0) {
-  constexpr std::size_t w = simd::Lanes<Pack>::width;
-  std::size_t l0 = 0;
-  for (; l0 + 2 * w <= lanes; l0 += 2 * w) backward_packs<Pack, Fused, 2>(f, x, lanes, z, l0, to);
-  for (; l0 < lanes; l0 += w) backward_packs<Pack, Fused, 1>(f, x, lanes, z, l0, to);
+  in_pack_pairs<Pack>(lanes, [&](auto nb, std::size_t l0) { backward_packs<Pack, Fused, nb()>(f, x, lanes, z, l0, to); });
 }
 
 /// x <- A^{-1} b for `lanes` right-hand sides (b = x when rhs is null),
