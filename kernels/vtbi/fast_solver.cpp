@@ -14,10 +14,10 @@ namespace driveby::vtbi {
 
 namespace {
 
-/// A's non-zeros by rows, compressed, columns ascending. Stored zeros (the
-/// damping matrix is zero on two thirds of the stiffness pattern) are dropped:
-/// a product 0 x added to a sum changes no bit of it, so the mat-vec skips
-/// them for free.
+/// A's non-zeros by rows, compressed, columns ascending, stored zeros dropped
+/// (K_ss stores ~1,000 of them), so that the mat-vec runs K and C each on its
+/// own non-zeros (C is non-zero on a third of K's pattern): a 0 x term added
+/// to a sum changes no bit of it.
 Eigen::SparseMatrix<double, Eigen::RowMajor> nonzero_rows(const SparseMatrix& A) {
   Eigen::SparseMatrix<double, Eigen::RowMajor> rows = A;
   rows.prune(0.0, 0.0);
@@ -154,7 +154,7 @@ struct Records {
       }
       r.observe(l, time);
     }
-    if (r.options->progress && (step % kFiniteCheckEvery == 0 || step == r.p->max_steps)) r.options->progress(step, r.p->max_steps);
+    if (r.options->progress && (step % 256 == 0 || step == r.p->max_steps)) r.options->progress(step, r.p->max_steps);
   }
 };
 

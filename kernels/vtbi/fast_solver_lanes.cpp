@@ -185,13 +185,15 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
 
 /// The moving coupling of one block at `time`: wheel kinematics and terms,
 /// their part of r, the vehicle eliminated, the damage's part of r, and the
-/// capacitance cap = I + V^T A^{-1} U factorised.
+/// capacitance cap = I + V^T A^{-1} U factorised. Returns the lowest
+/// structure row a wheel or damage column of the block touches (ns: none).
 template <class Pack>
-void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
+std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
   using T = Lanes<Pack>;
   constexpr std::size_t w = T::width;
   const BlockLayout& L = *b.at;
   const std::size_t Lp = p.Lp, ns = p.ns, l0 = b.l0;
+  auto lowest = static_cast<std::int64_t>(ns);
   const int W = p.W, R = p.R, nv = p.nv;
   const double time = static_cast<double>(step) * p.dt;
   const double x1 = p.beam_x0 + p.beam_h * p.beam_elements;
@@ -220,7 +222,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
         const bool live = on && dofs[a] >= 0;
         b.D(L.mask, 4 * i + a)[k] = live ? 1.0 : 0.0;
         b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
-        if (live) p.lowest_coupled = std::min<std::int64_t>(p.lowest_coupled, dofs[a]);
+        if (live) lowest = std::min<std::int64_t>(lowest, dofs[a]);
         b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
         b.I(L.prow_nc, 4 * i + a)[k] = b.I(L.prow, 4 * i + a)[k] * static_cast<std::int64_t>(p.nc);
       }
@@ -298,7 +300,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
       for (std::size_t k = 0; k < w; ++k) {
         const std::size_t l = l0 + k;
         const std::int64_t dof = p.damage_dof[(dc * 4 + a) * Lp + l];
-        p.lowest_coupled = std::min(p.lowest_coupled, dof);
+        lowest = std::min(lowest, dof);
         b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
         b.I(L.prow_nc, 4 * cc + a)[k] = p.coupled[dof] * static_cast<std::int64_t>(p.nc);
@@ -366,6 +368,7 @@ void couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu,
       b.set(L.cap, at, c1 == c2 ? x + Pack(1.0) : x);
     }
   factor_capacitance(p, b);
+  return lowest;
 }
 
 /// LU without pivoting of every lane's capacitance, in place (unit L below
@@ -528,16 +531,16 @@ void run_with(Problem& p) {
   auto next_full = p.full_state_steps.begin();
   for (long step = 1; step <= p.max_steps; ++step) {
     structure_forces<Pack>(p, pu, pv, r);
-    p.lowest_coupled = static_cast<std::int64_t>(p.ns);
+    auto lowest_row = static_cast<std::int64_t>(p.ns);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
-      couple_block(p, b, step, pu, pv, r);
+      lowest_row = std::min(lowest_row, couple_block(p, b, step, pu, pv, r));
     }
     // y = A^{-1} r is read at the coupled rows only, all at or after
     // `lowest`; the second solve's right-hand side differs from r there only,
     // so its forward sweep starts there from the first one's (bit for bit
     // what a whole sweep gives: summation by rows).
-    const int lowest = static_cast<int>(p.lowest_coupled);
+    const int lowest = static_cast<int>(lowest_row);
     linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r);
     linalg::backward<Pack, kFused>(p.factor, y, p.Lp, un, lowest);
     for (std::size_t k = 0; k < blocks; ++k) {

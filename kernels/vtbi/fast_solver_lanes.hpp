@@ -79,7 +79,6 @@ struct Problem {
   std::vector<long> full_state_steps;  // ascending
   std::vector<double> u_v, v_v, a_v;  // nv x Lp
   std::vector<int> failed;         // Lp: the kernel sets 1 when a lane's capacitance has a zero pivot
-  std::int64_t lowest_coupled = 0; // the step's lowest structure row of a wheel or damage column (CPU kernels)
   std::vector<double> scratch;     // sized by scratch_sizes, before the time loop
   std::vector<std::int64_t> iscratch;
 
