@@ -298,11 +298,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   p.factor = chol_.view();
   p.K = csr_view(K_rows_);
   p.C = csr_view(C_rows_);
-  for (auto [rows, offset] : {std::pair{&K_rows_, &p.k_offset}, std::pair{&C_rows_, &p.c_offset}}) {
-    offset->resize(static_cast<std::size_t>(rows->nonZeros()));
-    for (std::size_t k = 0; k < offset->size(); ++k)
-      (*offset)[k] = static_cast<std::int64_t>(rows->innerIndexPtr()[k]) * static_cast<std::int64_t>(Lp);
-  }
+  p.matvec = linalg::slice_rows(p.K, p.C, static_cast<int>(p.ns), static_cast<std::int64_t>(Lp));
   p.P = P_.data();
   p.nc = nc_;
   p.coupled = coupled_index_.data();

@@ -26,6 +26,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #ifndef DRIVEBY_LANE_ISA
 #error "compile with DRIVEBY_LANE_ISA=sse2|avx2|avx512 (kernels/CMakeLists.txt)"
@@ -58,9 +59,16 @@ constexpr std::size_t kWide = Lanes<WidePack>::width;
 /// scratch of Problem-independent size per lane (item-major, w lanes each).
 struct BlockLayout {
   // doubles
-  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, doubles;
+  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, p_blocks,
+      doubles;
   // indices
-  std::size_t idx, prow, prow_nc, indices;
+  std::size_t idx, prow, prow_nc, active, slot, where, p_where, indices;
+
+  /// Column pairs c1 <= c2 of R columns, numbered row by row.
+  static std::size_t pairs(int R) { return static_cast<std::size_t>(R) * (R + 1) / 2; }
+  static std::size_t pair(int R, int c1, int c2) {
+    return static_cast<std::size_t>(c1) * (2 * R - c1 + 1) / 2 + static_cast<std::size_t>(c2 - c1);
+  }
 
   BlockLayout(int W, int R, int nv) {
     std::size_t o = 0;
@@ -73,9 +81,11 @@ struct BlockLayout {
     uw = take(4 * R), vw = take(4 * R), bw = take(4 * R), kappa = take(R);
     cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
     pv = take(nv), qv = take(nv), rv = take(nv), z = take(nv), fv = take(W), beam = take(W);
+    p_blocks = take(16 * pairs(R));
     doubles = o;
     o = 0;
-    idx = take(4 * R), prow = take(4 * R), prow_nc = take(4 * R);
+    idx = take(4 * R), prow = take(4 * R), prow_nc = take(4 * R), active = take(R + 1), slot = take(R);
+    where = take(R), p_where = take(2 * pairs(R));
     indices = o;
   }
 };
@@ -93,6 +103,11 @@ struct Block {
   std::int64_t* I(std::size_t field, std::size_t item) const { return i + (field + item) * w; }
   Pack get(std::size_t field, std::size_t item) const { return Lanes<Pack>::load(D(field, item)); }
   void set(std::size_t field, std::size_t item, const Pack& v) const { Lanes<Pack>::store(D(field, item), v); }
+  // The columns some lane of the block couples (couple_block), in order, and
+  // each column's place among them (-1: none).
+  int active_count() const { return static_cast<int>(I(at->active, 0)[0]); }
+  int active(int k) const { return static_cast<int>(I(at->active, 1 + static_cast<std::size_t>(k))[0]); }
+  int slot(int c) const { return static_cast<int>(I(at->slot, static_cast<std::size_t>(c))[0]); }
 };
 
 /// Per-lane data of Problem (item-major, Lp lanes each) for this block's lanes.
@@ -124,25 +139,53 @@ void predict_structure(const Problem& p, double* __restrict pu, double* __restri
   }
 }
 
-/// r = -(K_ss u~ + C_ss v~), all lanes.
+/// One slice's rows of r = -(K_ss u~ + C_ss v~) for NP packs of lanes from
+/// l0: each term's value and offset are read once for all NP packs (the
+/// loop is bound by its loads).
+template <class Pack, int NP>
+[[gnu::always_inline]] inline void slice_forces(const linalg::RowSlices::Slice& slice, const double* __restrict kv,
+                                                const std::int64_t* __restrict ko, const double* __restrict pu,
+                                                const double* __restrict pv, double* __restrict r, std::size_t l0) {
+  using T = Lanes<Pack>;
+  constexpr int S = linalg::kRowSlice;
+  constexpr std::size_t w = T::width;
+  const double* cv = kv + static_cast<std::size_t>(slice.k_terms) * S;
+  const std::int64_t* co = ko + static_cast<std::size_t>(slice.k_terms) * S;
+  Pack ku[S][NP], cu[S][NP];
+  for (int q = 0; q < S; ++q)
+    for (int n = 0; n < NP; ++n) ku[q][n] = cu[q][n] = Pack(0.0);
+  for (int j = 0; j < slice.k_terms; ++j)
+    for (int q = 0; q < S; ++q) {
+      const Pack k(kv[j * S + q]);
+      const double* x = pu + ko[j * S + q] + l0;
+      for (int n = 0; n < NP; ++n) ku[q][n] = madd<kFused>(k, T::load(x + n * w), ku[q][n]);
+    }
+  for (int j = 0; j < slice.c_terms; ++j)
+    for (int q = 0; q < S; ++q) {
+      const Pack c(cv[j * S + q]);
+      const double* x = pv + co[j * S + q] + l0;
+      for (int n = 0; n < NP; ++n) cu[q][n] = madd<kFused>(c, T::load(x + n * w), cu[q][n]);
+    }
+  for (int q = 0; q < S; ++q)
+    for (int n = 0; n < NP; ++n) T::store(r + slice.row[q] + l0 + n * w, Pack(0.0) - (ku[q][n] + cu[q][n]));
+}
+
+/// r = -(K_ss u~ + C_ss v~), all lanes, kRowSlice rows at a time
+/// (linalg::RowSlices: the same sums, term for term, as row by row), two
+/// packs of lanes at a time.
 template <class Pack>
 void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
-  using T = Lanes<Pack>;
-  const std::size_t ns = p.ns, Lp = p.Lp;
-  const int* __restrict ks = p.K.start;
-  const int* __restrict cs = p.C.start;
-  const std::int64_t* __restrict kat = p.k_offset.data();
-  const std::int64_t* __restrict cat = p.c_offset.data();
-  const double* __restrict kk = p.K.value;
-  const double* __restrict cc = p.C.value;
-  for (std::size_t i = 0; i < ns; ++i)
-    for (std::size_t l0 = 0; l0 < Lp; l0 += T::width) {
-      Pack ku(0.0), cvv(0.0);  // two independent chains
-      for (int k = ks[i]; k < ks[i + 1]; ++k) ku = madd<kFused>(Pack(kk[k]), T::load(&pu[static_cast<std::size_t>(kat[k]) + l0]), ku);
-      for (int k = cs[i]; k < cs[i + 1]; ++k) cvv = madd<kFused>(Pack(cc[k]), T::load(&pv[static_cast<std::size_t>(cat[k]) + l0]), cvv);
-      T::store(&r[i * Lp + l0], Pack(0.0) - (ku + cvv));
-    }
-  for (std::size_t l = 0; l < Lp; ++l) r[ns * Lp + l] = 0.0;
+  constexpr std::size_t w = Lanes<Pack>::width;
+  const std::size_t Lp = p.Lp;
+  const double* value = p.matvec.value.data();
+  const std::int64_t* offset = p.matvec.offset.data();
+  for (const linalg::RowSlices::Slice& slice : p.matvec.slices) {
+    std::size_t l0 = 0;
+    for (; l0 + 2 * w <= Lp; l0 += 2 * w)
+      slice_forces<Pack, 2>(slice, value + slice.first, offset + slice.first, pu, pv, r, l0);
+    if (l0 < Lp) slice_forces<Pack, 1>(slice, value + slice.first, offset + slice.first, pu, pv, r, l0);
+  }
+  for (std::size_t l = 0; l < Lp; ++l) r[p.ns * Lp + l] = 0.0;
 }
 
 /// y = M x (or y -= M x) for the lanes' nv x nv matrices (lane-innermost,
@@ -183,6 +226,34 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
   vehicle_matvec<Pack>(p, p.A_vv_inv, b.l0, b.D(L.rv, 0), b.D(L.z, 0), false);
 }
 
+/// P[dofs of c1, dofs of c2], 16 items of w lanes, row-major: kept from the step that
+/// last read it for each lane whose columns c1, c2 sit on the same elements
+/// (a wheel stays on one for about 30 steps), read from P otherwise. The
+/// values are P's own, so the capacitance's bits do not depend on it; it
+/// saves the 16 gathers a pair costs, which miss the cache as often as not
+/// (P is nc x nc, a few MB, and the state vectors push it out every step).
+template <class Pack>
+const double* p_block(const Problem& p, const Block<Pack>& b, int c1, int c2) {
+  constexpr std::size_t w = Lanes<Pack>::width;
+  const BlockLayout& L = *b.at;
+  const std::size_t pr = BlockLayout::pair(p.R, c1, c2);
+  double* block = b.D(L.p_blocks, 16 * pr);
+  std::int64_t* was = b.I(L.p_where, 2 * pr);
+  const std::int64_t* where1 = b.I(L.where, static_cast<std::size_t>(c1));
+  const std::int64_t* where2 = b.I(L.where, static_cast<std::size_t>(c2));
+  auto c = [](int cc, int a) { return 4 * static_cast<std::size_t>(cc) + static_cast<std::size_t>(a); };
+  for (std::size_t k = 0; k < w; ++k) {
+    if (was[k] == where1[k] && was[w + k] == where2[k]) continue;
+    for (int a = 0; a < 4; ++a)
+      for (int e = 0; e < 4; ++e)
+        block[static_cast<std::size_t>(4 * a + e) * w + k] =
+            p.P[b.I(L.prow_nc, c(c1, a))[k] + b.I(L.prow, c(c2, e))[k]];
+    was[k] = where1[k];
+    was[w + k] = where2[k];
+  }
+  return block;
+}
+
 /// The moving coupling of one block at `time`: wheel kinematics and terms,
 /// their part of r, the vehicle eliminated, the damage's part of r, and the
 /// capacitance cap = I + V^T A^{-1} U factorised. Returns the lowest
@@ -207,13 +278,16 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       const bool on = exists && x >= p.beam_x0 - 1e-12 && x <= x1 + 1e-12;
       int dofs[4] = {-1, -1, -1, -1};
       double xi = 0.0;
+      int e_on = -1;
       if (on) {  // BeamMesh::locate
         int e = static_cast<int>(std::floor((x - p.beam_x0) / p.beam_h));
         e = std::clamp(e, 0, p.beam_elements - 1);
+        e_on = e;
         xi = std::clamp((x - p.beam_x0 - e * p.beam_h) / p.beam_h, 0.0, 1.0);
         dofs[0] = p.beam_w[e], dofs[1] = p.beam_theta[e], dofs[2] = p.beam_w[e + 1], dofs[3] = p.beam_theta[e + 1];
       }
       const irregularity::Sample s = exists ? p.profile[l]->at(x) : irregularity::Sample{};
+      b.I(L.where, i)[k] = on ? e_on : -1;
       b.D(L.xi, i)[k] = xi;
       b.D(L.r, i)[k] = s.r;
       b.D(L.dr, i)[k] = s.dr;
@@ -227,6 +301,23 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         b.I(L.prow_nc, 4 * i + a)[k] = b.I(L.prow, 4 * i + a)[k] * static_cast<std::int64_t>(p.nc);
       }
     }
+
+  // ---- the columns the block couples: the wheels some lane has on the beam,
+  // and the damage columns. A column no lane couples has U = V = B = 0
+  // exactly (its shape is masked), so its capacitance column is e_c, and its
+  // t is multiplied by U = 0: the capacitance of the other columns alone
+  // gives the same bits (the terms left out are exact zeros added to sums
+  // that start at +0, and pivots that are exactly 1). With 45 m of a 75 m
+  // train on the beam at most, that is about 6 of the 14 columns. ----
+  int active_count = 0;
+  for (int c = 0; c < R; ++c) {
+    bool live = c >= W;
+    for (std::size_t a = 0; a < 4 && !live; ++a)
+      for (std::size_t k = 0; k < w; ++k) live = live || b.D(L.mask, 4 * static_cast<std::size_t>(c) + a)[k] != 0.0;
+    b.I(L.slot, static_cast<std::size_t>(c))[0] = live ? active_count : -1;
+    if (live) b.I(L.active, 1 + static_cast<std::size_t>(active_count++))[0] = c;
+  }
+  b.I(L.active, 0)[0] = active_count;
 
   // ---- wheel terms, all lanes at once ----
   const Pack v = lane_load<Pack>(p.speed, 0, Lp, l0);
@@ -256,7 +347,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
                     lane_load<Pack>(p.gravity, 0, Lp, l0), shape, b.get(L.r, wi), b.get(L.dr, wi), b.get(L.ddr, wi));
     // Moving parts of F - C v~ - K u~ (P = u~, Q = v~).
     Pack ku(0.0), cv(0.0), kvu(0.0), cvv(0.0), eu(0.0), ev(0.0);
-    for (int a = 0; a < 4; ++a) {
+    for (int a = 0; a < 4 && b.slot(i) >= 0; ++a) {  // off the beam in every lane: rows of zeros
       const std::int64_t* id = b.I(L.idx, 4 * wi + a);
       const Pack Pd = T::gather(pu, id), Qd = T::gather(pv, id);
       ku = madd<kFused>(tm.k_row[a], Pd, ku);
@@ -282,6 +373,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   wheel_forces_on_vehicle(p, b, false);
   // r[d] += N (beam - kappa e^T z)
   for (int i = 0; i < W; ++i) {
+    if (b.slot(i) < 0) continue;  // U = 0
     const std::size_t wi = static_cast<std::size_t>(i);
     Pack ez(0.0);
     for (int j = 0; j < nv; ++j)
@@ -296,6 +388,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // ---- damage columns: constant U, V; -dK u~ on the right-hand side ----
   for (int c = W; c < R; ++c) {
     const std::size_t dc = static_cast<std::size_t>(c - W), cc = static_cast<std::size_t>(c);
+    for (std::size_t k = 0; k < w; ++k) b.I(L.where, cc)[k] = -2;  // fixed DOFs
     for (int a = 0; a < 4; ++a)
       for (std::size_t k = 0; k < w; ++k) {
         const std::size_t l = l0 + k;
@@ -323,18 +416,21 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   }
   for (std::size_t k = 0; k < w; ++k) r[ns * Lp + l0 + k] = 0.0;
 
-  // ---- capacitance: cap(c1, c2) = [c1 = c2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
+  // ---- capacitance of the active columns (slots s1, s2 of columns c1, c2):
+  // cap(s1, s2) = [s1 = s2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
   // with X = V-row^T P-block U-col and Y = B-row^T P-block U-col; P is
   // symmetric, so one gather of a block serves (c1, c2) and (c2, c1) ----
   const std::size_t RR = static_cast<std::size_t>(R);
   auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
-  for (int c1 = 0; c1 < R; ++c1)
-    for (int c2 = c1; c2 < R; ++c2) {
+  for (int s1 = 0; s1 < active_count; ++s1)
+    for (int s2 = s1; s2 < active_count; ++s2) {
+      const int c1 = b.active(s1), c2 = b.active(s2);
+      const double* P4 = p_block(p, b, c1, c2);
       Pack B[4][4];
       for (int a = 0; a < 4; ++a)
-        for (int e = 0; e < 4; ++e) B[a][e] = T::gather(p.P, b.I(L.prow_nc, col(c1, a)), b.I(L.prow, col(c2, e)));
+        for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
       // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
-      auto pair = [&](int ca, int cb, bool transpose) {
+      auto pair = [&](int ca, int cb, int sa, int sb, bool transpose) {
         Pack q[4];
         for (int a = 0; a < 4; ++a) {
           Pack s(0.0);
@@ -346,26 +442,28 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
           x = madd<kFused>(b.get(L.vw, col(ca, a)), q[a], x);
           y = madd<kFused>(b.get(L.bw, col(ca, a)), q[a], y);
         }
-        b.set(L.cap, static_cast<std::size_t>(ca) * RR + cb, x);
-        b.set(L.ymat, static_cast<std::size_t>(ca) * RR + cb, y);
+        b.set(L.cap, static_cast<std::size_t>(sa) * RR + sb, x);
+        b.set(L.ymat, static_cast<std::size_t>(sa) * RR + sb, y);
       };
-      pair(c1, c2, false);
-      if (c2 != c1) pair(c2, c1, true);
+      pair(c1, c2, s1, s2, false);
+      if (s2 != s1) pair(c2, c1, s2, s1, true);
     }
-  for (int c1 = 0; c1 < R; ++c1)
-    for (int c2 = 0; c2 < R; ++c2) {
-      const std::size_t at = static_cast<std::size_t>(c1) * RR + c2;
+  for (int s1 = 0; s1 < active_count; ++s1)
+    for (int s2 = 0; s2 < active_count; ++s2) {
+      const int c1 = b.active(s1);
+      const std::size_t at = static_cast<std::size_t>(s1) * RR + s2;
       Pack x = b.get(L.cap, at);
       if (c1 < W) {
         Pack g(0.0);
         for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
-          const int c = p.g_col[e];
-          g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + c, Lp, l0),
-                           b.get(L.ymat, static_cast<std::size_t>(c) * RR + c2), g);
+          const int sc = b.slot(p.g_col[e]);
+          if (sc < 0) continue;  // Y = 0
+          g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0),
+                           b.get(L.ymat, static_cast<std::size_t>(sc) * RR + s2), g);
         }
         x = nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c1)), g, x);
       }
-      b.set(L.cap, at, c1 == c2 ? x + Pack(1.0) : x);
+      b.set(L.cap, at, s1 == s2 ? x + Pack(1.0) : x);
     }
   factor_capacitance(p, b);
   return lowest;
@@ -377,9 +475,9 @@ template <class Pack>
 void factor_capacitance(Problem& p, const Block<Pack>& b) {
   using T = Lanes<Pack>;
   const BlockLayout& L = *b.at;
-  const std::size_t R = static_cast<std::size_t>(p.R);
+  const std::size_t RR = static_cast<std::size_t>(p.R), R = static_cast<std::size_t>(b.active_count());
   for (std::size_t k = 0; k < R; ++k) {
-    Pack piv = b.get(L.cap, k * R + k);
+    Pack piv = b.get(L.cap, k * RR + k);
     alignas(64) double pv[T::width];
     T::store(pv, piv);
     for (std::size_t q = 0; q < T::width; ++q)
@@ -390,26 +488,26 @@ void factor_capacitance(Problem& p, const Block<Pack>& b) {
     const Pack inv = Pack(1.0) / T::load(pv);
     b.set(L.inv_piv, k, inv);
     for (std::size_t i = k + 1; i < R; ++i) {
-      const Pack l = b.get(L.cap, i * R + k) * inv;
-      b.set(L.cap, i * R + k, l);
-      for (std::size_t j = k + 1; j < R; ++j) b.set(L.cap, i * R + j, nmadd<kFused>(l, b.get(L.cap, k * R + j), b.get(L.cap, i * R + j)));
+      const Pack l = b.get(L.cap, i * RR + k) * inv;
+      b.set(L.cap, i * RR + k, l);
+      for (std::size_t j = k + 1; j < R; ++j) b.set(L.cap, i * RR + j, nmadd<kFused>(l, b.get(L.cap, k * RR + j), b.get(L.cap, i * RR + j)));
     }
   }
 }
 
-/// t = cap^{-1} s with the factors of factor_capacitance.
+/// t = cap^{-1} s with the factors of factor_capacitance (by slot).
 template <class Pack>
 void solve_capacitance(const Problem& p, const Block<Pack>& b) {
   const BlockLayout& L = *b.at;
-  const std::size_t R = static_cast<std::size_t>(p.R);
+  const std::size_t RR = static_cast<std::size_t>(p.R), R = static_cast<std::size_t>(b.active_count());
   for (std::size_t i = 0; i < R; ++i) {
     Pack x = b.get(L.s, i);
-    for (std::size_t j = 0; j < i; ++j) x = nmadd<kFused>(b.get(L.cap, i * R + j), b.get(L.t, j), x);
+    for (std::size_t j = 0; j < i; ++j) x = nmadd<kFused>(b.get(L.cap, i * RR + j), b.get(L.t, j), x);
     b.set(L.t, i, x);
   }
   for (std::size_t i = R; i-- > 0;) {
     Pack x = b.get(L.t, i);
-    for (std::size_t j = i + 1; j < R; ++j) x = nmadd<kFused>(b.get(L.cap, i * R + j), b.get(L.t, j), x);
+    for (std::size_t j = i + 1; j < R; ++j) x = nmadd<kFused>(b.get(L.cap, i * RR + j), b.get(L.t, j), x);
     b.set(L.t, i, x * b.get(L.inv_piv, i));
   }
 }
@@ -420,31 +518,37 @@ template <class Pack>
 void woodbury_block(Problem& p, const Block<Pack>& b, const double* y, double* r) {
   using T = Lanes<Pack>;
   const BlockLayout& L = *b.at;
-  const int W = p.W, R = p.R;
+  const int W = p.W;
   auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
-  for (int c = 0; c < R; ++c) {
+  const int active_count = b.active_count();
+  for (int sc = 0; sc < active_count; ++sc) {
+    const int c = b.active(sc);
     Pack sv(0.0), sb(0.0);
     for (int a = 0; a < 4; ++a) {
       const Pack yd = T::gather(y, b.I(L.idx, col(c, a)));
       sv = madd<kFused>(b.get(L.vw, col(c, a)), yd, sv);
       sb = madd<kFused>(b.get(L.bw, col(c, a)), yd, sb);
     }
-    b.set(L.s, static_cast<std::size_t>(c), sv);
+    b.set(L.s, static_cast<std::size_t>(sc), sv);
     if (c < W) b.set(L.yb, static_cast<std::size_t>(c), sb);
   }
-  for (int c = 0; c < W; ++c) {
+  for (int sc = 0; sc < active_count; ++sc) {
+    const int c = b.active(sc);
+    if (c >= W) break;  // wheels first
     Pack g(0.0);
     for (int e = p.g_start[c]; e < p.g_start[c + 1]; ++e) {
       const int c2 = p.g_col[e];
+      if (b.slot(c2) < 0) continue;  // B = 0
       g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c) * W + c2, p.Lp, b.l0),
                        b.get(L.yb, static_cast<std::size_t>(c2)), g);
     }
-    b.set(L.s, static_cast<std::size_t>(c),
-          nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c)), g, b.get(L.s, static_cast<std::size_t>(c))));
+    b.set(L.s, static_cast<std::size_t>(sc),
+          nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c)), g, b.get(L.s, static_cast<std::size_t>(sc))));
   }
   solve_capacitance(p, b);
-  for (int c = 0; c < R; ++c) {
-    const Pack t = b.get(L.t, static_cast<std::size_t>(c));
+  for (int sc = 0; sc < active_count; ++sc) {
+    const int c = b.active(sc);
+    const Pack t = b.get(L.t, static_cast<std::size_t>(sc));
     for (int a = 0; a < 4; ++a) {
       const std::int64_t* id = b.I(L.idx, col(c, a));
       T::scatter(r, id, nmadd<kFused>(b.get(L.uw, col(c, a)), t, T::gather(r, id)));
@@ -464,7 +568,7 @@ void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
   if (nv == 0) return;
   for (int i = 0; i < W; ++i) {
     Pack bu(0.0);
-    for (int a = 0; a < 4; ++a)
+    for (int a = 0; a < 4 && b.slot(i) >= 0; ++a)  // B = 0 off the beam
       bu = madd<kFused>(b.get(L.bw, 4 * static_cast<std::size_t>(i) + a),
                         T::gather(un, b.I(L.idx, 4 * static_cast<std::size_t>(i) + a)), bu);
     b.set(L.fv, static_cast<std::size_t>(i), bu);
@@ -528,6 +632,9 @@ void run_with(Problem& p) {
   double* y = r + n;
   double* un = y + n;
   predict_structure<Pack>(p, pu, pv);
+  for (std::size_t k = 0; k < blocks; ++k)  // no P block kept yet
+    std::fill_n(iscratch + k * w * layout.indices + layout.p_where * w, 2 * BlockLayout::pairs(p.R) * w,
+                std::numeric_limits<std::int64_t>::min());
   auto next_full = p.full_state_steps.begin();
   for (long step = 1; step <= p.max_steps; ++step) {
     structure_forces<Pack>(p, pu, pv, r);

@@ -22,6 +22,7 @@
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/linalg/csr_view.hpp"
 #include "kernels/linalg/skyline_view.hpp"
+#include "kernels/linalg/row_slices.hpp"
 #include "kernels/simd/instruction_set.hpp"
 
 #include <cstddef>
@@ -40,7 +41,7 @@ struct Problem {
   // ---- shared by the lanes ----
   linalg::SkylineView factor;                        // A_ss = L D L^T
   linalg::CsrView K, C;                              // K_ss, C_ss: their non-zeros by rows
-  std::vector<std::int64_t> k_offset, c_offset;      // K.col * Lp, C.col * Lp
+  linalg::RowSlices matvec;                          // K, C by slices of rows, offsets col * Lp
   const double* P = nullptr;                         // A_ss^{-1} between coupled DOFs, nc x nc, symmetric
   std::size_t nc = 0;
   const std::int64_t* coupled = nullptr;             // structure DOF -> row of P (ns + 1 entries; zero row -> 0)
