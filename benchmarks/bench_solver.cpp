@@ -124,8 +124,10 @@ void BM_CouplingEvaluation(benchmark::State& state) {
 }
 BENCHMARK(BM_CouplingEvaluation);
 
-/// One Newmark step of the fast solver for L lanes: the time of 600 steps
-/// minus that of 200 (so the set-up and the t = 0 equilibrium cancel), / 400.
+/// One Newmark step of the fast solver for L lanes, with the whole train on
+/// the track (all twelve wheels coupled, the heaviest update): the time
+/// between the progress calls after steps 17 x 256 and 20 x 256 (t = 2.18 to
+/// 2.56 s) of one run, / 768. flops: the kernel's counted work in those steps.
 void BM_FastNewmarkStep(benchmark::State& state) {
   if (skip_unsupported(state)) return;
   const std::size_t lanes = static_cast<std::size_t>(state.range(1));
@@ -134,22 +136,28 @@ void BM_FastNewmarkStep(benchmark::State& state) {
   std::vector<const System*> systems(lanes, &s);
   std::vector<const irregularity::Profile*> profiles;
   for (std::size_t l = 0; l < lanes; ++l) profiles.push_back(&paper_profile(l));
-  auto timed = [&](double duration) {
-    CrossingOptions o;
-    o.duration = duration;
-    o.instruction_set = isa_of(state);
-    const auto t0 = std::chrono::steady_clock::now();
-    benchmark::DoNotOptimize(batch.run(systems, profiles, o));
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  };
+  const double dt = NewmarkOptions{}.dt;
+  const long first = 17 * 256, last = 20 * 256;  // progress comes every 256 steps
+  double flops = 0;
+  for (long k = first + 1; k <= last; ++k) flops += batch.flops_per_lane_step(s, static_cast<double>(k) * dt);
   double total = 0;
   for (auto _ : state) {
-    const double per_step = std::max(timed(0.3) - timed(0.1), 1e-9) / 400.0;
+    std::chrono::steady_clock::time_point start, stop;
+    CrossingOptions o;
+    o.duration = static_cast<double>(last) * dt;
+    o.instruction_set = isa_of(state);
+    o.progress = [&](long step, long) {
+      if (step == first) start = std::chrono::steady_clock::now();
+      if (step == last) stop = std::chrono::steady_clock::now();
+    };
+    benchmark::DoNotOptimize(batch.run(systems, profiles, o));
+    const double per_step = std::chrono::duration<double>(stop - start).count() / static_cast<double>(last - first);
     state.SetIterationTime(per_step);
     total += per_step;
   }
   state.counters["us_per_lane_step"] = 1e6 * total / double(state.iterations()) / double(lanes);
-  state.counters["flops"] = benchmark::Counter(batch.flops_per_lane_step(12) * lanes, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["flops"] = benchmark::Counter(flops / static_cast<double>(last - first) * static_cast<double>(lanes),
+                                               benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_FastNewmarkStep)->Apply([](auto* b) { isa_args(b, {1, 8, 16}); })->UseManualTime()->Iterations(3)->Unit(benchmark::kMicrosecond);
 

@@ -217,13 +217,44 @@ FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptio
     for (std::size_t j = i + 1; j < nc_; ++j) P_[j * nc_ + i] = P_[i * nc_ + j];
 }
 
-double FastCrossingBatch::flops_per_lane_step(int W) const {
-  const double n = n_s_, od = static_cast<double>(chol_.stored_off_diagonal());
-  const double solves = 2 * (4 * od + 3 * n);       // forward 2 od + n, D^{-1} n, backward 2 od + n
+double FastCrossingBatch::flops_per_lane_step(const System& lane, double t) const {
+  // The columns of the update the kernel works on at t: the wheels on the
+  // contact beam and the lane's damage columns; the sweeps' partial rows
+  // start or stop at the lowest structure row they touch.
+  const BeamMesh& beam = lane.contact_beam();
+  int lowest = n_s_, on = 0;
+  for (const Wheel& w : lane.wheels()) {
+    const double x = lane.front_position(t) - w.offset;
+    if (!beam.contains(x)) continue;
+    ++on;
+    for (const int dof : beam.element_dofs(beam.locate(x).first))
+      if (dof >= 0) lowest = std::min(lowest, dof);
+  }
+  const std::vector<DamageColumn> damage = damage_columns(lane, element_factor_);
+  for (const DamageColumn& c : damage)
+    for (const int dof : c.dofs)
+      if (dof >= 0) lowest = std::min(lowest, dof);
+  // Stored entries of L: all, in rows from `lowest` (the second forward
+  // sweep), in columns from `lowest` (the first backward sweep). Two flops
+  // an entry, one a row for D^{-1} in the backward sweeps; the register
+  // window's zero slots are not counted.
+  const linalg::SkylineView f = chol_.view();
+  double all = 0, rows_from = 0, cols_from = 0;
+  for (int i = 0; i < f.n; ++i) {
+    all += i - f.first[i];
+    if (i >= lowest) rows_from += i - f.first[i];
+    cols_from += std::max(0, i - std::max(f.first[i], lowest));
+  }
+  const double n = n_s_, tail = n - lowest;
+  const double solves = 2 * all + (2 * cols_from + tail) + 2 * rows_from + (2 * all + n);
   const double matvec = 2.0 * static_cast<double>(K_rows_.nonZeros() + C_rows_.nonZeros());
-  const double newmark = 6 * n + 4 * n;              // predictors, correctors
-  const double R = W, nv = 10.0 * W / 4.0;           // car10: 10 DOFs per four wheels
-  const double coupling = 48 * R * R + 2 * W * W * R + 2.0 / 3.0 * R * R * R + 2 * R * R + 24 * R + 2.0 * W * W +
+  const double newmark = 6 * n + 4 * n;  // predictors, correctors
+  const double W = static_cast<double>(lane.wheels().size()), nv = lane.vehicle_size();
+  const double Wa = on, R = on + static_cast<double>(damage.size());
+  // Capacitance: 48 a pair of columns (both orders), the G term (a car's
+  // four wheels), its LU and solve; the Woodbury sums; the vehicle's sparse
+  // products counted dense; the wheels' terms.
+  const double coupling = 48 * R * R + 8 * Wa * R + 2.0 / 3.0 * R * R * R + 2 * R * R + 24 * R + 8 * Wa +
                           8 * nv * nv + 8 * nv * W + 60.0 * W;
   return solves + matvec + newmark + coupling;
 }

@@ -97,10 +97,12 @@ class FastCrossingBatch {
   /// Most DOFs on the contact beam and the bridge together: the precomputed
   /// A_ss^{-1} block between them is their square (8192 -> 512 MiB).
   static constexpr std::size_t kMaxCoupledDofs = 8192;
-  /// Floating-point operations of one step per lane with W wheels on the
-  /// beam (counted from the factor's envelope and the mat-vec pattern; the
-  /// coupling part assumes 4 distinct DOFs per wheel).
-  double flops_per_lane_step(int wheels) const;
+  /// Floating-point operations the CPU kernel does for `lane` in the step at
+  /// time t: the sweeps over the rows they reach, the mat-vec on the
+  /// non-zeros, the update over the wheels on the beam and the damage
+  /// columns (counted from the factor's envelope and the patterns; 4
+  /// distinct DOFs per wheel).
+  double flops_per_lane_step(const System& lane, double t) const;
   int max_envelope() const { return chol_.max_envelope(); }
 
  private:
