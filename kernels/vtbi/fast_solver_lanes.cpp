@@ -5,10 +5,11 @@
 //
 // Every lane's part of a step runs as packs over lanes, lane innermost: the
 // wheels' positions, shape functions and moving terms, the vehicle's dense
-// algebra, the R x R capacitance of the low-rank update (built, factorised
-// and solved for all lanes of a pack at once), the corrector. Only the
-// irregularity lookup and the contact-element search stay per lane (each
-// lane reads its own profile and mesh position; scalar work, ~1 % of a step).
+// algebra, the capacitance of the low-rank update over the columns some lane
+// of the pack couples (built, factorised and solved for all lanes of a pack
+// at once), the corrector. Only the irregularity lookup and the
+// contact-element search stay per lane (each lane reads its own profile and
+// mesh position; scalar work, ~5 % of a step at 8 lanes).
 //
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
@@ -231,7 +232,8 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
 /// (a wheel stays on one for about 30 steps), read from P otherwise. The
 /// values are P's own, so the capacitance's bits do not depend on it; it
 /// saves the 16 gathers a pair costs, which miss the cache as often as not
-/// (P is nc x nc, a few MB, and the state vectors push it out every step).
+/// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
+/// vectors push its lines out of L2 every step).
 template <class Pack>
 const double* p_block(const Problem& p, const Block<Pack>& b, int c1, int c2) {
   constexpr std::size_t w = Lanes<Pack>::width;
