@@ -27,21 +27,12 @@ namespace {
 /// t -= sum over one row's far columns of value * x(q, col), in the stored
 /// order, for NB packs.
 template <class Pack, bool Fused, int NB, class X>
-inline void far_terms(const WindowedRows& w, int r, Pack* t, X&& x) {
+[[gnu::always_inline]] inline void far_terms(const WindowedRows& w, int r, Pack (&t)[NB], X&& x) {
   using T = simd::Lanes<Pack>;
   for (int e = w.far_start[r]; e < w.far_start[r + 1]; ++e) {
     const Pack l(w.far_value[e]);
     const int j = w.far_col[e];
     for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(l, T::load(x(q, j)), t[q]);
-  }
-}
-
-/// t -= near[k] * win[k] for k in [k0, k1), ascending.
-template <class Pack, bool Fused, int NB>
-inline void near_terms(const double* near, int k0, int k1, Pack (*win)[kSweepWindow], Pack* t) {
-  for (int k = k0; k < k1; ++k) {
-    const Pack l(near[k]);
-    for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(l, win[q][k], t[q]);
   }
 }
 
@@ -62,19 +53,59 @@ void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const dou
   constexpr int K = kSweepWindow;
   auto Z = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto B = [&](int q, int i) { return b + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  Pack win[NB][K], t[NB];  // win[q][k] = z_{i-K+k}
-  for (int q = 0; q < NB; ++q)
-    for (int k = 0; k < K; ++k) win[q][k] = from - K + k >= 0 ? T::load(Z(q, from - K + k)) : Pack(0.0);
-  for (int i = from; i < f.n; ++i) {
+  // Rows whose window reaches before row 0: the same terms one at a time,
+  // without the rows that do not exist (their slots and coefficients are
+  // zero: skipping t - 0 x 0 changes no bit).
+  int i = from;
+  for (; i < K && i < f.n; ++i) {
+    Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, i));
     far_terms<Pack, Fused, NB>(f.forward, i, t, Z);
-    near_terms<Pack, Fused, NB>(f.forward.near + static_cast<std::size_t>(i) * K, 0, K, win, t);
-    for (int q = 0; q < NB; ++q) {
-      for (int k = 0; k + 1 < K; ++k) win[q][k] = win[q][k + 1];
-      win[q][K - 1] = t[q];
-      T::store(Z(q, i), t[q]);
-    }
+    const double* near = f.forward.near + static_cast<std::size_t>(i) * K;
+    for (int k = 0; k < K; ++k)
+      if (i - K + k >= 0)
+        for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(Pack(near[k]), T::load(Z(q, i - K + k)), t[q]);
+    for (int q = 0; q < NB; ++q) T::store(Z(q, i), t[q]);
   }
+  if (i >= f.n) return;
+  // The window as four arrays of NB packs that take turns (four rows per
+  // turn of the loop) rather than shifting: GCC 12 kept a shifted window on
+  // the stack, so the row-to-row chain went through stores and loads.
+  // Before row i the arrays hold z_{i-4} .. z_{i-1}, oldest first.
+  static_assert(K == 4, "the window below is written out for four values");
+  Pack w0[NB], w1[NB], w2[NB], w3[NB];
+  for (int q = 0; q < NB; ++q) {
+    w0[q] = T::load(Z(q, i - 4));
+    w1[q] = T::load(Z(q, i - 3));
+    w2[q] = T::load(Z(q, i - 2));
+    w3[q] = T::load(Z(q, i - 1));
+  }
+  // Row r with the window oldest-first in o0 .. o3; z_r replaces o0.
+  auto row = [&](int r, Pack(&o0)[NB], const Pack(&o1)[NB], const Pack(&o2)[NB], const Pack(&o3)[NB])
+      __attribute__((always_inline)) {
+    Pack t[NB];
+    for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, r));
+    far_terms<Pack, Fused, NB>(f.forward, r, t, Z);
+    const double* near = f.forward.near + static_cast<std::size_t>(r) * K;
+    const Pack c0(near[0]), c1(near[1]), c2(near[2]), c3(near[3]);
+    for (int q = 0; q < NB; ++q) {
+      t[q] = simd::nmadd<Fused>(c0, o0[q], t[q]);
+      t[q] = simd::nmadd<Fused>(c1, o1[q], t[q]);
+      t[q] = simd::nmadd<Fused>(c2, o2[q], t[q]);
+      t[q] = simd::nmadd<Fused>(c3, o3[q], t[q]);
+      o0[q] = t[q];
+      T::store(Z(q, r), t[q]);
+    }
+  };
+  for (; i + 4 <= f.n; i += 4) {
+    row(i, w0, w1, w2, w3);
+    row(i + 1, w1, w2, w3, w0);
+    row(i + 2, w2, w3, w0, w1);
+    row(i + 3, w3, w0, w1, w2);
+  }
+  if (i < f.n) row(i, w0, w1, w2, w3);
+  if (i + 1 < f.n) row(i + 1, w1, w2, w3, w0);
+  if (i + 2 < f.n) row(i + 2, w2, w3, w0, w1);
 }
 
 /// x = L^{-T} D^{-1} z over rows n-1 down to `to` for NB packs of lanes from
@@ -87,23 +118,44 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
   const int n = f.n;
   auto X = [&](int q, int i) { return x + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto Zr = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  Pack win[NB][K], t[NB];  // win[q][k] = x_{i+1+k}
-  for (int q = 0; q < NB; ++q)
-    for (int k = 0; k < K; ++k) win[q][k] = Pack(0.0);
-  for (int r = 0; r < n - to; ++r) {
+  // The window as in forward_packs, newest first: before row i the arrays
+  // hold x_{i+1} .. x_{i+4} (zero past the last row); x_i replaces x_{i+4}.
+  static_assert(K == 4, "the window below is written out for four values");
+  Pack w0[NB], w1[NB], w2[NB], w3[NB];
+  for (int q = 0; q < NB; ++q) w0[q] = w1[q] = w2[q] = w3[q] = Pack(0.0);
+  // Row r with the window newest-first in n0 .. n3; x_i replaces n3.
+  auto row = [&](int r, const Pack(&n0)[NB], const Pack(&n1)[NB], const Pack(&n2)[NB], Pack(&n3)[NB])
+      __attribute__((always_inline)) {
     const int i = n - 1 - r;
     const Pack inv_d(f.inv_d[i]);
+    Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(Zr(q, i)) * inv_d;
     const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
-    near_terms<Pack, Fused, NB>(near, 1, K, win, t);
-    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
-    near_terms<Pack, Fused, NB>(near, 0, 1, win, t);
+    const Pack c1(near[1]), c2(near[2]), c3(near[3]);
     for (int q = 0; q < NB; ++q) {
-      for (int k = K - 1; k > 0; --k) win[q][k] = win[q][k - 1];
-      win[q][0] = t[q];
+      t[q] = simd::nmadd<Fused>(c1, n1[q], t[q]);
+      t[q] = simd::nmadd<Fused>(c2, n2[q], t[q]);
+      t[q] = simd::nmadd<Fused>(c3, n3[q], t[q]);
+    }
+    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
+    const Pack c0(near[0]);
+    for (int q = 0; q < NB; ++q) {
+      t[q] = simd::nmadd<Fused>(c0, n0[q], t[q]);
+      n3[q] = t[q];
       T::store(X(q, i), t[q]);
     }
+  };
+  const int rows = n - to;
+  int r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    row(r, w0, w1, w2, w3);
+    row(r + 1, w3, w0, w1, w2);
+    row(r + 2, w2, w3, w0, w1);
+    row(r + 3, w1, w2, w3, w0);
   }
+  if (r < rows) row(r, w0, w1, w2, w3);
+  if (r + 1 < rows) row(r + 1, w3, w0, w1, w2);
+  if (r + 2 < rows) row(r + 2, w2, w3, w0, w1);
 }
 
 /// run(NB, l0) over all lanes (a multiple of the pack width): two packs at
