@@ -19,6 +19,7 @@
 
 #include <cstddef>
 #include <type_traits>
+#include <utility>
 
 namespace driveby::linalg {
 
@@ -68,44 +69,37 @@ void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const dou
     for (int q = 0; q < NB; ++q) T::store(Z(q, i), t[q]);
   }
   if (i >= f.n) return;
-  // The window as four arrays of NB packs that take turns (four rows per
-  // turn of the loop) rather than shifting: GCC 12 kept a shifted window on
-  // the stack, so the row-to-row chain went through stores and loads.
-  // Before row i the arrays hold z_{i-4} .. z_{i-1}, oldest first.
-  static_assert(K == 4, "the window below is written out for four values");
-  Pack w0[NB], w1[NB], w2[NB], w3[NB];
-  for (int q = 0; q < NB; ++q) {
-    w0[q] = T::load(Z(q, i - 4));
-    w1[q] = T::load(Z(q, i - 3));
-    w2[q] = T::load(Z(q, i - 2));
-    w3[q] = T::load(Z(q, i - 1));
-  }
-  // Row r with the window oldest-first in o0 .. o3; z_r replaces o0.
-  auto row = [&](int r, Pack(&o0)[NB], const Pack(&o1)[NB], const Pack(&o2)[NB], const Pack(&o3)[NB])
-      __attribute__((always_inline)) {
+  // The window as K slots of NB packs that take turns rather than shift (K
+  // rows per turn of the loop, so every slot index is a constant): GCC 12
+  // kept a shifted window on the stack, and the row-to-row chain then went
+  // through stores and loads. At turn position s, slot (s + k) % K holds
+  // z_{i-K+k}; z_i replaces the oldest, slot s.
+  Pack win[K][NB];
+  for (int k = 0; k < K; ++k)
+    for (int q = 0; q < NB; ++q) win[k][q] = T::load(Z(q, i - K + k));
+  auto row = [&](int r, auto s) __attribute__((always_inline)) {
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, r));
     far_terms<Pack, Fused, NB>(f.forward, r, t, Z);
     const double* near = f.forward.near + static_cast<std::size_t>(r) * K;
-    const Pack c0(near[0]), c1(near[1]), c2(near[2]), c3(near[3]);
+    [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) {
+      ((void)[&] {
+        const Pack c(near[k]);
+        for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(c, win[(s() + k) % K][q], t[q]);
+      }(), ...);
+    }(std::make_integer_sequence<int, K>{});
     for (int q = 0; q < NB; ++q) {
-      t[q] = simd::nmadd<Fused>(c0, o0[q], t[q]);
-      t[q] = simd::nmadd<Fused>(c1, o1[q], t[q]);
-      t[q] = simd::nmadd<Fused>(c2, o2[q], t[q]);
-      t[q] = simd::nmadd<Fused>(c3, o3[q], t[q]);
-      o0[q] = t[q];
+      win[s()][q] = t[q];
       T::store(Z(q, r), t[q]);
     }
   };
-  for (; i + 4 <= f.n; i += 4) {
-    row(i, w0, w1, w2, w3);
-    row(i + 1, w1, w2, w3, w0);
-    row(i + 2, w2, w3, w0, w1);
-    row(i + 3, w3, w0, w1, w2);
-  }
-  if (i < f.n) row(i, w0, w1, w2, w3);
-  if (i + 1 < f.n) row(i + 1, w1, w2, w3, w0);
-  if (i + 2 < f.n) row(i + 2, w2, w3, w0, w1);
+  auto turn = [&](int r0, int count) __attribute__((always_inline)) {
+    [&]<int... s>(std::integer_sequence<int, s...>) __attribute__((always_inline)) {
+      ((s < count ? row(r0 + s, std::integral_constant<int, s>{}) : void()), ...);
+    }(std::make_integer_sequence<int, K>{});
+  };
+  for (; i + K <= f.n; i += K) turn(i, K);
+  if (i < f.n) turn(i, f.n - i);
 }
 
 /// x = L^{-T} D^{-1} z over rows n-1 down to `to` for NB packs of lanes from
@@ -118,44 +112,42 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
   const int n = f.n;
   auto X = [&](int q, int i) { return x + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto Zr = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
-  // The window as in forward_packs, newest first: before row i the arrays
-  // hold x_{i+1} .. x_{i+4} (zero past the last row); x_i replaces x_{i+4}.
-  static_assert(K == 4, "the window below is written out for four values");
-  Pack w0[NB], w1[NB], w2[NB], w3[NB];
-  for (int q = 0; q < NB; ++q) w0[q] = w1[q] = w2[q] = w3[q] = Pack(0.0);
-  // Row r with the window newest-first in n0 .. n3; x_i replaces n3.
-  auto row = [&](int r, const Pack(&n0)[NB], const Pack(&n1)[NB], const Pack(&n2)[NB], Pack(&n3)[NB])
-      __attribute__((always_inline)) {
+  // The window as in forward_packs, turning the other way: at turn position
+  // s, slot (K - s + k) % K holds x_{i+1+k} (zero past the last row), and
+  // x_i replaces the oldest, x_{i+K} (k = K - 1).
+  Pack win[K][NB];
+  for (int k = 0; k < K; ++k)
+    for (int q = 0; q < NB; ++q) win[k][q] = Pack(0.0);
+  auto row = [&](int r, auto s) __attribute__((always_inline)) {
+    constexpr auto slot = [](int k) { return (2 * kSweepWindow - decltype(s)::value + k) % kSweepWindow; };
     const int i = n - 1 - r;
     const Pack inv_d(f.inv_d[i]);
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(Zr(q, i)) * inv_d;
     const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
-    const Pack c1(near[1]), c2(near[2]), c3(near[3]);
-    for (int q = 0; q < NB; ++q) {
-      t[q] = simd::nmadd<Fused>(c1, n1[q], t[q]);
-      t[q] = simd::nmadd<Fused>(c2, n2[q], t[q]);
-      t[q] = simd::nmadd<Fused>(c3, n3[q], t[q]);
-    }
+    [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) {
+      ((void)[&] {
+        const Pack c(near[k + 1]);
+        for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(c, win[slot(k + 1)][q], t[q]);
+      }(), ...);
+    }(std::make_integer_sequence<int, K - 1>{});
     far_terms<Pack, Fused, NB>(f.backward, r, t, X);
     const Pack c0(near[0]);
     for (int q = 0; q < NB; ++q) {
-      t[q] = simd::nmadd<Fused>(c0, n0[q], t[q]);
-      n3[q] = t[q];
+      t[q] = simd::nmadd<Fused>(c0, win[slot(0)][q], t[q]);
+      win[slot(K - 1)][q] = t[q];
       T::store(X(q, i), t[q]);
     }
   };
+  auto turn = [&](int r0, int count) __attribute__((always_inline)) {
+    [&]<int... s>(std::integer_sequence<int, s...>) __attribute__((always_inline)) {
+      ((s < count ? row(r0 + s, std::integral_constant<int, s>{}) : void()), ...);
+    }(std::make_integer_sequence<int, K>{});
+  };
   const int rows = n - to;
   int r = 0;
-  for (; r + 4 <= rows; r += 4) {
-    row(r, w0, w1, w2, w3);
-    row(r + 1, w3, w0, w1, w2);
-    row(r + 2, w2, w3, w0, w1);
-    row(r + 3, w1, w2, w3, w0);
-  }
-  if (r < rows) row(r, w0, w1, w2, w3);
-  if (r + 1 < rows) row(r + 1, w3, w0, w1, w2);
-  if (r + 2 < rows) row(r + 2, w2, w3, w0, w1);
+  for (; r + K <= rows; r += K) turn(r, K);
+  if (r < rows) turn(r, rows - r);
 }
 
 /// run(NB, l0) over all lanes (a multiple of the pack width): two packs at
