@@ -48,24 +48,6 @@ struct Lanes {
     for (std::size_t k = 0; k < Pack::size; ++k) tmp[k] = p[index[k]];
     return Pack::load_aligned(tmp);
   }
-  /// p[row[k] + col[k]] for each lane k (the index summed in a register).
-  static Pack gather(const double* p, const std::int64_t* row, const std::int64_t* col) {
-#if defined(__AVX512F__)
-    if constexpr (Pack::size == 8)
-      return _mm512_mask_i64gather_pd(_mm512_setzero_pd(), 0xFF,
-                                      _mm512_add_epi64(_mm512_loadu_si512(row), _mm512_loadu_si512(col)), p, 8);
-#endif
-#if defined(__AVX2__)
-    if constexpr (Pack::size == 4)
-      return _mm256_i64gather_pd(p,
-                                 _mm256_add_epi64(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(row)),
-                                                  _mm256_loadu_si256(reinterpret_cast<const __m256i*>(col))),
-                                 8);
-#endif
-    alignas(64) double tmp[Pack::size];
-    for (std::size_t k = 0; k < Pack::size; ++k) tmp[k] = p[row[k] + col[k]];
-    return Pack::load_aligned(tmp);
-  }
   /// p[index[k]] = v[k]; the indices of one call are distinct.
   static void scatter(double* p, const std::int64_t* index, const Pack& v) {
 #if defined(__AVX512F__)
@@ -83,7 +65,6 @@ struct Lanes<double> {
   static double load(const double* p) { return *p; }
   static void store(double* p, double v) { *p = v; }
   static double gather(const double* p, const std::int64_t* index) { return p[*index]; }
-  static double gather(const double* p, const std::int64_t* row, const std::int64_t* col) { return p[*row + *col]; }
   static void scatter(double* p, const std::int64_t* index, double v) { p[*index] = v; }
 };
 

@@ -63,7 +63,7 @@ struct BlockLayout {
   std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, p_blocks,
       doubles;
   // indices
-  std::size_t idx, prow, prow_nc, active, slot, where, p_where, indices;
+  std::size_t idx, prow, active, slot, where, p_where, indices;
 
   /// Column pairs c1 <= c2 of R columns, numbered row by row.
   static std::size_t pairs(int R) { return static_cast<std::size_t>(R) * (R + 1) / 2; }
@@ -85,7 +85,7 @@ struct BlockLayout {
     p_blocks = take(16 * pairs(R));
     doubles = o;
     o = 0;
-    idx = take(4 * R), prow = take(4 * R), prow_nc = take(4 * R), active = take(R + 1), slot = take(R);
+    idx = take(4 * R), prow = take(4 * R), active = take(R + 1), slot = take(R);
     where = take(R), p_where = take(2 * pairs(R));
     indices = o;
   }
@@ -249,7 +249,7 @@ const double* p_block(const Problem& p, const Block<Pack>& b, int c1, int c2) {
     for (int a = 0; a < 4; ++a)
       for (int e = 0; e < 4; ++e)
         block[static_cast<std::size_t>(4 * a + e) * w + k] =
-            p.P[b.I(L.prow_nc, c(c1, a))[k] + b.I(L.prow, c(c2, e))[k]];
+            p.P[b.I(L.prow, c(c1, a))[k] * static_cast<std::int64_t>(p.nc) + b.I(L.prow, c(c2, e))[k]];
     was[k] = where1[k];
     was[w + k] = where2[k];
   }
@@ -289,7 +289,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         dofs[0] = p.beam_w[e], dofs[1] = p.beam_theta[e], dofs[2] = p.beam_w[e + 1], dofs[3] = p.beam_theta[e + 1];
       }
       const irregularity::Sample s = exists ? p.profile[l]->at(x) : irregularity::Sample{};
-      b.I(L.where, i)[k] = on ? e_on : -1;
+      b.I(L.where, i)[k] = e_on;
       b.D(L.xi, i)[k] = xi;
       b.D(L.r, i)[k] = s.r;
       b.D(L.dr, i)[k] = s.dr;
@@ -300,7 +300,6 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
         if (live) lowest = std::min<std::int64_t>(lowest, dofs[a]);
         b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
-        b.I(L.prow_nc, 4 * i + a)[k] = b.I(L.prow, 4 * i + a)[k] * static_cast<std::int64_t>(p.nc);
       }
     }
 
@@ -309,8 +308,8 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // exactly (its shape is masked), so its capacitance column is e_c, and its
   // t is multiplied by U = 0: the capacitance of the other columns alone
   // gives the same bits (the terms left out are exact zeros added to sums
-  // that start at +0, and pivots that are exactly 1). With 45 m of a 75 m
-  // train on the beam at most, that is about 6 of the 14 columns. ----
+  // that start at +0, and pivots that are exactly 1). In the quickstart 8.7
+  // of its 12 columns are coupled on average. ----
   int active_count = 0;
   for (int c = 0; c < R; ++c) {
     bool live = c >= W;
@@ -398,7 +397,6 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         lowest = std::min(lowest, dof);
         b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
-        b.I(L.prow_nc, 4 * cc + a)[k] = p.coupled[dof] * static_cast<std::int64_t>(p.nc);
       }
     const Pack lambda = lane_load<Pack>(p.damage_lambda, dc, Lp, l0);
     Pack phiu(0.0);
@@ -421,7 +419,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // ---- capacitance of the active columns (slots s1, s2 of columns c1, c2):
   // cap(s1, s2) = [s1 = s2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
   // with X = V-row^T P-block U-col and Y = B-row^T P-block U-col; P is
-  // symmetric, so one gather of a block serves (c1, c2) and (c2, c1) ----
+  // symmetric, so one P block (p_block) serves (c1, c2) and (c2, c1) ----
   const std::size_t RR = static_cast<std::size_t>(R);
   auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
   for (int s1 = 0; s1 < active_count; ++s1)
