@@ -262,6 +262,14 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     };
     const std::string kernel_now = kernel(gpu_now, now);
     for (const auto& run : previous.value("runs", nlohmann::json::array())) {
+      // Runs recorded before the revision was, were made with revision 1.
+      const int revision_then = run.value("arithmetic_revision", 1);
+      if (revision_then != vtbi::FastCrossingBatch::kArithmeticRevision)
+        throw InputError(out.string() + ": --resume: the study was run by a driveby whose solver rounds differently (" +
+                         "arithmetic_revision " + std::to_string(revision_then) + " in study.json, this build has " +
+                         std::to_string(vtbi::FastCrossingBatch::kArithmeticRevision) + ", driveby_version " +
+                         previous.value("driveby_version", std::string("?")) + " then); finish it with that " +
+                         "build or run the study anew (nothing was changed)");
       const std::optional<simd::InstructionSet> then = simd::parse(run.value("instruction_set", std::string("sse2")));
       const bool gpu_then = run.value("device", std::string("cpu")) != "cpu";
       if (!then && !gpu_then) continue;
@@ -344,6 +352,7 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                              {"device", device.name},
                              {"simd_width", vtbi::FastCrossingBatch::simd_width()},
                              {"instruction_set", std::string(simd::name(simd::active()))},
+                             {"arithmetic_revision", vtbi::FastCrossingBatch::kArithmeticRevision},
                              {"resumed_at_sample", scan.samples_done}};
   auto render_meta = [&](const std::string& status, const nlohmann::json& run) {
     nlohmann::json m = meta;

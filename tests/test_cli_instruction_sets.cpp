@@ -3,6 +3,7 @@
 // AVX-512 give the same bytes; a resume that would mix fused and unfused
 // arithmetic is refused; an unknown or unsupported set stops with exit 2.
 #include "kernels/simd/instruction_set.hpp"
+#include "kernels/vtbi/fast_solver.hpp"
 
 #include "cli_harness.hpp"
 
@@ -89,6 +90,26 @@ TEST_F(InstructionSets, ResumeThatWouldMixRoundingsIsRefused) {
   EXPECT_NE(r.err.find("DRIVEBY_SIMD=sse2"), std::string::npos) << r.err;
   EXPECT_EQ(slurp(dir_ / "cut" / "samples.csv"), before);
   EXPECT_EQ(study("sse2", "cut", "--resume").code, 0);
+}
+
+TEST_F(InstructionSets, ResumeOfAStudyBegunWithAnotherArithmeticRevisionIsRefused) {
+  // A build whose solver rounds differently (another order of summation)
+  // must not append to a study an older build began: study.json of a run
+  // before the revision was recorded has no arithmetic_revision (1).
+  const std::string isa(simd::name(simd::widest_supported()));
+  ASSERT_EQ(study(isa, "cut", "--threads 2", "DRIVEBY_STUDY_STOP_AFTER=3").code, 130);
+  nlohmann::json j = nlohmann::json::parse(slurp(dir_ / "cut" / "study.json"));
+  ASSERT_EQ(j["runs"][0]["arithmetic_revision"], driveby::vtbi::FastCrossingBatch::kArithmeticRevision);
+  j["runs"][0].erase("arithmetic_revision");
+  write("cut/study.json", j.dump(2));
+  const std::string before = slurp(dir_ / "cut" / "samples.csv");
+  const CommandResult r = study(isa, "cut", "--resume");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("arithmetic_revision 1"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(dir_ / "cut" / "samples.csv"), before);
+  j["runs"][0]["arithmetic_revision"] = driveby::vtbi::FastCrossingBatch::kArithmeticRevision;
+  write("cut/study.json", j.dump(2));
+  EXPECT_EQ(study(isa, "cut", "--resume").code, 0);
 }
 
 TEST_F(InstructionSets, ARunOnTheGpuCountsAsFusedWhateverTheHostsSet) {

@@ -79,11 +79,10 @@ TEST(SkylineCholesky, WindowedSweepsEqualPlainRowSweepsFromAndToAnyRow) {
     for (int j = f.first[i]; j < i; ++j) t = t - f.lower[f.start[i] + (j - f.first[i])] * z[j];
     z[i] = t;
   }
-  for (int i = n - 1; i >= 0; --i) {  // x = L^{-T} D^{-1} z: rows i+2 .. last ascending, then i+1
+  for (int i = n - 1; i >= 0; --i) {  // x = L^{-T} D^{-1} z: rows last .. i+1, descending
     double t = z[i] * f.inv_d[i];
     const double* row = f.upper + f.ustart[i] - (i + 1);
-    for (int k = i + 2; k <= f.last[i]; ++k) t = t - row[k] * x[k];
-    if (f.last[i] > i) t = t - row[i + 1] * x[i + 1];
+    for (int k = f.last[i]; k > i; --k) t = t - row[k] * x[k];
     x[i] = t;
   }
   auto same_bits = [](double a, double c) { return std::memcmp(&a, &c, sizeof a) == 0; };

@@ -66,9 +66,9 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
     for (int j = first_[k]; j < k; ++j) upper_[ustart_[j] + (k - j - 1)] = unit_[start_[k] + (j - first_[k])];
   // The rows for the register window (WindowedRows), in the order of
   // summation of the sweeps before it, so that the window changes no bit:
-  // forward row i: far columns ascending, then the near ones i-K .. i-1;
-  // backward row i (swept from n-1 down): near i+2 .. i+K, far ascending,
-  // then i+1 (the newest, last).
+  // oldest first (skyline_sweep.hpp): forward row i: far columns ascending,
+  // then the near ones i-K .. i-1; backward row i (swept from n-1 down): far
+  // columns descending, then the near ones i+K .. i+1.
   constexpr int K = kSweepWindow;
   auto reset = [&](Windowed& w) {
     w = Windowed{};
@@ -91,7 +91,7 @@ bool SkylineCholesky::factorize(const Eigen::SparseMatrix<double>& A) {
   reset(backward_);
   for (int r = 0; r < n_; ++r) {
     const int i = n_ - 1 - r;
-    for (int k = i + 1; k <= last_[i]; ++k) {
+    for (int k = last_[i]; k > i; --k) {
       const double l = upper_[ustart_[i] + (k - i - 1)];
       if (k > i + K) {
         backward_.far_col.push_back(k);

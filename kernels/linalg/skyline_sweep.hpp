@@ -44,6 +44,14 @@ template <class Pack, bool Fused, int NB, class X>
 // D^{-1} is applied as the backward sweep reads a row. The padded slots add
 // exact zeros, and the order of summation is that of plain row-by-row
 // sweeps, so a row's value does not depend on where a sweep starts or stops.
+//
+// That order is oldest first in both sweeps: a row sums its terms from the
+// column farthest from the diagonal to the nearest, so that the value just
+// finished enters through the last multiply-add only, the one before it
+// through the last two, and so on: one multiply-add's latency per row. (The
+// backward sweep used to sum from the second-nearest column outwards and the
+// nearest last; its chain then ran through the row's whole window of
+// multiply-adds every two rows, 1.6 times as slow at one pack.)
 
 /// z = L^{-1} b over rows [from, n) for NB packs of lanes from lane l0 (z
 /// may be b); rows below `from` of z must already hold L^{-1} b.
@@ -124,14 +132,14 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
     const Pack inv_d(f.inv_d[i]);
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(Zr(q, i)) * inv_d;
+    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
     const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
     [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) {
       ((void)[&] {
-        const Pack c(near[k + 1]);
-        for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(c, win[slot(k + 1)][q], t[q]);
+        const Pack c(near[K - 1 - k]);
+        for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(c, win[slot(K - 1 - k)][q], t[q]);
       }(), ...);
     }(std::make_integer_sequence<int, K - 1>{});
-    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
     const Pack c0(near[0]);
     for (int q = 0; q < NB; ++q) {
       t[q] = simd::nmadd<Fused>(c0, win[slot(0)][q], t[q]);

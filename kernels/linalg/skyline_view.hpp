@@ -8,9 +8,11 @@
 namespace driveby::linalg {
 
 /// How many of a row's newest columns the CPU sweeps keep in registers
-/// (skyline_sweep.hpp): rows of up to this many entries (3 in 4 of the
-/// track-bridge rows) then touch no stored value of the solution at all.
-constexpr int kSweepWindow = 4;
+/// (skyline_sweep.hpp): rows of up to this many entries (87 % of the
+/// track-bridge rows of the paper model; 4 covered 76 %) then touch no stored
+/// value of the solution at all. 6 was the fastest of 4, 5, 6 and 8 at 8 and
+/// 16 lanes (docs/performance.md).
+constexpr int kSweepWindow = 6;
 
 /// One triangle's rows split for the register window: row r (in sweep
 /// order) has its far columns (more than kSweepWindow from the diagonal)

@@ -88,6 +88,12 @@ class FastCrossingBatch {
 
   /// Lanes per pack of the instruction set this process uses (simd::active()).
   static std::size_t simd_width();
+  /// The revision of the solver's arithmetic: raised whenever a change
+  /// rounds a crossing's results differently on the same instruction set
+  /// (the order of a sum, a multiply-add fused or not). study.json records
+  /// it per run and --resume refuses to mix two in one samples file.
+  /// 1: up to 2026-12-15; 2: the backward sweep sums oldest first.
+  static constexpr int kArithmeticRevision = 2;
   /// Lanes per batch a caller should use by default: two packs, since the
   /// triangular sweeps run two packs in one pass and so hide each other's
   /// latency (1.5x per lane-step at 16 lanes against 8 with AVX-512).

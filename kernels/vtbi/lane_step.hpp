@@ -398,7 +398,7 @@ DRIVEBY_HOST_DEVICE inline void ldlt_solve(const Lane& q, double* x, const doubl
     if (p.factor.last[i] > i) {
       const double* row = p.factor.upper + p.factor.ustart[i] - (i + 1);  // row[k] = L_ki
       double t = bi;
-      for (int k = i + 2; k < p.factor.last[i] + 1; ++k) t = nmadd(row[k], x[q.at_dof(k)], t);
+      for (int k = p.factor.last[i]; k > i + 1; --k) t = nmadd(row[k], x[q.at_dof(k)], t);
       prev = nmadd(row[i + 1], prev, t);
     } else {
       prev = bi;
