@@ -60,8 +60,8 @@ constexpr std::size_t kWide = Lanes<WidePack>::width;
 /// scratch of Problem-independent size per lane (item-major, w lanes each).
 struct BlockLayout {
   // doubles
-  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam, p_blocks,
-      doubles;
+  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, gy, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam,
+      p_blocks, doubles;
   // indices
   std::size_t idx, prow, active, slot, where, p_where, indices;
 
@@ -80,7 +80,7 @@ struct BlockLayout {
     };
     xi = take(W), r = take(W), dr = take(W), ddr = take(W), mask = take(4 * W);
     uw = take(4 * R), vw = take(4 * R), bw = take(4 * R), kappa = take(R);
-    cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
+    cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), gy = take(R), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
     pv = take(nv), qv = take(nv), rv = take(nv), z = take(nv), fv = take(W), beam = take(W);
     p_blocks = take(16 * pairs(R));
     doubles = o;
@@ -244,6 +244,9 @@ const double* p_block(const Problem& p, const Block<Pack>& b, int c1, int c2) {
   const std::int64_t* where1 = b.I(L.where, static_cast<std::size_t>(c1));
   const std::int64_t* where2 = b.I(L.where, static_cast<std::size_t>(c2));
   auto c = [](int cc, int a) { return 4 * static_cast<std::size_t>(cc) + static_cast<std::size_t>(a); };
+  bool kept = true;  // in every lane: the common case, told without a branch per lane
+  for (std::size_t k = 0; k < w; ++k) kept &= (was[k] == where1[k]) & (was[w + k] == where2[k]);
+  if (kept) return block;
   for (std::size_t k = 0; k < w; ++k) {
     if (was[k] == where1[k] && was[w + k] == where2[k]) continue;
     for (int a = 0; a < 4; ++a)
@@ -448,23 +451,29 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       pair(c1, c2, s1, s2, false);
       if (s2 != s1) pair(c2, c1, s2, s1, true);
     }
-  for (int s1 = 0; s1 < active_count; ++s1)
-    for (int s2 = 0; s2 < active_count; ++s2) {
-      const int c1 = b.active(s1);
-      const std::size_t at = static_cast<std::size_t>(s1) * RR + s2;
-      Pack x = b.get(L.cap, at);
-      if (c1 < W) {
-        Pack g(0.0);
-        for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
-          const int sc = b.slot(p.g_col[e]);
-          if (sc < 0) continue;  // Y = 0
-          g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0),
-                           b.get(L.ymat, static_cast<std::size_t>(sc) * RR + s2), g);
-        }
-        x = nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c1)), g, x);
+  // Row s1's sums over G, g(s2) = sum_c G(c1, c) Y(c, s2), are kept for all
+  // s2 at once in gy, G's terms outermost (in G's order, as each g sums
+  // them), so that a term's G and slot are looked up once per row.
+  for (int s1 = 0; s1 < active_count; ++s1) {
+    const int c1 = b.active(s1);
+    const std::size_t row = static_cast<std::size_t>(s1) * RR;
+    if (c1 < W) {
+      for (int s2 = 0; s2 < active_count; ++s2) b.set(L.gy, static_cast<std::size_t>(s2), Pack(0.0));
+      for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
+        const int sc = b.slot(p.g_col[e]);
+        if (sc < 0) continue;  // Y = 0
+        const Pack g = lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0);
+        const std::size_t y_row = static_cast<std::size_t>(sc) * RR;
+        for (int s2 = 0; s2 < active_count; ++s2)
+          b.set(L.gy, static_cast<std::size_t>(s2),
+                madd<kFused>(g, b.get(L.ymat, y_row + s2), b.get(L.gy, static_cast<std::size_t>(s2))));
       }
-      b.set(L.cap, at, s1 == s2 ? x + Pack(1.0) : x);
+      const Pack kappa = b.get(L.kappa, static_cast<std::size_t>(c1));
+      for (int s2 = 0; s2 < active_count; ++s2)
+        b.set(L.cap, row + s2, nmadd<kFused>(kappa, b.get(L.gy, static_cast<std::size_t>(s2)), b.get(L.cap, row + s2)));
     }
+    b.set(L.cap, row + s1, b.get(L.cap, row + s1) + Pack(1.0));
+  }
   factor_capacitance(p, b);
   return lowest;
 }
