@@ -60,23 +60,27 @@ void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const dou
   using T = simd::Lanes<Pack>;
   constexpr std::size_t w = T::width;
   constexpr int K = kSweepWindow;
+  // The rows' arrays by value: the packs' stores may alias anything (vector
+  // types), so read through f the compiler would load them again every row.
+  const WindowedRows row_terms = f.forward;
+  const int n = f.n;
   auto Z = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto B = [&](int q, int i) { return b + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   // Rows whose window reaches before row 0: the same terms one at a time,
   // without the rows that do not exist (their slots and coefficients are
   // zero: skipping t - 0 x 0 changes no bit).
   int i = from;
-  for (; i < K && i < f.n; ++i) {
+  for (; i < K && i < n; ++i) {
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, i));
-    far_terms<Pack, Fused, NB>(f.forward, i, t, Z);
-    const double* near = f.forward.near + static_cast<std::size_t>(i) * K;
+    far_terms<Pack, Fused, NB>(row_terms, i, t, Z);
+    const double* near = row_terms.near + static_cast<std::size_t>(i) * K;
     for (int k = 0; k < K; ++k)
       if (i - K + k >= 0)
         for (int q = 0; q < NB; ++q) t[q] = simd::nmadd<Fused>(Pack(near[k]), T::load(Z(q, i - K + k)), t[q]);
     for (int q = 0; q < NB; ++q) T::store(Z(q, i), t[q]);
   }
-  if (i >= f.n) return;
+  if (i >= n) return;
   // The window as K slots of NB packs that take turns rather than shift (K
   // rows per turn of the loop, so every slot index is a constant): GCC 12
   // kept a shifted window on the stack, and the row-to-row chain then went
@@ -88,8 +92,8 @@ void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const dou
   auto row = [&](int r, auto s) __attribute__((always_inline)) {
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(B(q, r));
-    far_terms<Pack, Fused, NB>(f.forward, r, t, Z);
-    const double* near = f.forward.near + static_cast<std::size_t>(r) * K;
+    far_terms<Pack, Fused, NB>(row_terms, r, t, Z);
+    const double* near = row_terms.near + static_cast<std::size_t>(r) * K;
     [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) {
       ((void)[&] {
         const Pack c(near[k]);
@@ -106,8 +110,8 @@ void forward_packs(const SkylineView& f, double* z, std::size_t lanes, const dou
       ((s < count ? row(r0 + s, std::integral_constant<int, s>{}) : void()), ...);
     }(std::make_integer_sequence<int, K>{});
   };
-  for (; i + K <= f.n; i += K) turn(i, K);
-  if (i < f.n) turn(i, f.n - i);
+  for (; i + K <= n; i += K) turn(i, K);
+  if (i < n) turn(i, n - i);
 }
 
 /// x = L^{-T} D^{-1} z over rows n-1 down to `to` for NB packs of lanes from
@@ -118,6 +122,8 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
   constexpr std::size_t w = T::width;
   constexpr int K = kSweepWindow;
   const int n = f.n;
+  const WindowedRows row_terms = f.backward;  // by value, as in forward_packs
+  const double* const inv_d_of = f.inv_d;
   auto X = [&](int q, int i) { return x + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   auto Zr = [&](int q, int i) { return z + l0 + q * w + static_cast<std::size_t>(i) * lanes; };
   // The window as in forward_packs, turning the other way: at turn position
@@ -129,11 +135,11 @@ void backward_packs(const SkylineView& f, double* x, std::size_t lanes, const do
   auto row = [&](int r, auto s) __attribute__((always_inline)) {
     constexpr auto slot = [](int k) { return (2 * kSweepWindow - decltype(s)::value + k) % kSweepWindow; };
     const int i = n - 1 - r;
-    const Pack inv_d(f.inv_d[i]);
+    const Pack inv_d(inv_d_of[i]);
     Pack t[NB];
     for (int q = 0; q < NB; ++q) t[q] = T::load(Zr(q, i)) * inv_d;
-    far_terms<Pack, Fused, NB>(f.backward, r, t, X);
-    const double* near = f.backward.near + static_cast<std::size_t>(r) * K;
+    far_terms<Pack, Fused, NB>(row_terms, r, t, X);
+    const double* near = row_terms.near + static_cast<std::size_t>(r) * K;
     [&]<int... k>(std::integer_sequence<int, k...>) __attribute__((always_inline)) {
       ((void)[&] {
         const Pack c(near[K - 1 - k]);
