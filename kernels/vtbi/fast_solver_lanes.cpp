@@ -234,25 +234,42 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
 /// saves the 16 gathers a pair costs, which miss the cache as often as not
 /// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
 /// vectors push its lines out of L2 every step).
+/// What p_block reads and keeps, looked up once per block: held in locals,
+/// since fields read through the block would be loaded again after every
+/// pack store (vector types may alias anything).
+struct PBlockArrays {
+  double* blocks;              // 16 items of w lanes per column pair
+  std::int64_t* was;           // per pair: the two columns' elements it was read for
+  const std::int64_t* where;   // per column: its element now
+  const std::int64_t* prow;    // per column and DOF: its row of P
+  const double* P;
+  std::int64_t nc;
+  int R;
+};
+
 template <class Pack>
-const double* p_block(const Problem& p, const Block<Pack>& b, int c1, int c2) {
-  constexpr std::size_t w = Lanes<Pack>::width;
+PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
   const BlockLayout& L = *b.at;
-  const std::size_t pr = BlockLayout::pair(p.R, c1, c2);
-  double* block = b.D(L.p_blocks, 16 * pr);
-  std::int64_t* was = b.I(L.p_where, 2 * pr);
-  const std::int64_t* where1 = b.I(L.where, static_cast<std::size_t>(c1));
-  const std::int64_t* where2 = b.I(L.where, static_cast<std::size_t>(c2));
-  auto c = [](int cc, int a) { return 4 * static_cast<std::size_t>(cc) + static_cast<std::size_t>(a); };
+  return {b.D(L.p_blocks, 0), b.I(L.p_where, 0), b.I(L.where, 0), b.I(L.prow, 0), p.P,
+          static_cast<std::int64_t>(p.nc), p.R};
+}
+
+template <std::size_t w>
+const double* p_block(const PBlockArrays& a, int c1, int c2) {
+  const std::size_t pr = BlockLayout::pair(a.R, c1, c2);
+  double* block = a.blocks + 16 * pr * w;
+  std::int64_t* was = a.was + 2 * pr * w;
+  const std::int64_t* where1 = a.where + static_cast<std::size_t>(c1) * w;
+  const std::int64_t* where2 = a.where + static_cast<std::size_t>(c2) * w;
   bool kept = true;  // in every lane: the common case, told without a branch per lane
   for (std::size_t k = 0; k < w; ++k) kept &= (was[k] == where1[k]) & (was[w + k] == where2[k]);
   if (kept) return block;
+  const std::int64_t* prow1 = a.prow + 4 * static_cast<std::size_t>(c1) * w;
+  const std::int64_t* prow2 = a.prow + 4 * static_cast<std::size_t>(c2) * w;
   for (std::size_t k = 0; k < w; ++k) {
     if (was[k] == where1[k] && was[w + k] == where2[k]) continue;
-    for (int a = 0; a < 4; ++a)
-      for (int e = 0; e < 4; ++e)
-        block[static_cast<std::size_t>(4 * a + e) * w + k] =
-            p.P[b.I(L.prow, c(c1, a))[k] * static_cast<std::int64_t>(p.nc) + b.I(L.prow, c(c2, e))[k]];
+    for (std::size_t i = 0; i < 4; ++i)
+      for (std::size_t e = 0; e < 4; ++e) block[(4 * i + e) * w + k] = a.P[prow1[i * w + k] * a.nc + prow2[e * w + k]];
     was[k] = where1[k];
     was[w + k] = where2[k];
   }
@@ -425,32 +442,43 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // symmetric, so one P block (p_block) serves (c1, c2) and (c2, c1) ----
   const std::size_t RR = static_cast<std::size_t>(R);
   auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
-  for (int s1 = 0; s1 < active_count; ++s1)
-    for (int s2 = s1; s2 < active_count; ++s2) {
-      const int c1 = b.active(s1), c2 = b.active(s2);
-      const double* P4 = p_block(p, b, c1, c2);
-      Pack B[4][4];
-      for (int a = 0; a < 4; ++a)
-        for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
-      // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
-      auto pair = [&](int ca, int cb, int sa, int sb, bool transpose) {
-        Pack q[4];
-        for (int a = 0; a < 4; ++a) {
-          Pack s(0.0);
-          for (int e = 0; e < 4; ++e) s = madd<kFused>(transpose ? B[e][a] : B[a][e], b.get(L.uw, col(cb, e)), s);
-          q[a] = s;
-        }
-        Pack x(0.0), y(0.0);
-        for (int a = 0; a < 4; ++a) {
-          x = madd<kFused>(b.get(L.vw, col(ca, a)), q[a], x);
-          y = madd<kFused>(b.get(L.bw, col(ca, a)), q[a], y);
-        }
-        b.set(L.cap, static_cast<std::size_t>(sa) * RR + sb, x);
-        b.set(L.ymat, static_cast<std::size_t>(sa) * RR + sb, y);
-      };
-      pair(c1, c2, s1, s2, false);
-      if (s2 != s1) pair(c2, c1, s2, s1, true);
-    }
+  {
+    const PBlockArrays pa = p_block_arrays(p, b);
+    const double* const uw = b.D(L.uw, 0);
+    const double* const vw = b.D(L.vw, 0);
+    const double* const bw = b.D(L.bw, 0);
+    double* const cap = b.D(L.cap, 0);
+    double* const ymat = b.D(L.ymat, 0);
+    const std::int64_t* const active = b.I(L.active, 1);
+    auto item = [](const double* base, std::size_t k) { return T::load(base + k * w); };
+    for (int s1 = 0; s1 < active_count; ++s1)
+      for (int s2 = s1; s2 < active_count; ++s2) {
+        const int c1 = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
+        const int c2 = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
+        const double* P4 = p_block<w>(pa, c1, c2);
+        Pack B[4][4];
+        for (int a = 0; a < 4; ++a)
+          for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
+        // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
+        auto pair = [&](int ca, int cb, int sa, int sb, bool transpose) {
+          Pack q[4];
+          for (int a = 0; a < 4; ++a) {
+            Pack s(0.0);
+            for (int e = 0; e < 4; ++e) s = madd<kFused>(transpose ? B[e][a] : B[a][e], item(uw, col(cb, e)), s);
+            q[a] = s;
+          }
+          Pack x(0.0), y(0.0);
+          for (int a = 0; a < 4; ++a) {
+            x = madd<kFused>(item(vw, col(ca, a)), q[a], x);
+            y = madd<kFused>(item(bw, col(ca, a)), q[a], y);
+          }
+          T::store(cap + (static_cast<std::size_t>(sa) * RR + sb) * w, x);
+          T::store(ymat + (static_cast<std::size_t>(sa) * RR + sb) * w, y);
+        };
+        pair(c1, c2, s1, s2, false);
+        if (s2 != s1) pair(c2, c1, s2, s1, true);
+      }
+  }
   // Row s1's sums over G, g(s2) = sum_c G(c1, c) Y(c, s2), are kept for all
   // s2 at once in gy, G's terms outermost (in G's order, as each g sums
   // them), so that a term's G and slot are looked up once per row.
