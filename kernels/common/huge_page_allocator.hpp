@@ -1,7 +1,9 @@
 #pragma once
-// An allocator for the few large arrays read at random every step (the fast
-// solver's inverse block between coupled DOFs, 16 MB for the paper's model):
-// aligned to 2 MiB and, on Linux, marked for transparent huge pages
+// An allocator for the few large arrays the fast solver's step reads every
+// time (the inverse block between coupled DOFs, 16 MB for the paper's model,
+// read at random; the lane kernel's scratch, walked whole, which its caller
+// reserves to a huge page at least): aligned to 2 MiB and, on Linux, marked
+// for transparent huge pages
 // (madvise(MADV_HUGEPAGE), which is what the kernel's default "madvise" mode
 // waits for). The random gathers then miss the TLB far less (8 pages of 2 MiB
 // against 4,096 of 4 KiB), and the first touch faults 8 times, not 4,096

@@ -19,6 +19,7 @@
 // columns are U = phi, V = cK lambda phi, and dK u~ is taken off the
 // right-hand side. Lanes with fewer columns are padded with zero columns
 // (their capacitance rows are the identity).
+#include "kernels/common/huge_page_allocator.hpp"
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/linalg/csr_view.hpp"
 #include "kernels/linalg/skyline_view.hpp"
@@ -80,7 +81,7 @@ struct Problem {
   std::vector<long> full_state_steps;  // ascending
   std::vector<double> u_v, v_v, a_v;  // nv x Lp
   std::vector<int> failed;         // Lp: the kernel sets 1 when a lane's capacitance has a zero pivot
-  std::vector<double> scratch;     // sized by scratch_sizes, before the time loop
+  std::vector<double, HugePageAllocator<double>> scratch;  // sized by scratch_sizes, before the time loop
   std::vector<std::int64_t> iscratch;
 
   // ---- after every step (records, checks, observer, progress) ----
