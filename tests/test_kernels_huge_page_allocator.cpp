@@ -6,12 +6,28 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <fstream>
 #include <numeric>
 #include <vector>
+
+#if defined(__linux__)
+#include <malloc.h>
+#include <unistd.h>
+#endif
 
 namespace {
 
 std::uintptr_t address(const void* p) { return reinterpret_cast<std::uintptr_t>(p); }
+
+#if defined(__linux__)
+/// This process's resident memory [bytes] (/proc/self/statm, second field).
+std::size_t resident_bytes() {
+  std::ifstream in("/proc/self/statm");
+  std::size_t size = 0, resident = 0;
+  in >> size >> resident;
+  return resident * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+#endif
 
 }  // namespace
 
@@ -31,3 +47,21 @@ TEST(HugePageAllocator, LargeArraysStartOnA2MiBBoundarySmallOnesOnACacheLine) {
     EXPECT_EQ(copy, v);
   }
 }
+
+#if defined(__linux__)
+TEST(HugePageAllocator, LargeArraysGoBackToTheSystemWhenFreed) {
+  // With the heap settings of apps/main.cpp (freed memory up to 256 MiB kept
+  // for the next crossing), a 16 MiB array from the heap would stay resident
+  // after it is freed; mapped on its own, it goes back at once. A study that
+  // frees and takes such arrays batch after batch must not grow.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  constexpr std::size_t kBytes = std::size_t{16} << 20;
+  const std::size_t before = resident_bytes();
+  for (int round = 0; round < 3; ++round) {
+    std::vector<double, driveby::HugePageAllocator<double>> v(kBytes / sizeof(double), 1.0);
+    EXPECT_GE(resident_bytes(), before + kBytes / 2) << "the array was not touched";
+  }
+  EXPECT_LT(resident_bytes(), before + kBytes / 4);
+}
+#endif
