@@ -227,13 +227,6 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
   vehicle_matvec<Pack>(p, p.A_vv_inv, b.l0, b.D(L.rv, 0), b.D(L.z, 0), false);
 }
 
-/// P[dofs of c1, dofs of c2], 16 items of w lanes, row-major: kept from the step that
-/// last read it for each lane whose columns c1, c2 sit on the same elements
-/// (a wheel stays on one for about 30 steps), read from P otherwise. The
-/// values are P's own, so the capacitance's bits do not depend on it; it
-/// saves the 16 gathers a pair costs, which miss the cache as often as not
-/// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
-/// vectors push its lines out of L2 every step).
 /// What p_block reads and keeps, looked up once per block: held in locals,
 /// since fields read through the block would be loaded again after every
 /// pack store (vector types may alias anything).
@@ -254,6 +247,13 @@ PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
           static_cast<std::int64_t>(p.nc), p.R};
 }
 
+/// P[dofs of c1, dofs of c2], 16 items of w lanes, row-major: kept from the step that
+/// last read it for each lane whose columns c1, c2 sit on the same elements
+/// (a wheel stays on one for about 30 steps), read from P otherwise. The
+/// values are P's own, so the capacitance's bits do not depend on it; it
+/// saves the 16 gathers a pair costs, which miss the cache as often as not
+/// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
+/// vectors push its lines out of L2 every step).
 template <std::size_t w>
 const double* p_block(const PBlockArrays& a, int c1, int c2) {
   const std::size_t pr = BlockLayout::pair(a.R, c1, c2);
