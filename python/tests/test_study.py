@@ -44,8 +44,10 @@ def test_run_study_releases_the_gil(tmp_path):
     # Python threads keep running while the study computes: the main thread
     # below never waits long for the GIL (held, it would wait the whole run).
     cfg = tmp_path / "s.toml"
-    # 40 samples: 10 ran in 0.44 s on an idle machine, too short to tell.
-    cfg.write_text(tiny_study(samples=40))
+    # 160 samples: 10 ran in 0.44 s on an idle machine, too short to tell,
+    # and since the lane kernel's scratch sits on a huge page 40 ran in
+    # 0.45-0.55 s, at the edge of the run > 0.5 s below (2026-12-18).
+    cfg.write_text(tiny_study(samples=160))
     t = threading.Thread(target=driveby.run_study, args=(cfg, tmp_path / "out"), kwargs={"threads": 1})
     start = time.monotonic()
     t.start()
