@@ -225,8 +225,10 @@ TEST_F(MpiStudy, SigtermToMpirunLeavesAnInterruptedStudyThatResumes) {
   // mpirun forwards SIGTERM to the ranks and kills them 1 s later: study.json
   // says interrupted from the first signal on, and --resume drops a partial row.
   // Chunks of 4 samples (--lanes 2): with the default lanes the few chunks in
-  // flight at the signal were the whole study on an idle machine.
-  const fs::path cfg = write("s.toml", tiny_study(100));
+  // flight at the signal were the whole study on an idle machine. 300
+  // samples: with the lane kernel's scratch on a huge page (2026-12-18), 100
+  // were done before the signal took effect whenever the test ran alone.
+  const fs::path cfg = write("s.toml", tiny_study(300));
   const std::string full = slurp(alone(cfg, "alone") / "samples.csv");
   const fs::path out = dir_ / "term";
   const pid_t job =
