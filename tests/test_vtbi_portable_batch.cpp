@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
@@ -94,6 +95,38 @@ TEST(PortableStep, MixedLanesEqualThePackedFusedKernel) {
   const auto fused = batch.run(s, p, o, /*simd=*/true);
   const auto portable = run_portable(batch, s, p, o);
   for (std::size_t l = 0; l < 5; ++l) expect_identical(fused[l], portable[l], "lane " + std::to_string(l));
+}
+
+// Wheels off their profile's grid (before it begins, after it ends: the
+// profile goes on flat at its end value, here not zero) and a flat profile:
+// the packed kernel interpolates the grid's interior as packs and leaves
+// these to interpolate(), lane by lane.
+TEST(PortableStep, WheelsOffTheirProfilesGridEqualThePackedFusedKernel) {
+  const auto isa = fused_isa();
+  if (!isa) GTEST_SKIP() << "this CPU has no fused lane kernel (AVX2 or AVX-512) to compare with";
+  const System s(paper_two_damages(144));
+  auto untapered = [](double from, double to) {
+    std::vector<double> x, r;
+    for (double at = from; at <= to; at += 0.25) {
+      x.push_back(at);
+      r.push_back(2e-3 + 1e-3 * std::sin(0.7 * at));
+    }
+    return irr::Profile::from_samples(x, r, /*taper_length=*/0.0);
+  };
+  const double start = s.bridge_start();
+  std::vector<irr::Profile> profiles = {untapered(start + 3.0, start + 12.0), irr::Profile{},
+                                        untapered(0.0, start + 6.0), high_profile(s, 0)};
+  ASSERT_NE(profiles[0].node(0).r, 0.0);
+  CrossingOptions o;
+  o.duration = 1.2;
+  o.instruction_set = *isa;
+  const FastCrossingBatch batch(s, o.newmark);
+  std::vector<const System*> sp(profiles.size(), &s);
+  std::vector<const irr::Profile*> pp;
+  for (const irr::Profile& p : profiles) pp.push_back(&p);
+  const auto fused = batch.run(sp, pp, o, /*simd=*/true);
+  const auto portable = run_portable(batch, sp, pp, o);
+  for (std::size_t l = 0; l < profiles.size(); ++l) expect_identical(fused[l], portable[l], "lane " + std::to_string(l));
 }
 
 TEST(PortableStep, RefusesAnObserver) {

@@ -1,6 +1,9 @@
 #include "kernels/linalg/row_slices.hpp"
 
 #include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <string>
 #include <map>
 #include <utility>
 
@@ -9,6 +12,9 @@ namespace driveby::linalg {
 RowSlices slice_rows(const CsrView& K, const CsrView& C, int rows, std::int64_t stride) {
   RowSlices s;
   const std::int64_t zero_row = static_cast<std::int64_t>(rows) * stride;
+  if (rows < 0 || stride < 1 || zero_row + stride > std::int64_t{std::numeric_limits<std::uint32_t>::max()})
+    throw std::length_error("slice_rows: " + std::to_string(rows) + " rows of " + std::to_string(stride) +
+                            " doubles do not fit 32-bit offsets");
   for (int window = 0; window < rows; window += kSliceWindow) {
     std::map<std::pair<int, int>, std::vector<int>> groups;  // (K terms, C terms) -> rows, ascending
     for (int i = window; i < std::min(rows, window + kSliceWindow); ++i)
@@ -30,7 +36,7 @@ RowSlices slice_rows(const CsrView& K, const CsrView& C, int rows, std::int64_t 
               const bool real = member[q] >= 0;
               const int k = real ? M->start[member[q]] + j : 0;
               s.value.push_back(real ? M->value[k] : 0.0);
-              s.offset.push_back(real ? M->col[k] * stride : zero_row);
+              s.offset.push_back(static_cast<std::uint32_t>(real ? M->col[k] * stride : zero_row));
             }
         s.slices.push_back(slice);
       }

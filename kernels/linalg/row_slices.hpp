@@ -26,10 +26,15 @@ struct RowSlices {
   };
   std::vector<Slice> slices;
   std::vector<double> value;
-  std::vector<std::int64_t> offset;  // column * stride
+  // column * stride. 32 bits, so that one 8-byte load reads two of them: a
+  // term of the product is one load of x and one multiply-add, and the loop
+  // is bound by its loads (a term's value, offset and x, three loads, took
+  // 40 % longer than the one of x alone).
+  std::vector<std::uint32_t> offset;
 };
 
 /// The slices of rows [0, rows) of K and C (stride: doubles per row of x, z, y).
+/// Throws std::length_error where (rows + 1) * stride does not fit the offsets.
 RowSlices slice_rows(const CsrView& K, const CsrView& C, int rows, std::int64_t stride);
 
 }  // namespace driveby::linalg

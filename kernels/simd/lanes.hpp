@@ -17,14 +17,16 @@
 // for every pack width and for the scalar path, so a lane's result does not
 // depend on the width of the pack it rides in.
 #include <xsimd/xsimd.hpp>
-#if defined(__FMA__) || defined(__AVX2__) || defined(__AVX512F__)
+#if defined(__SSE2__) || defined(__FMA__) || defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <type_traits>
+#include <utility>
 
 namespace driveby::simd {
 namespace {
@@ -48,6 +50,25 @@ struct Lanes {
     for (std::size_t k = 0; k < Pack::size; ++k) tmp[k] = p[index[k]];
     return Pack::load_aligned(tmp);
   }
+  /// Pack(p[0]), ..., Pack(p[N-1]) from one load per four (then two, one)
+  /// of them, spread by shuffles: for loops whose bound is the loads, not
+  /// the shuffle ports. (GCC's vector shuffles rather than the intrinsics,
+  /// whose undefined upper halves draw false "may be used uninitialized"
+  /// warnings.)
+  template <int N>
+  static void broadcast(const double* p, Pack (&out)[N]) {
+    broadcast_from<0>(p, out);
+  }
+  using Mask = typename Pack::batch_bool_type;
+  static Pack select(const Mask& m, const Pack& a, const Pack& b) { return xsimd::select(m, a, b); }
+  static Pack floor(const Pack& x) {
+#if defined(__AVX512F__)
+    // xsimd's, by way of _mm512_undefined_pd, draws a false "may be used
+    // uninitialized" from GCC 12.
+    if constexpr (Pack::size == 8) return _mm512_maskz_roundscale_pd(0xFF, x, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+#endif
+    return xsimd::floor(x);
+  }
   /// p[index[k]] = v[k]; the indices of one call are distinct.
   static void scatter(double* p, const std::int64_t* index, const Pack& v) {
 #if defined(__AVX512F__)
@@ -57,6 +78,36 @@ struct Lanes {
     v.store_aligned(tmp);
     for (std::size_t k = 0; k < Pack::size; ++k) p[index[k]] = tmp[k];
   }
+
+ private:
+  using Register = typename Pack::register_type;
+  template <int At, int N>
+  static void broadcast_from(const double* p, Pack (&out)[N]) {
+    if constexpr (N - At >= 4) {
+      using Four = double __attribute__((vector_size(4 * sizeof(double))));
+      Four v;
+      std::memcpy(&v, p + At, sizeof v);
+      spread<At>(v, out, std::make_index_sequence<4>{}, std::make_index_sequence<width>{});
+      broadcast_from<At + 4>(p, out);
+    } else if constexpr (N - At >= 2) {
+      using Two = double __attribute__((vector_size(2 * sizeof(double))));
+      Two v;
+      std::memcpy(&v, p + At, sizeof v);
+      spread<At>(v, out, std::make_index_sequence<2>{}, std::make_index_sequence<width>{});
+      broadcast_from<At + 2>(p, out);
+    } else if constexpr (N - At == 1) {
+      out[At] = Pack(p[At]);
+    }
+  }
+  /// out[At + j] = every lane v[j].
+  template <int At, class V, int N, std::size_t... J, class Lane>
+  static void spread(const V& v, Pack (&out)[N], std::index_sequence<J...>, Lane lanes) {
+    ((out[At + J] = splat<J>(v, lanes)), ...);
+  }
+  template <std::size_t J, class V, std::size_t... I>
+  static Pack splat(const V& v, std::index_sequence<I...>) {
+    return Pack((Register)__builtin_shufflevector(v, v, (J + 0 * I)...));
+  }
 };
 
 template <>
@@ -64,6 +115,13 @@ struct Lanes<double> {
   static constexpr std::size_t width = 1;
   static double load(const double* p) { return *p; }
   static void store(double* p, double v) { *p = v; }
+  template <int N>
+  static void broadcast(const double* p, double (&out)[N]) {
+    for (int q = 0; q < N; ++q) out[q] = p[q];
+  }
+  using Mask = bool;
+  static double select(bool m, double a, double b) { return m ? a : b; }
+  static double floor(double x) { return std::floor(x); }
   static double gather(const double* p, const std::int64_t* index) { return p[*index]; }
   static void scatter(double* p, const std::int64_t* index, double v) { p[*index] = v; }
 };

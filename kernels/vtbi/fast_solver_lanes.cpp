@@ -7,9 +7,8 @@
 // wheels' positions, shape functions and moving terms, the vehicle's dense
 // algebra, the capacitance of the low-rank update over the columns some lane
 // of the pack couples (built, factorised and solved for all lanes of a pack
-// at once), the corrector. Only the irregularity lookup and the
-// contact-element search stay per lane (each lane reads its own profile and
-// mesh position; scalar work, ~5 % of a step at 8 lanes).
+// at once), the corrector. Only lookups stay per lane: each lane's profile
+// nodes and its contact element's DOFs and rows of P (scalar loads).
 //
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
@@ -24,9 +23,11 @@
 #include <xsimd/xsimd.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #ifndef DRIVEBY_LANE_ISA
@@ -140,35 +141,55 @@ void predict_structure(const Problem& p, double* __restrict pu, double* __restri
   }
 }
 
-/// One slice's rows of r = -(K_ss u~ + C_ss v~) for NP packs of lanes from
-/// l0: each term's value and offset are read once for all NP packs (the
-/// loop is bound by its loads).
+/// The four offsets of one term of a slice, two to a load.
+[[gnu::always_inline]] inline void term_offsets(const std::uint32_t* o, std::size_t (&at)[linalg::kRowSlice]) {
+  static_assert(linalg::kRowSlice == 4);
+  if constexpr (std::endian::native == std::endian::little) {
+    std::uint64_t lo, hi;
+    std::memcpy(&lo, o, sizeof lo);
+    std::memcpy(&hi, o + 2, sizeof hi);
+    at[0] = lo & 0xffffffffu, at[1] = lo >> 32, at[2] = hi & 0xffffffffu, at[3] = hi >> 32;
+  } else {
+    for (int q = 0; q < 4; ++q) at[q] = o[q];
+  }
+}
+
+/// acc[q][n] += sum over the `count` terms of row q of value * x[offset], for
+/// NP packs of lanes n (one term's values and offsets read once for all).
+template <class Pack, int NP>
+[[gnu::always_inline]] inline void slice_terms(int count, const double* __restrict value,
+                                               const std::uint32_t* __restrict offset, const double* __restrict x,
+                                               Pack (&acc)[linalg::kRowSlice][NP]) {
+  using T = Lanes<Pack>;
+  constexpr int S = linalg::kRowSlice;
+  for (int j = 0; j < count; ++j) {
+    Pack k[S];
+    T::broadcast(value + j * S, k);
+    std::size_t at[S];
+    term_offsets(offset + j * S, at);
+    for (int q = 0; q < S; ++q)
+      for (int n = 0; n < NP; ++n) acc[q][n] = madd<kFused>(k[q], T::load(x + at[q] + n * T::width), acc[q][n]);
+  }
+}
+
+/// One slice's rows of r = -(K_ss u~ + C_ss v~) for NP packs of lanes (pu,
+/// pv, r at the first lane): each term's value and offset are read once for
+/// all NP packs (the loop is bound by its loads).
 template <class Pack, int NP>
 [[gnu::always_inline]] inline void slice_forces(const linalg::RowSlices::Slice& slice, const double* __restrict kv,
-                                                const std::int64_t* __restrict ko, const double* __restrict pu,
-                                                const double* __restrict pv, double* __restrict r, std::size_t l0) {
+                                                const std::uint32_t* __restrict ko, const double* __restrict pu,
+                                                const double* __restrict pv, double* __restrict r) {
   using T = Lanes<Pack>;
   constexpr int S = linalg::kRowSlice;
   constexpr std::size_t w = T::width;
-  const double* cv = kv + static_cast<std::size_t>(slice.k_terms) * S;
-  const std::int64_t* co = ko + static_cast<std::size_t>(slice.k_terms) * S;
   Pack ku[S][NP], cu[S][NP];
   for (int q = 0; q < S; ++q)
     for (int n = 0; n < NP; ++n) ku[q][n] = cu[q][n] = Pack(0.0);
-  for (int j = 0; j < slice.k_terms; ++j)
-    for (int q = 0; q < S; ++q) {
-      const Pack k(kv[j * S + q]);
-      const double* x = pu + ko[j * S + q] + l0;
-      for (int n = 0; n < NP; ++n) ku[q][n] = madd<kFused>(k, T::load(x + n * w), ku[q][n]);
-    }
-  for (int j = 0; j < slice.c_terms; ++j)
-    for (int q = 0; q < S; ++q) {
-      const Pack c(cv[j * S + q]);
-      const double* x = pv + co[j * S + q] + l0;
-      for (int n = 0; n < NP; ++n) cu[q][n] = madd<kFused>(c, T::load(x + n * w), cu[q][n]);
-    }
+  slice_terms<Pack, NP>(slice.k_terms, kv, ko, pu, ku);
+  const std::size_t c_first = static_cast<std::size_t>(slice.k_terms) * S;
+  slice_terms<Pack, NP>(slice.c_terms, kv + c_first, ko + c_first, pv, cu);
   for (int q = 0; q < S; ++q)
-    for (int n = 0; n < NP; ++n) T::store(r + slice.row[q] + l0 + n * w, Pack(0.0) - (ku[q][n] + cu[q][n]));
+    for (int n = 0; n < NP; ++n) T::store(r + slice.row[q] + n * w, Pack(0.0) - (ku[q][n] + cu[q][n]));
 }
 
 /// r = -(K_ss u~ + C_ss v~), all lanes, kRowSlice rows at a time
@@ -179,12 +200,12 @@ void structure_forces(const Problem& p, const double* __restrict pu, const doubl
   constexpr std::size_t w = Lanes<Pack>::width;
   const std::size_t Lp = p.Lp;
   const double* value = p.matvec.value.data();
-  const std::int64_t* offset = p.matvec.offset.data();
+  const std::uint32_t* offset = p.matvec.offset.data();
   for (const linalg::RowSlices::Slice& slice : p.matvec.slices) {
     std::size_t l0 = 0;
     for (; l0 + 2 * w <= Lp; l0 += 2 * w)
-      slice_forces<Pack, 2>(slice, value + slice.first, offset + slice.first, pu, pv, r, l0);
-    if (l0 < Lp) slice_forces<Pack, 1>(slice, value + slice.first, offset + slice.first, pu, pv, r, l0);
+      slice_forces<Pack, 2>(slice, value + slice.first, offset + slice.first, pu + l0, pv + l0, r + l0);
+    if (l0 < Lp) slice_forces<Pack, 1>(slice, value + slice.first, offset + slice.first, pu + l0, pv + l0, r + l0);
   }
   for (std::size_t l = 0; l < Lp; ++l) r[p.ns * Lp + l] = 0.0;
 }
@@ -266,10 +287,23 @@ const double* p_block(const PBlockArrays& a, int c1, int c2) {
   if (kept) return block;
   const std::int64_t* prow1 = a.prow + 4 * static_cast<std::size_t>(c1) * w;
   const std::int64_t* prow2 = a.prow + 4 * static_cast<std::size_t>(c2) * w;
+  // A wheel that moved on by one element keeps one of its nodes: the new
+  // element's first node is the old one's second, so the block's rows (c1)
+  // or columns (c2) 2, 3 become its 0, 1 and only the other two are read
+  // from P, whose lines are what the refresh waits for.
+  auto moved_by = [](std::int64_t was_on, std::int64_t now_on) -> std::size_t {
+    if (was_on == now_on) return 0;
+    return was_on >= 0 && now_on == was_on + 1 ? 2 : 4;  // 4: nothing kept
+  };
   for (std::size_t k = 0; k < w; ++k) {
     if (was[k] == where1[k] && was[w + k] == where2[k]) continue;
+    std::size_t s1 = moved_by(was[k], where1[k]), s2 = moved_by(was[w + k], where2[k]);
+    if (s1 == 4 || s2 == 4) s1 = s2 = 4;
+    // Ascending, so that what an entry is taken from is not yet overwritten.
     for (std::size_t i = 0; i < 4; ++i)
-      for (std::size_t e = 0; e < 4; ++e) block[(4 * i + e) * w + k] = a.P[prow1[i * w + k] * a.nc + prow2[e * w + k]];
+      for (std::size_t e = 0; e < 4; ++e)
+        block[(4 * i + e) * w + k] = i + s1 < 4 && e + s2 < 4 ? block[(4 * (i + s1) + e + s2) * w + k]
+                                                              : a.P[prow1[i * w + k] * a.nc + prow2[e * w + k]];
     was[k] = where1[k];
     was[w + k] = where2[k];
   }
@@ -291,37 +325,92 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   const double time = static_cast<double>(step) * p.dt;
   const double x1 = p.beam_x0 + p.beam_h * p.beam_elements;
 
-  // ---- kinematics, per lane: position, contact element, irregularity ----
-  for (int i = 0; i < W; ++i)
+  // ---- kinematics: position, contact element, irregularity, as packs over
+  // the lanes: the same operations, in the same order, as BeamMesh::locate
+  // and irregularity::interpolate lane by lane (a quarter of the coupling at
+  // 8 lanes when done so). Only the lookups stay per lane: the mesh's DOFs
+  // of each lane's element and the grid values of each lane's own profile. ----
+  using Mask = typename T::Mask;
+  const Pack speed = lane_load<Pack>(p.speed, 0, Lp, l0);
+  const Pack beam_x0(p.beam_x0), beam_h(p.beam_h), zero(0.0), one(1.0);
+  alignas(64) double grid_x0[w], grid_h[w];
+  for (std::size_t k = 0; k < w; ++k) {
+    grid_x0[k] = p.profile[l0 + k]->x_begin();
+    grid_h[k] = p.profile[l0 + k]->grid_step();
+  }
+  const Pack gx0 = T::load(grid_x0), gh = T::load(grid_h);
+  for (int i = 0; i < W; ++i) {
+    const std::size_t wi = static_cast<std::size_t>(i);
+    const Pack x = speed * Pack(time) - lane_load<Pack>(p.wheel_offset, wi, Lp, l0);
+    const Mask exists = lane_load<Pack>(p.wheel_exists, wi, Lp, l0) != zero;
+    const Mask on = exists & (x >= Pack(p.beam_x0 - 1e-12)) & (x <= Pack(x1 + 1e-12));
+    // BeamMesh::locate: the element, clamped, and xi in it, clamped (as a
+    // double the element is an exact integer, so e * h is what int e gives).
+    Pack e = T::floor((x - beam_x0) / beam_h);
+    e = T::select(e < zero, zero, T::select(Pack(p.beam_elements - 1) < e, Pack(p.beam_elements - 1), e));
+    e = T::select(on, e, zero);
+    Pack xi = (x - beam_x0 - e * beam_h) / beam_h;
+    xi = T::select(on, T::select(xi < zero, zero, T::select(one < xi, one, xi)), zero);
+    b.set(L.xi, wi, xi);
+    // interpolate(): u in grid steps, then each lane's two nodes around it.
+    const Pack u = (x - gx0) / gh;
+    alignas(64) double e_of[w], on_of[w], exists_of[w], u_of[w], x_of[w], cell[w], node[6][w];
+    T::store(e_of, e);
+    T::store(on_of, T::select(on, one, zero));
+    T::store(exists_of, T::select(exists, one, zero));
+    T::store(u_of, u);
+    T::store(x_of, x);
+    std::uint32_t edge = 0;  // lanes off the grid's interior (or without the wheel): done by interpolate()
     for (std::size_t k = 0; k < w; ++k) {
-      const std::size_t l = l0 + k, at = static_cast<std::size_t>(i) * Lp + l;
-      const bool exists = p.wheel_exists[at] != 0.0;
-      const double x = p.speed[l] * time - p.wheel_offset[at];
-      const bool on = exists && x >= p.beam_x0 - 1e-12 && x <= x1 + 1e-12;
-      int dofs[4] = {-1, -1, -1, -1};
-      double xi = 0.0;
-      int e_on = -1;
-      if (on) {  // BeamMesh::locate
-        int e = static_cast<int>(std::floor((x - p.beam_x0) / p.beam_h));
-        e = std::clamp(e, 0, p.beam_elements - 1);
-        e_on = e;
-        xi = std::clamp((x - p.beam_x0 - e * p.beam_h) / p.beam_h, 0.0, 1.0);
-        dofs[0] = p.beam_w[e], dofs[1] = p.beam_theta[e], dofs[2] = p.beam_w[e + 1], dofs[3] = p.beam_theta[e + 1];
+      const std::size_t l = l0 + k;
+      const irregularity::Profile& profile = *p.profile[l];
+      const std::size_t count = profile.grid_size();
+      const bool interior = exists_of[k] != 0.0 && count >= 2 && u_of[k] >= 0.0 && !(u_of[k] > double(count - 1));
+      std::size_t c = 0;
+      if (interior) {
+        c = static_cast<std::size_t>(u_of[k]);
+        c = c < count - 2 ? c : count - 2;
+      } else {
+        edge |= 1u << k;
       }
-      const irregularity::Sample s = exists ? p.profile[l]->at(x) : irregularity::Sample{};
-      b.I(L.where, i)[k] = e_on;
-      b.D(L.xi, i)[k] = xi;
-      b.D(L.r, i)[k] = s.r;
-      b.D(L.dr, i)[k] = s.dr;
-      b.D(L.ddr, i)[k] = s.ddr;
+      const irregularity::Sample& n0 = interior ? profile.node(c) : irregularity::Sample{};
+      const irregularity::Sample& n1 = interior ? profile.node(c + 1) : n0;
+      cell[k] = static_cast<double>(c);
+      node[0][k] = n0.r, node[1][k] = n0.dr, node[2][k] = n0.ddr;
+      node[3][k] = n1.r, node[4][k] = n1.dr, node[5][k] = n1.ddr;
+      // The element's DOFs, its mask and rows.
+      const bool on_k = on_of[k] != 0.0;
+      const int e_k = static_cast<int>(e_of[k]);
+      int dofs[4] = {-1, -1, -1, -1};
+      if (on_k) dofs[0] = p.beam_w[e_k], dofs[1] = p.beam_theta[e_k], dofs[2] = p.beam_w[e_k + 1], dofs[3] = p.beam_theta[e_k + 1];
+      b.I(L.where, wi)[k] = on_k ? e_k : -1;
       for (int a = 0; a < 4; ++a) {
-        const bool live = on && dofs[a] >= 0;
-        b.D(L.mask, 4 * i + a)[k] = live ? 1.0 : 0.0;
-        b.I(L.idx, 4 * i + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
+        const bool live = on_k && dofs[a] >= 0;
+        b.D(L.mask, 4 * wi + a)[k] = live ? 1.0 : 0.0;
+        b.I(L.idx, 4 * wi + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
         if (live) lowest = std::min<std::int64_t>(lowest, dofs[a]);
-        b.I(L.prow, 4 * i + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
+        b.I(L.prow, 4 * wi + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
       }
     }
+    // The cubic Hermite of interpolate(), term for term.
+    const Pack t = u - T::load(cell), s = one - t;
+    const Pack pr = T::load(node[0]), pdr = T::load(node[1]), pddr = T::load(node[2]);
+    const Pack qr = T::load(node[3]), qdr = T::load(node[4]), qddr = T::load(node[5]);
+    const Pack h00 = (one + Pack(2.0) * t) * s * s, h10 = t * s * s;
+    const Pack h01 = t * t * (Pack(3.0) - Pack(2.0) * t), h11 = -t * t * s;
+    const Pack d00 = Pack(-6.0) * t * s, d10 = s * (one - Pack(3.0) * t);
+    const Pack d01 = Pack(6.0) * t * s, d11 = t * (Pack(3.0) * t - Pack(2.0));
+    b.set(L.r, wi, h00 * pr + h10 * gh * pdr + h01 * qr + h11 * gh * qdr);
+    b.set(L.dr, wi, h00 * pdr + h10 * gh * pddr + h01 * qdr + h11 * gh * qddr);
+    b.set(L.ddr, wi, (d00 * pdr + d01 * qdr) / gh + d10 * pddr + d11 * qddr);
+    for (std::size_t k = 0; k < w; ++k)
+      if (edge >> k & 1u) {
+        const irregularity::Sample sm = exists_of[k] != 0.0 ? p.profile[l0 + k]->at(x_of[k]) : irregularity::Sample{};
+        b.D(L.r, wi)[k] = sm.r;
+        b.D(L.dr, wi)[k] = sm.dr;
+        b.D(L.ddr, wi)[k] = sm.ddr;
+      }
+  }
 
   // ---- the columns the block couples: the wheels some lane has on the beam,
   // and the damage columns. A column no lane couples has U = V = B = 0
