@@ -157,7 +157,9 @@ TEST(MontecarloRandomDamage, EachSampleRunsOnItsOwnDamage) {
     // factorisation of the damaged system (~1e-10 of the car-body signal,
     // tests/test_vtbi_lane_kernels.cpp); 1e-7 of the largest DI leaves room.
     mc::Study fixed = st;
-    fixed.damage[1] = {"fixed", mc::crossing_damage(st, mc::draw_sample(st, 1, k).test)};
+    fixed.damage[1] = mc::DamageCase{};
+    fixed.damage[1].name = "fixed";
+    fixed.damage[1].regions = mc::crossing_damage(st, mc::draw_sample(st, 1, k).test);
     mc::EngineOptions one;
     one.first = st.samples + k;
     one.stop_after = 1;
@@ -198,7 +200,9 @@ TEST(MontecarloRandomDamage, OutputsDoNotDependOnThreadsLanesOrResume) {
 
 TEST(MontecarloRandomDamage, StudiesWithoutRandomDamageKeepTheirColumns) {
   mc::Study st = small_study();
-  st.damage[1] = {"d25", {{22.5, 1.2, 0.25}}};
+  st.damage[1] = mc::DamageCase{};
+  st.damage[1].name = "d25";
+  st.damage[1].regions = {{22.5, 1.2, 0.25}};
   EXPECT_EQ(mc::samples_header(st), mc::samples_header());
   EXPECT_EQ(mc::crossings_header(st), mc::crossings_header());
   EXPECT_EQ(mc::samples_header(st).find("damage_"), std::string::npos);

@@ -275,8 +275,9 @@ PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
 /// saves the 16 gathers a pair costs, which miss the cache as often as not
 /// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
 /// vectors push its lines out of L2 every step).
-template <std::size_t w>
+template <class Pack>
 const double* p_block(const PBlockArrays& a, int c1, int c2) {
+  constexpr std::size_t w = Lanes<Pack>::width;
   const std::size_t pr = BlockLayout::pair(a.R, c1, c2);
   double* block = a.blocks + 16 * pr * w;
   std::int64_t* was = a.was + 2 * pr * w;
@@ -295,8 +296,7 @@ const double* p_block(const PBlockArrays& a, int c1, int c2) {
     if (was_on == now_on) return 0;
     return was_on >= 0 && now_on == was_on + 1 ? 2 : 4;  // 4: nothing kept
   };
-  for (std::size_t k = 0; k < w; ++k) {
-    if (was[k] == where1[k] && was[w + k] == where2[k]) continue;
+  auto refresh = [&](std::size_t k) {
     std::size_t s1 = moved_by(was[k], where1[k]), s2 = moved_by(was[w + k], where2[k]);
     if (s1 == 4 || s2 == 4) s1 = s2 = 4;
     // Ascending, so that what an entry is taken from is not yet overwritten.
@@ -306,7 +306,26 @@ const double* p_block(const PBlockArrays& a, int c1, int c2) {
                                                               : a.P[prow1[i * w + k] * a.nc + prow2[e * w + k]];
     was[k] = where1[k];
     was[w + k] = where2[k];
+  };
+  // Lanes whose columns were and are on the same elements, with the same
+  // rows of P (a batch at one speed, the common case), read one lane's
+  // block and copy it to the others.
+  bool alike = true;
+  for (std::size_t k = 1; k < w; ++k)
+    alike &= (was[k] == was[0]) & (was[w + k] == was[w]) & (where1[k] == where1[0]) & (where2[k] == where2[0]);
+  for (std::size_t i = 0; i < 4; ++i)
+    for (std::size_t k = 1; k < w; ++k)
+      alike &= (prow1[i * w + k] == prow1[i * w]) & (prow2[i * w + k] == prow2[i * w]);
+  if (alike) {
+    refresh(0);
+    // Whole packs: the capacitance loads them as packs next, which a store
+    // of one lane could not forward to.
+    for (std::size_t q = 0; q < 16; ++q) Lanes<Pack>::store(block + q * w, Pack(block[q * w]));
+    for (std::size_t k = 1; k < w; ++k) was[k] = was[0], was[w + k] = was[w];
+    return block;
   }
+  for (std::size_t k = 0; k < w; ++k)
+    if (was[k] != where1[k] || was[w + k] != where2[k]) refresh(k);
   return block;
 }
 
@@ -544,7 +563,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       for (int s2 = s1; s2 < active_count; ++s2) {
         const int c1 = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
         const int c2 = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        const double* P4 = p_block<w>(pa, c1, c2);
+        const double* P4 = p_block<Pack>(pa, c1, c2);
         Pack B[4][4];
         for (int a = 0; a < 4; ++a)
           for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
@@ -743,7 +762,7 @@ void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv,
 }
 
 /// The time loop with packs of type Pack, in the scratch of scratch_sizes:
-/// five structure vectors (the zero row of y and un stays zero), then the
+/// four structure vectors (the zero row of un stays zero), then the
 /// blocks' data.
 template <class Pack>
 void run_with(Problem& p) {
@@ -751,12 +770,11 @@ void run_with(Problem& p) {
   const BlockLayout layout(p.W, p.R, p.nv);
   const std::size_t blocks = p.Lp / w, n = (p.ns + 1) * p.Lp;
   double* pu = p.scratch.data();
-  double* scratch = pu + 5 * n;
+  double* scratch = pu + 4 * n;
   std::int64_t* iscratch = p.iscratch.data();
   double* pv = pu + n;
   double* r = pv + n;
-  double* y = r + n;
-  double* un = y + n;
+  double* un = r + n;
   predict_structure<Pack>(p, pu, pv);
   for (std::size_t k = 0; k < blocks; ++k)  // no P block kept yet
     std::fill_n(iscratch + k * w * layout.indices + layout.p_where * w, 2 * BlockLayout::pairs(p.R) * w,
@@ -772,13 +790,15 @@ void run_with(Problem& p) {
     // y = A^{-1} r is read at the coupled rows only, all at or after
     // `lowest`; the second solve's right-hand side differs from r there only,
     // so its forward sweep starts there from the first one's (bit for bit
-    // what a whole sweep gives: summation by rows).
+    // what a whole sweep gives: summation by rows). So the first backward
+    // sweep may put y in place of z from `lowest` on: the second forward
+    // sweep reads z below `lowest` only, and writes its own rows from there.
     const int lowest = static_cast<int>(lowest_row);
     linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r);
-    linalg::backward<Pack, kFused>(p.factor, y, p.Lp, un, lowest);
+    linalg::backward<Pack, kFused>(p.factor, un, p.Lp, un, lowest);
     for (std::size_t k = 0; k < blocks; ++k) {
       const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
-      woodbury_block(p, b, y, r);
+      woodbury_block(p, b, un, r);
     }
     linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r, lowest);
     linalg::backward<Pack, kFused>(p.factor, un, p.Lp, un);  // a_new = A^{-1} r
@@ -807,7 +827,7 @@ void run(Problem& p) {
 
 void scratch_sizes(const Problem& p, std::size_t& doubles, std::size_t& indices) {
   const BlockLayout layout(p.W, p.R, p.nv);
-  doubles = 5 * (p.ns + 1) * p.Lp + p.Lp * layout.doubles;
+  doubles = 4 * (p.ns + 1) * p.Lp + p.Lp * layout.doubles;
   indices = p.Lp * layout.indices;
 }
 
