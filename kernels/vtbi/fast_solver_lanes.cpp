@@ -64,7 +64,7 @@ struct BlockLayout {
   std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, gy, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam,
       p_blocks, doubles;
   // indices
-  std::size_t idx, prow, active, slot, where, p_where, indices;
+  std::size_t idx, prow, active, slot, where, p_where, moved, indices;
 
   /// Column pairs c1 <= c2 of R columns, numbered row by row.
   static std::size_t pairs(int R) { return static_cast<std::size_t>(R) * (R + 1) / 2; }
@@ -87,7 +87,7 @@ struct BlockLayout {
     doubles = o;
     o = 0;
     idx = take(4 * R), prow = take(4 * R), active = take(R + 1), slot = take(R);
-    where = take(R), p_where = take(2 * pairs(R));
+    where = take(R), p_where = take(2 * pairs(R)), moved = take(R);
     indices = o;
   }
 };
@@ -380,6 +380,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
     T::store(u_of, u);
     T::store(x_of, x);
     std::uint32_t edge = 0;  // lanes off the grid's interior (or without the wheel): done by interpolate()
+    bool moved_any = step == 1;  // some lane's wheel entered (or left) an element: its P blocks are read again
     for (std::size_t k = 0; k < w; ++k) {
       const std::size_t l = l0 + k;
       const irregularity::Profile& profile = *p.profile[l];
@@ -402,7 +403,9 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       const int e_k = static_cast<int>(e_of[k]);
       int dofs[4] = {-1, -1, -1, -1};
       if (on_k) dofs[0] = p.beam_w[e_k], dofs[1] = p.beam_theta[e_k], dofs[2] = p.beam_w[e_k + 1], dofs[3] = p.beam_theta[e_k + 1];
-      b.I(L.where, wi)[k] = on_k ? e_k : -1;
+      const std::int64_t now = on_k ? e_k : -1;
+      moved_any |= now != b.I(L.where, wi)[k];
+      b.I(L.where, wi)[k] = now;
       for (int a = 0; a < 4; ++a) {
         const bool live = on_k && dofs[a] >= 0;
         b.D(L.mask, 4 * wi + a)[k] = live ? 1.0 : 0.0;
@@ -411,6 +414,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         b.I(L.prow, 4 * wi + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
       }
     }
+    b.I(L.moved, wi)[0] = moved_any;
     // The cubic Hermite of interpolate(), term for term.
     const Pack t = u - T::load(cell), s = one - t;
     const Pack pr = T::load(node[0]), pdr = T::load(node[1]), pddr = T::load(node[2]);
@@ -517,6 +521,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // ---- damage columns: constant U, V; -dK u~ on the right-hand side ----
   for (int c = W; c < R; ++c) {
     const std::size_t dc = static_cast<std::size_t>(c - W), cc = static_cast<std::size_t>(c);
+    b.I(L.moved, cc)[0] = step == 1;
     for (std::size_t k = 0; k < w; ++k) b.I(L.where, cc)[k] = -2;  // fixed DOFs
     for (int a = 0; a < 4; ++a)
       for (std::size_t k = 0; k < w; ++k) {
@@ -559,11 +564,23 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
     double* const ymat = b.D(L.ymat, 0);
     const std::int64_t* const active = b.I(L.active, 1);
     auto item = [](const double* base, std::size_t k) { return T::load(base + k * w); };
+    // The P blocks of the pairs with a column that moved, refreshed first: a
+    // pair of two columns that stayed on their elements keeps its block
+    // (p_block), and the loop below then takes the blocks without a check
+    // (a branch per pair that mispredicted whenever a wheel moved on).
+    for (int s1 = 0; s1 < active_count; ++s1) {
+      const int c = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
+      if (b.I(L.moved, static_cast<std::size_t>(c))[0] == 0) continue;
+      for (int s2 = 0; s2 < active_count; ++s2) {
+        const int other = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
+        p_block<Pack>(pa, std::min(c, other), std::max(c, other));
+      }
+    }
     for (int s1 = 0; s1 < active_count; ++s1)
       for (int s2 = s1; s2 < active_count; ++s2) {
         const int c1 = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
         const int c2 = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        const double* P4 = p_block<Pack>(pa, c1, c2);
+        const double* P4 = pa.blocks + 16 * BlockLayout::pair(R, c1, c2) * w;
         Pack B[4][4];
         for (int a = 0; a < 4; ++a)
           for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
