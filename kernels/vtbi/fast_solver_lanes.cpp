@@ -61,10 +61,10 @@ constexpr std::size_t kWide = Lanes<WidePack>::width;
 /// scratch of Problem-independent size per lane (item-major, w lanes each).
 struct BlockLayout {
   // doubles
-  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, gy, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam,
+  std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, g_terms, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam,
       p_blocks, doubles;
   // indices
-  std::size_t idx, prow, active, slot, where, p_where, moved, indices;
+  std::size_t idx, prow, active, slot, where, p_where, moved, g_rows, indices;
 
   /// Column pairs c1 <= c2 of R columns, numbered row by row.
   static std::size_t pairs(int R) { return static_cast<std::size_t>(R) * (R + 1) / 2; }
@@ -81,13 +81,13 @@ struct BlockLayout {
     };
     xi = take(W), r = take(W), dr = take(W), ddr = take(W), mask = take(4 * W);
     uw = take(4 * R), vw = take(4 * R), bw = take(4 * R), kappa = take(R);
-    cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), gy = take(R), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
+    cap = take(static_cast<std::size_t>(R) * R), ymat = take(static_cast<std::size_t>(R) * R), g_terms = take(W), inv_piv = take(R), s = take(R), t = take(R), yb = take(W);
     pv = take(nv), qv = take(nv), rv = take(nv), z = take(nv), fv = take(W), beam = take(W);
     p_blocks = take(16 * pairs(R));
     doubles = o;
     o = 0;
     idx = take(4 * R), prow = take(4 * R), active = take(R + 1), slot = take(R);
-    where = take(R), p_where = take(2 * pairs(R)), moved = take(R);
+    where = take(R), p_where = take(2 * pairs(R)), moved = take(R), g_rows = take(W);
     indices = o;
   }
 };
@@ -604,28 +604,37 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         if (s2 != s1) pair(c2, c1, s2, s1, true);
       }
   }
-  // Row s1's sums over G, g(s2) = sum_c G(c1, c) Y(c, s2), are kept for all
-  // s2 at once in gy, G's terms outermost (in G's order, as each g sums
-  // them), so that a term's G and slot are looked up once per row.
-  for (int s1 = 0; s1 < active_count; ++s1) {
-    const int c1 = b.active(s1);
-    const std::size_t row = static_cast<std::size_t>(s1) * RR;
-    if (c1 < W) {
-      for (int s2 = 0; s2 < active_count; ++s2) b.set(L.gy, static_cast<std::size_t>(s2), Pack(0.0));
-      for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
-        const int sc = b.slot(p.g_col[e]);
-        if (sc < 0) continue;  // Y = 0
-        const Pack g = lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0);
-        const std::size_t y_row = static_cast<std::size_t>(sc) * RR;
-        for (int s2 = 0; s2 < active_count; ++s2)
-          b.set(L.gy, static_cast<std::size_t>(s2),
-                madd<kFused>(g, b.get(L.ymat, y_row + s2), b.get(L.gy, static_cast<std::size_t>(s2))));
+  // Row s1's sums over G, g(s2) = sum_c G(c1, c) Y(c, s2), each summed in a
+  // register in G's order, from the row's terms (G and Y's row) gathered
+  // once per row: accumulated in memory for all s2 at once, every term
+  // waited on the store of the one before.
+  {
+    double* const g_terms = b.D(L.g_terms, 0);
+    const double* const ymat = b.D(L.ymat, 0);
+    double* const cap = b.D(L.cap, 0);
+    std::int64_t* const g_rows = b.I(L.g_rows, 0);
+    for (int s1 = 0; s1 < active_count; ++s1) {
+      const int c1 = b.active(s1);
+      const std::size_t row = static_cast<std::size_t>(s1) * RR;
+      if (c1 < W) {
+        std::size_t terms = 0;
+        for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
+          const int sc = b.slot(p.g_col[e]);
+          if (sc < 0) continue;  // Y = 0
+          T::store(g_terms + terms * w, lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0));
+          g_rows[terms++ * w] = static_cast<std::int64_t>(static_cast<std::size_t>(sc) * RR);
+        }
+        const Pack kappa = b.get(L.kappa, static_cast<std::size_t>(c1));
+        for (int s2 = 0; s2 < active_count; ++s2) {
+          Pack g(0.0);
+          for (std::size_t t = 0; t < terms; ++t)
+            g = madd<kFused>(T::load(g_terms + t * w), T::load(ymat + (static_cast<std::size_t>(g_rows[t * w]) + s2) * w), g);
+          double* const at = cap + (row + static_cast<std::size_t>(s2)) * w;
+          T::store(at, nmadd<kFused>(kappa, g, T::load(at)));
+        }
       }
-      const Pack kappa = b.get(L.kappa, static_cast<std::size_t>(c1));
-      for (int s2 = 0; s2 < active_count; ++s2)
-        b.set(L.cap, row + s2, nmadd<kFused>(kappa, b.get(L.gy, static_cast<std::size_t>(s2)), b.get(L.cap, row + s2)));
+      b.set(L.cap, row + s1, b.get(L.cap, row + s1) + Pack(1.0));
     }
-    b.set(L.cap, row + s1, b.get(L.cap, row + s1) + Pack(1.0));
   }
   factor_capacitance(p, b);
   return lowest;
