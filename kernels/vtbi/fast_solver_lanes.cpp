@@ -381,6 +381,13 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
     T::store(x_of, x);
     std::uint32_t edge = 0;  // lanes off the grid's interior (or without the wheel): done by interpolate()
     bool moved_any = step == 1;  // some lane's wheel entered (or left) an element: its P blocks are read again
+    // The wheel's items, by local pointers: an index stored through the block
+    // could be one of the layout's offsets (size_t), which the compiler would
+    // then load again after every store.
+    std::int64_t* const where = b.I(L.where, wi);
+    double* const mask = b.D(L.mask, 4 * wi);
+    std::int64_t* const idx = b.I(L.idx, 4 * wi);
+    std::int64_t* const prow = b.I(L.prow, 4 * wi);
     for (std::size_t k = 0; k < w; ++k) {
       const std::size_t l = l0 + k;
       const irregularity::Profile& profile = *p.profile[l];
@@ -404,14 +411,14 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       int dofs[4] = {-1, -1, -1, -1};
       if (on_k) dofs[0] = p.beam_w[e_k], dofs[1] = p.beam_theta[e_k], dofs[2] = p.beam_w[e_k + 1], dofs[3] = p.beam_theta[e_k + 1];
       const std::int64_t now = on_k ? e_k : -1;
-      moved_any |= now != b.I(L.where, wi)[k];
-      b.I(L.where, wi)[k] = now;
-      for (int a = 0; a < 4; ++a) {
+      moved_any |= now != where[k];
+      where[k] = now;
+      for (std::size_t a = 0; a < 4; ++a) {
         const bool live = on_k && dofs[a] >= 0;
-        b.D(L.mask, 4 * wi + a)[k] = live ? 1.0 : 0.0;
-        b.I(L.idx, 4 * wi + a)[k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * Lp + l;
+        mask[a * w + k] = live ? 1.0 : 0.0;
+        idx[a * w + k] = static_cast<std::int64_t>(live ? dofs[a] : static_cast<int>(ns)) * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         if (live) lowest = std::min<std::int64_t>(lowest, dofs[a]);
-        b.I(L.prow, 4 * wi + a)[k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
+        prow[a * w + k] = p.coupled[live ? dofs[a] : static_cast<int>(ns)];
       }
     }
     b.I(L.moved, wi)[0] = moved_any;
