@@ -1,5 +1,6 @@
 // The fast batched solver against the reference solver (the oracle), and
 // the independence of lanes.
+#include "kernels/linalg/row_slices.hpp"
 #include "kernels/linalg/skyline_cholesky.hpp"
 #include "kernels/linalg/skyline_sweep.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
@@ -15,7 +16,10 @@
 #include <functional>
 #include <limits>
 #include <cstring>
+#include <random>
+#include <stdexcept>
 #include <thread>
+#include <vector>
 
 using namespace driveby::vtbi;
 namespace irr = driveby::irregularity;
@@ -37,6 +41,64 @@ double relative_difference(const CrossingRecord& a, const CrossingRecord& b, con
 }
 
 }  // namespace
+
+// The mat-vec's slices (kernels/linalg/row_slices.hpp) hold every row's
+// terms in its CSR order: summed slice by slice they give each row's sum as
+// over its CSR row, to the bit, for any stride; and offsets that would not
+// fit their 32 bits are refused before anything is read.
+TEST(RowSlices, SumEveryRowAsItsCsrRowAndRefuseOffsetsBeyond32Bits) {
+  namespace la = driveby::linalg;
+  const int rows = 300;
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> count(0, 7), column(0, rows - 1);
+  std::uniform_real_distribution<double> value(-2.0, 2.0);
+  struct Csr {
+    std::vector<int> start{0}, col;
+    std::vector<double> value;
+    la::CsrView view() const { return {start.data(), col.data(), value.data()}; }
+  } K, C;
+  for (Csr* m : {&K, &C})
+    for (int i = 0; i < rows; ++i) {
+      for (int n = count(rng); n > 0; --n) {
+        m->col.push_back(column(rng));
+        m->value.push_back(value(rng));
+      }
+      m->start.push_back(static_cast<int>(m->col.size()));
+    }
+  for (const std::int64_t stride : {1, 3, 8}) {
+    const la::RowSlices s = la::slice_rows(K.view(), C.view(), rows, stride);
+    std::vector<double> x(static_cast<std::size_t>(rows + 1) * stride), z(x.size()), y(x.size(), 7.0);
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      x[k] = std::sin(0.37 * static_cast<double>(k));
+      z[k] = std::cos(0.11 * static_cast<double>(k));
+    }
+    for (std::int64_t lane = 0; lane < stride; ++lane) {
+      x[static_cast<std::size_t>(rows * stride + lane)] = z[static_cast<std::size_t>(rows * stride + lane)] = 0.0;
+      for (const la::RowSlices::Slice& slice : s.slices)
+        for (int q = 0; q < la::kRowSlice; ++q) {
+          double ku = 0.0, cu = 0.0;
+          for (int j = 0; j < slice.k_terms; ++j) {
+            const std::size_t t = slice.first + static_cast<std::size_t>(j * la::kRowSlice + q);
+            ku += s.value[t] * x[s.offset[t] + static_cast<std::size_t>(lane)];
+          }
+          for (int j = 0; j < slice.c_terms; ++j) {
+            const std::size_t t = slice.first + static_cast<std::size_t>((slice.k_terms + j) * la::kRowSlice + q);
+            cu += s.value[t] * z[s.offset[t] + static_cast<std::size_t>(lane)];
+          }
+          y[static_cast<std::size_t>(slice.row[q] + lane)] = 0.0 - (ku + cu);
+        }
+      for (int i = 0; i < rows; ++i) {
+        double ku = 0.0, cu = 0.0;
+        for (int e = K.start[i]; e < K.start[i + 1]; ++e) ku += K.value[e] * x[static_cast<std::size_t>(K.col[e] * stride + lane)];
+        for (int e = C.start[i]; e < C.start[i + 1]; ++e) cu += C.value[e] * z[static_cast<std::size_t>(C.col[e] * stride + lane)];
+        ASSERT_EQ(y[static_cast<std::size_t>(i * stride + lane)], 0.0 - (ku + cu)) << "row " << i << ", stride " << stride;
+      }
+    }
+  }
+  // 2^28 rows of 16 lanes: offsets up to 2^32, one past what 32 bits hold;
+  // refused before K or C (here empty views) is read.
+  EXPECT_THROW(la::slice_rows(la::CsrView{}, la::CsrView{}, 1 << 28, 16), std::length_error);
+}
 
 TEST(SkylineCholesky, SolvesLikeDenseCholeskyForManyLanes) {
   const System s(paper_two_damages(144));
