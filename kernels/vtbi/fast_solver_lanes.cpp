@@ -291,7 +291,7 @@ const double* p_block(const PBlockArrays& a, int c1, int c2) {
   // A wheel that moved on by one element keeps one of its nodes: the new
   // element's first node is the old one's second, so the block's rows (c1)
   // or columns (c2) 2, 3 become its 0, 1 and only the other two are read
-  // from P, whose lines are what the refresh waits for.
+  // from P.
   auto moved_by = [](std::int64_t was_on, std::int64_t now_on) -> std::size_t {
     if (was_on == now_on) return 0;
     return was_on >= 0 && now_on == was_on + 1 ? 2 : 4;  // 4: nothing kept
