@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <string>
-#include <map>
 #include <utility>
 
 namespace driveby::linalg {

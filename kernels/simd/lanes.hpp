@@ -17,7 +17,7 @@
 // for every pack width and for the scalar path, so a lane's result does not
 // depend on the width of the pack it rides in.
 #include <xsimd/xsimd.hpp>
-#if defined(__SSE2__) || defined(__FMA__) || defined(__AVX2__) || defined(__AVX512F__)
+#if defined(__FMA__) || defined(__AVX2__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 

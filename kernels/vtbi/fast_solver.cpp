@@ -490,8 +490,8 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   if (!loop) {  // a time loop of its own keeps its own scratch
     std::size_t doubles = 0, indices = 0;
     lanes::scratch_sizes(isa, p, doubles, indices);
-    // At least one huge page: the step walks all of it (five structure
-    // vectors and the blocks' data, ~0.6 MB at 8 lanes, 1.2 MB at 16), and on
+    // At least one huge page: the step walks all of it (four structure
+    // vectors and the blocks' data, ~0.6 MB at 8 lanes, 1.1 MB at 16), and on
     // 4 KiB pages its 150-300 pages miss the first-level TLB all the time:
     // on one 2 MiB page the 8-lane step is 1.24x faster (docs/performance.md).
     p.scratch.reserve(std::max(doubles, HugePageAllocator<double>::kHugePage / sizeof(double)));

@@ -248,7 +248,7 @@ void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtra
   vehicle_matvec<Pack>(p, p.A_vv_inv, b.l0, b.D(L.rv, 0), b.D(L.z, 0), false);
 }
 
-/// What p_block reads and keeps, looked up once per block: held in locals,
+/// What refresh_p_block reads and keeps, looked up once per block: held in locals,
 /// since fields read through the block would be loaded again after every
 /// pack store (vector types may alias anything).
 struct PBlockArrays {
@@ -259,6 +259,9 @@ struct PBlockArrays {
   const double* P;
   std::int64_t nc;
   int R;
+
+  /// P[dofs of c1, dofs of c2] for c1 <= c2: 16 items of w lanes, row-major.
+  double* block(int c1, int c2, std::size_t w) const { return blocks + 16 * BlockLayout::pair(R, c1, c2) * w; }
 };
 
 template <class Pack>
@@ -268,24 +271,24 @@ PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
           static_cast<std::int64_t>(p.nc), p.R};
 }
 
-/// P[dofs of c1, dofs of c2], 16 items of w lanes, row-major: kept from the step that
-/// last read it for each lane whose columns c1, c2 sit on the same elements
-/// (a wheel stays on one for about 30 steps), read from P otherwise. The
+/// Brings the block of P[dofs of c1, dofs of c2] (PBlockArrays::block) up to
+/// the columns' elements now: kept from the step that last read it for each
+/// lane whose columns c1, c2 sit on the same elements (a wheel stays on one
+/// for about 30 steps), read from P otherwise. The
 /// values are P's own, so the capacitance's bits do not depend on it; it
 /// saves the 16 gathers a pair costs, which miss the cache as often as not
 /// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
 /// vectors push its lines out of L2 every step).
 template <class Pack>
-const double* p_block(const PBlockArrays& a, int c1, int c2) {
+void refresh_p_block(const PBlockArrays& a, int c1, int c2) {
   constexpr std::size_t w = Lanes<Pack>::width;
-  const std::size_t pr = BlockLayout::pair(a.R, c1, c2);
-  double* block = a.blocks + 16 * pr * w;
-  std::int64_t* was = a.was + 2 * pr * w;
+  double* block = a.block(c1, c2, w);
+  std::int64_t* was = a.was + 2 * BlockLayout::pair(a.R, c1, c2) * w;
   const std::int64_t* where1 = a.where + static_cast<std::size_t>(c1) * w;
   const std::int64_t* where2 = a.where + static_cast<std::size_t>(c2) * w;
   bool kept = true;  // in every lane: the common case, told without a branch per lane
   for (std::size_t k = 0; k < w; ++k) kept &= (was[k] == where1[k]) & (was[w + k] == where2[k]);
-  if (kept) return block;
+  if (kept) return;
   const std::int64_t* prow1 = a.prow + 4 * static_cast<std::size_t>(c1) * w;
   const std::int64_t* prow2 = a.prow + 4 * static_cast<std::size_t>(c2) * w;
   // A wheel that moved on by one element keeps one of its nodes: the new
@@ -322,11 +325,10 @@ const double* p_block(const PBlockArrays& a, int c1, int c2) {
     // of one lane could not forward to.
     for (std::size_t q = 0; q < 16; ++q) Lanes<Pack>::store(block + q * w, Pack(block[q * w]));
     for (std::size_t k = 1; k < w; ++k) was[k] = was[0], was[w + k] = was[w];
-    return block;
+    return;
   }
   for (std::size_t k = 0; k < w; ++k)
     if (was[k] != where1[k] || was[w + k] != where2[k]) refresh(k);
-  return block;
 }
 
 /// The moving coupling of one block at `time`: wheel kinematics and terms,
@@ -559,7 +561,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   // ---- capacitance of the active columns (slots s1, s2 of columns c1, c2):
   // cap(s1, s2) = [s1 = s2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
   // with X = V-row^T P-block U-col and Y = B-row^T P-block U-col; P is
-  // symmetric, so one P block (p_block) serves (c1, c2) and (c2, c1) ----
+  // symmetric, so one P block serves (c1, c2) and (c2, c1) ----
   const std::size_t RR = static_cast<std::size_t>(R);
   auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
   {
@@ -573,21 +575,21 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
     auto item = [](const double* base, std::size_t k) { return T::load(base + k * w); };
     // The P blocks of the pairs with a column that moved, refreshed first: a
     // pair of two columns that stayed on their elements keeps its block
-    // (p_block), and the loop below then takes the blocks without a check
+    // (refresh_p_block), and the loop below then takes the blocks without a check
     // (a branch per pair that mispredicted whenever a wheel moved on).
     for (int s1 = 0; s1 < active_count; ++s1) {
       const int c = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
       if (b.I(L.moved, static_cast<std::size_t>(c))[0] == 0) continue;
       for (int s2 = 0; s2 < active_count; ++s2) {
         const int other = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        p_block<Pack>(pa, std::min(c, other), std::max(c, other));
+        refresh_p_block<Pack>(pa, std::min(c, other), std::max(c, other));
       }
     }
     for (int s1 = 0; s1 < active_count; ++s1)
       for (int s2 = s1; s2 < active_count; ++s2) {
         const int c1 = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
         const int c2 = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        const double* P4 = pa.blocks + 16 * BlockLayout::pair(R, c1, c2) * w;
+        const double* P4 = pa.block(c1, c2, w);
         Pack B[4][4];
         for (int a = 0; a < 4; ++a)
           for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
