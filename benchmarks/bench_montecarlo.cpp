@@ -22,7 +22,10 @@
 // vtbi::cuda::CrossingBatch::run alone (no features) on that many lanes of
 // the paper crossing: crossings/s with the lanes' host set-up (serial within
 // a batch) and without it (the device loop). Both report an error and no
-// numbers without a GPU (docs/gpu.md).
+// numbers without a GPU (docs/gpu.md); BM_CudaSolver also splits the device
+// loop into its copies, kernels and records (CrossingBatch::loop_times).
+// BM_CpuStudy: BM_CudaStudy's baseline, BM_StudyCrossings at 16 lanes on
+// every core of the machine (registered where it has more than 2).
 #include "kernels/cuda/crossing_batch.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 #include "montecarlo/engine.hpp"
@@ -101,6 +104,8 @@ void BM_StudyCrossings(benchmark::State& state) {
   state.counters["simd_width"] = static_cast<double>(driveby::vtbi::FastCrossingBatch::simd_width());
 }
 
+int all_cores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+
 bool gpu_or_skip(benchmark::State& state) {
   std::string why;
   if (driveby::vtbi::cuda::available(&why)) return true;
@@ -113,7 +118,7 @@ void BM_CudaStudy(benchmark::State& state) {
   const auto lanes = static_cast<std::size_t>(state.range(0));
   const mc::Study st = paper_study(lanes / 2);  // a reference and a test crossing per sample: one full batch
   mc::EngineOptions o;
-  o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  o.threads = all_cores();
   o.lanes = lanes;
   o.device = driveby::vtbi::Device::cuda;
   std::uint64_t crossings = 0, failures = 0;
@@ -147,12 +152,16 @@ void BM_CudaSolver(benchmark::State& state) {
   const std::vector<const vtbi::System*> s(lanes, &system);
   const std::vector<const irr::Profile*> p(lanes, &profile);
   double wall = 0.0, loop = 0.0;
+  vtbi::cuda::CrossingBatch::LoopTimes parts;
   long steps = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = gpu.run(s, p, options);
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     loop += gpu.loop_seconds();
+    const auto t = gpu.loop_times();
+    parts.uploads += t.uploads, parts.kernels += t.kernels, parts.copies_back += t.copies_back;
+    parts.records += t.records;
     steps = r.front().steps;
     if (!r.front().status.ok) state.SkipWithError(r.front().status.message.c_str());
   }
@@ -160,7 +169,12 @@ void BM_CudaSolver(benchmark::State& state) {
   state.counters["crossings_per_s"] = n / wall;                 // set-up included
   state.counters["loop_crossings_per_s"] = n / loop;            // the device loop alone
   state.counters["lane_steps_per_s"] = n * static_cast<double>(steps) / loop;
-  state.counters["setup_s"] = (wall - loop) / static_cast<double>(state.iterations());
+  const double runs = static_cast<double>(state.iterations());
+  state.counters["setup_s"] = (wall - loop) / runs;
+  state.counters["upload_s"] = parts.uploads / runs;
+  state.counters["kernel_s"] = parts.kernels / runs;
+  state.counters["copy_s"] = parts.copies_back / runs;
+  state.counters["records_s"] = parts.records / runs;
 }
 
 }  // namespace
@@ -181,5 +195,14 @@ BENCHMARK(BM_StudyDamage)
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
+
+// Past the 2 threads above only, so that no case runs twice.
+[[maybe_unused]] const bool cpu_study_registered =
+    all_cores() > 2 && benchmark::RegisterBenchmark("BM_CpuStudy", BM_StudyCrossings)
+                           ->Args({16, all_cores()})
+                           ->ArgNames({"lanes", "threads"})
+                           ->Iterations(1)
+                           ->Unit(benchmark::kSecond)
+                           ->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -111,6 +111,22 @@ add_test(NAME Layering.LaneKernelsShareNoSymbols
                  -P ${PROJECT_SOURCE_DIR}/cmake/CheckLaneObjects.cmake)
 set_tests_properties(Layering.LaneKernelsShareNoSymbols PROPERTIES PASS_REGULAR_EXPRESSION "no shared symbols")
 
+# The GPU check's carried folder (scripts/gpu-bundle.sh, docs/gpu.md): this
+# build's programs bundled into a scratch folder with every library `ldd`
+# finds for them, checked to load nothing from outside it in a clean
+# environment, and the check seen to fail once a library is taken out. No
+# CUDA build of its own: the GPU's bundle is built by the script alone.
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  set(bundle_programs driveby test_kernels)
+  if(DRIVEBY_BUILD_BENCHMARKS)
+    list(APPEND bundle_programs bench_montecarlo)
+  endif()
+  add_test(NAME GpuBundle.LddClosureIsComplete
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gpu_bundle_closure.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/gpu_bundle ${bundle_programs})
+  set_tests_properties(GpuBundle.LddClosureIsComplete PROPERTIES TIMEOUT 300)
+endif()
+
 # samples.h5 read the way the Python tools read it (h5py, Debian's python3);
 # skipped where h5py is missing.
 if(EXISTS /usr/bin/python3)

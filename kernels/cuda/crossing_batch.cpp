@@ -76,6 +76,7 @@ struct CrossingBatch::Resident {};
 CrossingBatch::CrossingBatch(const FastCrossingBatch& batch) : batch_(batch) {}
 CrossingBatch::~CrossingBatch() = default;
 double CrossingBatch::loop_seconds() const { return 0.0; }
+CrossingBatch::LoopTimes CrossingBatch::loop_times() const { return {}; }
 std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const>,
                                                std::span<const irregularity::Profile* const>,
                                                const CrossingOptions&) const {
@@ -170,6 +171,7 @@ struct CrossingBatch::Resident {
   Uploads uploads;
   step::StepView constant;  // the shared fields only
   double loop_seconds = 0.0;  // of the last run (under mu)
+  LoopTimes times;            // likewise
 };
 
 CrossingBatch::CrossingBatch(const FastCrossingBatch& batch) : batch_(batch), resident_(std::make_unique<Resident>()) {}
@@ -178,6 +180,11 @@ CrossingBatch::~CrossingBatch() = default;
 double CrossingBatch::loop_seconds() const {
   std::lock_guard lock(resident_->mu);
   return resident_->loop_seconds;
+}
+
+CrossingBatch::LoopTimes CrossingBatch::loop_times() const {
+  std::lock_guard lock(resident_->mu);
+  return resident_->times;
 }
 
 namespace {
@@ -212,8 +219,21 @@ void upload_constant(const step::StepView& h, const lanes::Problem& p, Uploads& 
 
 /// The time loop on the device: set-up copied over, blocks of steps run,
 /// the recorded entries copied back and replayed through p.after_step.
-void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<const System* const> systems,
-                 const CrossingOptions& options);
+CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::Problem& p,
+                                     std::span<const System* const> systems, const CrossingOptions& options);
+
+/// Adds the seconds of its lifetime to `to`.
+class Stopwatch {
+ public:
+  explicit Stopwatch(double& to) : to_(to), t0_(std::chrono::steady_clock::now()) {}
+  ~Stopwatch() { to_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count(); }
+  Stopwatch(const Stopwatch&) = delete;
+  Stopwatch& operator=(const Stopwatch&) = delete;
+
+ private:
+  double& to_;
+  std::chrono::steady_clock::time_point t0_;
+};
 
 }  // namespace
 
@@ -225,17 +245,19 @@ std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const> sy
   return batch_.run_with_loop(systems, profiles, options,
                               [&](lanes::Problem& p, std::span<const System* const> s) {
                                 const auto t0 = std::chrono::steady_clock::now();
-                                device_loop(*resident_, p, s, options);
+                                const LoopTimes times = device_loop(*resident_, p, s, options);
                                 const std::chrono::duration<double> t = std::chrono::steady_clock::now() - t0;
                                 std::lock_guard lock(resident_->mu);
                                 resident_->loop_seconds = t.count();
+                                resident_->times = times;
                               });
 }
 
 namespace {
 
-void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<const System* const> systems,
-                 const CrossingOptions& options) {
+CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::Problem& p,
+                                     std::span<const System* const> systems, const CrossingOptions& options) {
+  CrossingBatch::LoopTimes times;
   StepData data;
   const step::StepView h = step_view(p, data);
   const std::size_t Lp = p.Lp, n1 = (p.ns + 1) * Lp, ns = p.ns;
@@ -264,6 +286,7 @@ void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<cons
   for (std::size_t l = 0; l < Lp; ++l) steps[l] = static_cast<int>(crossing_steps(*systems[l], options));
 
   std::lock_guard device_lock(device_mutex());
+  std::optional<Stopwatch> uploading(std::in_place, times.uploads);
   {
     std::lock_guard lock(res.mu);
     if (!res.ready) {
@@ -341,13 +364,24 @@ void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<cons
   std::vector<double> rec(static_cast<std::size_t>(block) * C * Lp);
   std::vector<int> failed_at(Lp), nonfinite_at(Lp);
   double* arrays[6] = {p.u.data(), p.v.data(), p.a.data(), p.u_v.data(), p.v_v.data(), p.a_v.data()};
-  device::predict(d);
+  uploading.reset();
+  {
+    const Stopwatch w(times.kernels);
+    device::predict(d);
+  }
   for (long first = 1; first <= p.max_steps; first += block) {
     const long count = std::min(block, p.max_steps - first + 1);
-    device::advance(d, x, first, count);
-    device::to_host(rec.data(), x.rec, static_cast<std::size_t>(count) * C * Lp * sizeof(double));
-    device::to_host(failed_at.data(), x.failed_at, Lp * sizeof(int));
-    device::to_host(nonfinite_at.data(), x.nonfinite_at, Lp * sizeof(int));
+    {
+      const Stopwatch w(times.kernels);
+      device::advance(d, x, first, count);
+    }
+    {
+      const Stopwatch w(times.copies_back);
+      device::to_host(rec.data(), x.rec, static_cast<std::size_t>(count) * C * Lp * sizeof(double));
+      device::to_host(failed_at.data(), x.failed_at, Lp * sizeof(int));
+      device::to_host(nonfinite_at.data(), x.nonfinite_at, Lp * sizeof(int));
+    }
+    const Stopwatch w(times.records);
     for (long s = 0; s < count; ++s) {
       const long step = first + s;
       for (std::size_t e = 0; e < entries.size(); ++e) {
@@ -364,6 +398,7 @@ void device_loop(CrossingBatch::Resident& res, lanes::Problem& p, std::span<cons
       if (p.after_step) p.after_step(p.context, step, static_cast<double>(step) * p.dt);
     }
   }
+  return times;
 }
 
 }  // namespace

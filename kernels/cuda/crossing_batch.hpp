@@ -68,6 +68,15 @@ class CrossingBatch {
   /// Seconds the last run() spent in its time loop on the device (uploads,
   /// kernels, copies back, records), without the lanes' host set-up.
   double loop_seconds() const;
+  /// Where the last run()'s loop_seconds went, in seconds: copies to the
+  /// device (the lanes' data; the constant data too at the first run), the
+  /// kernels (each launch waited for), the copies back of the recorded
+  /// entries, and the host's replay of them into the records. The rest of
+  /// loop_seconds is the host's preparation and the device memory's release.
+  struct LoopTimes {
+    double uploads = 0.0, kernels = 0.0, copies_back = 0.0, records = 0.0;
+  };
+  LoopTimes loop_times() const;
 
   struct Resident;  // the constant data on the device (crossing_batch.cpp)
 
