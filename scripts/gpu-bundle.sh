@@ -128,7 +128,9 @@ assemble() {
     echo "glibc_min: ${glibc:-unknown}"
     grep -E '^(CMAKE_BUILD_TYPE|DRIVEBY_[A-Z]+|CMAKE_CUDA_ARCHITECTURES|CMAKE_CUDA_COMPILER|CMAKE_CXX_COMPILER|CMAKE_POSITION_INDEPENDENT_CODE):' \
       "$from/CMakeCache.txt" 2>/dev/null || true
-    echo "nvcc: $(grep -E '^CMAKE_CUDA_COMPILER:' "$from/CMakeCache.txt" 2>/dev/null | cut -d= -f2- | xargs -r -I{} {} --version 2>/dev/null | tail -n 1)"
+    local nvcc
+    nvcc=$(grep -E '^CMAKE_CUDA_COMPILER:' "$from/CMakeCache.txt" 2> /dev/null | cut -d= -f2-)
+    echo "nvcc: $([[ -x $nvcc ]] && "$nvcc" --version | tail -n 2 | tr '\n' ' ')"
     echo "files:"
     (cd "$to" && find bin lib glibc -type f | sort | xargs sha256sum)
   } > "$to/MANIFEST.txt"

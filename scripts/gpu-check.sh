@@ -102,7 +102,7 @@ if [[ -x $BUNDLE/bin/driveby ]]; then
     # through the bundle's loader and glibc (the driver's libcuda is found
     # where the host's ldconfig keeps it).
     loader=$BUNDLE/glibc/ld-linux-x86-64.so.2
-    cuda_dir=$(ldconfig -p 2>/dev/null | grep -m1 -oE '/[^ ]*libcuda\.so\.1$' | xargs -r dirname)
+    cuda_dir=$(ldconfig -p 2>/dev/null | grep -m1 -oE '/[^ ]*libcuda\.so\.1$' | xargs -r dirname || true)
     RUN=("$loader" --library-path "$BUNDLE/lib:$BUNDLE/glibc${LD_LIBRARY_PATH#"$BUNDLE/lib"}${cuda_dir:+:$cuda_dir}")
     export CHECK_LOADER=$loader
     summary "host glibc ${have:-?}, the bundle's programs ask for ${need:-?}: they run through the bundle's glibc ($loader)"

@@ -10,7 +10,7 @@
 #   scripts/gpu-bundle.sh && scripts/gpu-rehearse.sh [DIR]   # DIR: /tmp/driveby-gpu-rehearsal
 #
 # Environment: BUNDLE (build-gpu-bundle), and what gpu-check.sh reads
-# (LANES, DEADLINE, STEP_TIMEOUT) passed on. Results: DIR/out (gpu-check's
+# (LANES, DEADLINE, STEP_TIMEOUT, GLIBC_FROM_BUNDLE) passed on. Results: DIR/out (gpu-check's
 # $OUT) and DIR/rehearsal.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,7 +27,7 @@ cp -r "$BUNDLE" "$DIR/repo/$(basename "$BUNDLE")"
 # The system's copies of the bundle's libraries, except those the shell's own
 # tools load (bash, coreutils, grep, sed, ...: the GPU machine has its own).
 tools=(bash env timeout tee grep sed awk cmp find du sort tar getconf ldconfig strip objdump sha256sum uname nproc ldd)
-keep=$(for t in "${tools[@]}"; do p=$(command -v "$t" || true); [[ -n $p ]] && ldd "$(readlink -f "$p")" 2> /dev/null; done |
+keep=$(for t in "${tools[@]}"; do p=$(command -v "$t" || true); [[ -n $p ]] && { ldd "$(readlink -f "$p")" 2> /dev/null || true; }; done |
        sed -nE 's/.*=> (\/[^ ]+).*/\1/p' | xargs -r readlink -f | sort -u)
 hide=()
 kept=()
@@ -66,7 +66,8 @@ cd "$DIR/repo"
 t0=$(date +%s)
 rc=0
 env -i PATH=/usr/bin:/bin HOME="$HOME" OUT="$DIR/out" ${LANES:+LANES="$LANES"} ${DEADLINE:+DEADLINE="$DEADLINE"} \
-  ${STEP_TIMEOUT:+STEP_TIMEOUT="$STEP_TIMEOUT"} bash scripts/gpu-check.sh || rc=$?
+  ${STEP_TIMEOUT:+STEP_TIMEOUT="$STEP_TIMEOUT"} ${GLIBC_FROM_BUNDLE:+GLIBC_FROM_BUNDLE="$GLIBC_FROM_BUNDLE"} \
+  bash scripts/gpu-check.sh || rc=$?
 echo "rehearsal: gpu-check.sh exited $rc after $(($(date +%s) - t0)) s (wall)"
 EOF
 )
