@@ -228,22 +228,23 @@ FeaturePlan plan_features(const SimulationConfig& c, const vtbi::System& system)
   FeaturePlan plan;
 
   // The channel must be one of the recorded probes.
+  const std::string column = vtbi::car_channel(o.channel, o.car, system.params().vehicle.instrumented_car);
   std::vector<std::string> channels;
   for (const auto& p : system.probes()) channels.push_back(p.name);
   bool known = false;
-  for (const auto& n : channels) known = known || n == o.channel;
+  for (const auto& n : channels) known = known || n == column;
   if (!known) {
     std::string list;
     for (const auto& n : channels) list += (list.empty() ? "" : ", ") + n;
-    fail("channel", "'" + o.channel + "' is not a recorded channel of this model (channels: " + list + ")");
+    fail(o.car > 0 ? "car" : "channel", "'" + column + "' is not a recorded channel of this model (channels: " + list + ")");
   }
-  plan.channel = o.channel;
+  plan.channel = column;
   plan.noise = o.noise;
   plan.noise_stream = f.noise_stream();
   plan.fs = 1.0 / c.crossing.newmark.dt;
   plan.samples = static_cast<std::size_t>(vtbi::crossing_steps(system, c.crossing) + 1);
-  const double t0 = system.body_centre_time(system.bridge_start());
-  const double t1 = system.body_centre_time(system.bridge_end());
+  const double t0 = system.body_centre_time(system.bridge_start(), o.car);
+  const double t1 = system.body_centre_time(system.bridge_end(), o.car);
   const double v = system.speed();
   const std::string record = "the simulated record (" + std::to_string(plan.samples) + " samples at fs = " +
                              option_number(plan.fs) + " Hz, simulation.dt = " +
@@ -251,7 +252,7 @@ FeaturePlan plan_features(const SimulationConfig& c, const vtbi::System& system)
   if (o.framing == sig::FramingKind::bridge) {
     sig::BridgeFraming bf;
     try {
-      bf = vtbi::crossing_framing(system, plan.fs, plan.samples, o.bridge_framing());
+      bf = vtbi::crossing_framing(system, plan.fs, plan.samples, o.bridge_framing(), o.car);
     } catch (const std::invalid_argument& e) {
       std::string hint;
       if (c.crossing.duration > 0.0)

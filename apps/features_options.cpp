@@ -3,6 +3,8 @@
 #include "apps/input_error.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <iterator>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -62,6 +64,8 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
   sig::FeatureOptions& o = f.options;
   TableReader r(t, path, file, resolved);
   o.channel = r.string("channel", o.channel);
+  // Recorded only when given, so that a file without it resolves as before.
+  if (r.has("car")) o.car = static_cast<int>(r.integer("car", 1, 1, 64));
   o.noise = r.number("noise", o.noise, 0.0, sig::kMaxNoise);
   f.noise_seed = static_cast<std::uint64_t>(r.integer("noise_seed", static_cast<long>(f.noise_seed), 0, kLongMax));
   f.noise_substream = static_cast<std::uint32_t>(r.integer("noise_substream", f.noise_substream, 0, 4294967295L));
@@ -94,6 +98,11 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
     else if (k == "hop") o.hop = static_cast<std::size_t>(v);
     else o.start = static_cast<std::size_t>(v);
   }
+  if (r.has("fixed_window")) {
+    if (is_explicit) r.fail("fixed_window", "only applies with features.framing = 'bridge' (use window)");
+    o.fixed_window =
+        static_cast<std::size_t>(r.integer("fixed_window", 0, 2, static_cast<long>(sig::kMaxFftLength)));
+  }
   if (is_explicit && !o.window && !o.hop)
     r.fail("framing", "'explicit' needs features.window or features.hop (samples)");
   o.mfcc.n_fft = static_cast<std::size_t>(r.integer("nfft", 0, 0, static_cast<long>(sig::kMaxFftLength)));
@@ -105,11 +114,40 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
                    : sig::MelScale::standard;
   o.mfcc.dct = r.choice("dct", sig::to_string(o.mfcc.dct), {"paper", "ortho"}) == "paper" ? sig::DctType::paper
                                                                                             : sig::DctType::ortho;
+  // Recorded only when given, so that a file without it resolves as before.
+  if (const toml::value* z = r.raw("drop_zero_coefficient")) {
+    if (!z->is_boolean()) r.fail("drop_zero_coefficient", "must be true or false (got " + type_of(*z) + ")");
+    o.mfcc.drop_zero = z->as_boolean();
+    r.resolved_entry("drop_zero_coefficient") = o.mfcc.drop_zero;
+  }
   f.reference_text = r.string("reference", "");
   f.reference = f.reference_text;
   r.finish();
   std::string error, key;
   if (!o.IsValid(&error, &key)) r.fail(key, error);
+}
+
+/// A variant's car: one the train has, a vehicle channel, and no car
+/// spelt into the channel name (its frames would follow the wrong car).
+void check_feature_car(const toml::value& table, const std::string& path, const std::string& file,
+                       const sig::FeatureOptions& o, const vtbi::VehicleParams& vehicle) {
+  nlohmann::json scratch;
+  const TableReader r(&table, path, file, scratch);
+  if (o.channel.size() > 4 && o.channel.compare(0, 3, "car") == 0 &&
+      std::isdigit(static_cast<unsigned char>(o.channel[3])))
+    r.fail("channel", "'" + o.channel + "': name the car with " + path + ".car and the channel without it (e.g. "
+                          "channel = 'body_acc', car = 3)");
+  if (o.car == 0) return;
+  const int cars = vehicle.model == vtbi::VehicleModel::car10 ? vehicle.cars : 1;
+  if (vehicle.model != vtbi::VehicleModel::car10)
+    r.fail("car", std::to_string(o.car) + ": cars are recorded one by one only with vehicle.model = 'car10'");
+  if (o.car > cars)
+    r.fail("car", std::to_string(o.car) + ": must be in [1, " + std::to_string(cars) + "] (vehicle.cars = " +
+                      std::to_string(cars) + ")");
+  static const char* const vehicle_channels[] = {"body_acc", "body_pitch_acc", "front_bogie_acc", "rear_bogie_acc"};
+  if (std::find(std::begin(vehicle_channels), std::end(vehicle_channels), o.channel) == std::end(vehicle_channels))
+    r.fail("channel", "'" + o.channel + "' is not a channel of a car (with " + path +
+                          ".car: body_acc, body_pitch_acc, front_bogie_acc, rear_bogie_acc)");
 }
 
 sig::Framing make_explicit_framing(std::size_t n, const sig::FeatureOptions& o, const std::string& what,

@@ -12,6 +12,7 @@
 #include "apps/toml_reader.hpp"
 #include "kernels/random/streams.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
+#include "kernels/vtbi/parameters.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -57,6 +58,12 @@ struct FeaturesConfig {
 /// (FeatureOptions::IsValid) fail naming `<path>.<key>` (a study's variant: `features[2]`).
 void read_features(const toml::value* table, const std::string& file, nlohmann::json& resolved,
                    FeaturesConfig& features, const std::string& path = "features");
+
+/// features.car / .channel of `table` (at `path`) against the train:
+/// a car it has, a vehicle channel, no car spelt into the channel name.
+/// Throws InputError naming the key.
+void check_feature_car(const toml::value& table, const std::string& path, const std::string& file,
+                       const signal::FeatureOptions& options, const vtbi::VehicleParams& vehicle);
 
 /// Explicit framing of a record of n samples from options.window / hop /
 /// start / frames (frames 0 = all that fit): frame j covers samples start +

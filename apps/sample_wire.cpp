@@ -25,6 +25,7 @@ struct SampleResultFields {
   std::vector<std::vector<double>> scores;
   std::vector<mc::AssessmentResult> assessments;
   std::vector<Eigen::MatrixXd> features;
+  std::vector<std::uint64_t> windows;
 };
 static_assert(sizeof(mc::SampleResult) == sizeof(SampleResultFields),
               "SampleResult has a new field: serialise it in apps/sample_wire.cpp");
@@ -154,6 +155,7 @@ void append_samples(std::string& out, std::span<const mc::SampleResult> samples)
       put(out, a.scores);
     }
     put(out, r.features);
+    put(out, r.windows);
   }
 }
 
@@ -179,6 +181,7 @@ std::vector<mc::SampleResult> read_samples(std::string_view in, std::size_t& pos
       a.scores = rd.real_lists();
     }
     r.features = rd.matrices();
+    r.windows = rd.sizes();
   }
   return out;
 }

@@ -49,6 +49,13 @@ SimulationConfig load_simulation_config(std::shared_ptr<const toml::value> docum
     c.resolved["features"] = nlohmann::json::object();
     read_features(it == t.end() ? nullptr : &it->second, file, c.resolved["features"], c.features);
   }
+  {
+    const auto& t = root.as_table();
+    const auto it = t.find("features");
+    if (it != t.end() && it->second.is_table()) check_feature_car(it->second, "features", file, c.features.options, c.model.vehicle);
+  }
+  if (c.features.options.car > 0 && c.features.options.car != c.model.vehicle.instrumented_car)
+    c.model.vehicle.recorded_cars.push_back(c.features.options.car);
   if (!c.features.reference.empty() && c.features.reference.is_relative())
     c.features.reference = base_dir / c.features.reference;
   if (!c.irregularity.profile.empty() && c.irregularity.profile.is_relative())

@@ -12,6 +12,8 @@
 #include "montecarlo/engine.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <iterator>
 #include <cstdio>
 #include <limits>
 #include <set>
@@ -438,6 +440,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
       read_features(&ft, file, out, f, path);
       for (const auto& kv : derived) out.erase(kv.first);
       v.options = f.options;
+      check_feature_car(ft, path, file, v.options, st.model.vehicle);
       // The options checked against the nominal record (first grid speed).
       mc::CrossingDraw d;
       d.speed_kmh = st.speeds_kmh.front();
@@ -448,7 +451,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
         vtbi::CrossingOptions o;
         o.newmark = st.newmark;
         const auto bf = vtbi::crossing_framing(sys, fs, static_cast<std::size_t>(vtbi::crossing_steps(sys, o) + 1),
-                                               v.options.bridge_framing());
+                                               v.options.bridge_framing(), v.options.car);
         window = bf.framing.window;
       } catch (const std::invalid_argument& e) {
         throw InputError(file + ": key '" + path + ".frames': at " + std::to_string(st.speeds_kmh.front()) +
@@ -522,9 +525,6 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
       c.output.features = v->as_boolean();
       c.output_features_line = v->location().line();
     }
-    if (c.output.features && mc::feature_variants(st).size() > 1)
-      r.fail("features", "true stores the MFCC of one feature variant, the study has " +
-                             std::to_string(mc::feature_variants(st).size()) + " ([[features]]); use a single [features] table");
     c.output.chunk_rows = static_cast<std::size_t>(
         r.integer("chunk_rows", 4096, 1, static_cast<long>(mc::kMaxChunkRows)));
     r.finish();

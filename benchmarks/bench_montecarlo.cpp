@@ -16,6 +16,10 @@
 // the one healthy factorisation (two more columns per damaged element in
 // each lane's capacitance), the fixed case on a factorisation of its own.
 //
+// BM_StudyChannels: the same study recording several cars' channels from
+// each crossing, and reading three of them (docs/performance.md, "Several
+// channels").
+//
 // BM_CudaStudy: BM_StudyCrossings with the crossings on the GPU
 // (EngineOptions::device = cuda; the noise, MFCC and DI on every core), at
 // 1k, 4k and 16k lanes: one full batch each. BM_CudaSolver:
@@ -101,6 +105,40 @@ void BM_StudyCrossings(benchmark::State& state) {
   state.counters["simd_width"] = static_cast<double>(driveby::vtbi::FastCrossingBatch::simd_width());
 }
 
+/// BM_StudyCrossings's study reading several channels of each crossing:
+/// channels 0 = the default (car 1's body), 1 = cars 2 and 3 recorded as
+/// well but not read (the recording's cost alone), 2 = three variants from
+/// the one record (car 1's body, car 3's body, car 1's front bogie: the
+/// recording and two more MFCC per crossing).
+void BM_StudyChannels(benchmark::State& state) {
+  const auto lanes = static_cast<std::size_t>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  const int channels = static_cast<int>(state.range(2));
+  mc::Study st = paper_study(2 * lanes * static_cast<std::uint64_t>(threads));
+  if (channels == 1) st.model.vehicle.recorded_cars = {2, 3};
+  if (channels == 2) {
+    mc::FeatureVariant lead, trail, bogie;
+    lead.name = "car1";
+    trail.name = "car3";
+    trail.options.car = 3;
+    bogie.name = "bogie1";
+    bogie.options.channel = "front_bogie_acc";
+    st.variants = {lead, trail, bogie};
+  }
+  mc::EngineOptions o;
+  o.threads = threads;
+  o.lanes = lanes;
+  std::uint64_t crossings = 0;
+  double wall = 0.0;
+  for (auto _ : state) {
+    const auto s = mc::run_study(st, o, [](std::span<const mc::SampleResult> r) { benchmark::DoNotOptimize(r.data()); });
+    crossings += s.crossings;
+    wall += s.wall_seconds;
+  }
+  state.counters["crossings"] = static_cast<double>(crossings);
+  state.counters["crossings_per_s"] = static_cast<double>(crossings) / wall;
+}
+
 bool gpu_or_skip(benchmark::State& state) {
   std::string why;
   if (driveby::vtbi::cuda::available(&why)) return true;
@@ -171,6 +209,13 @@ BENCHMARK(BM_CudaSolver)->Arg(1024)->Arg(4096)->Arg(16384)->ArgNames({"lanes"})-
 BENCHMARK(BM_StudyCrossings)
     ->ArgsProduct({{1, 2, 4, 8, 16}, {1, 2}})
     ->ArgNames({"lanes", "threads"})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
+
+BENCHMARK(BM_StudyChannels)
+    ->ArgsProduct({{16}, {2}, {0, 1, 2}})
+    ->ArgNames({"lanes", "threads", "channels"})
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();

@@ -290,15 +290,16 @@ class Context {
     c.window.resize(V);
     signal::FeatureWorkspace ws;
     std::vector<double> a;
-    const std::string* channel = nullptr;
+    std::string channel;
     for (std::size_t v = 0; v < V; ++v) {
       const FeatureVariant& fv = variants_[v];
-      if (!channel || *channel != fv.options.channel) {
-        a = rec.column(fv.options.channel);
-        channel = &fv.options.channel;
+      const std::string column = vtbi::car_channel(fv.options.channel, fv.options.car, sys.params().vehicle.instrumented_car);
+      if (v == 0 || channel != column) {
+        a = rec.column(column);
+        channel = column;
       }
       const signal::FeaturePipeline& p = pipelines_[v];
-      const auto bf = vtbi::crossing_framing(sys, p.fs(), a.size(), fv.options.bridge_framing());
+      const auto bf = vtbi::crossing_framing(sys, p.fs(), a.size(), fv.options.bridge_framing(), fv.options.car);
       const bool paired = c.role == Role::test && fv.noise_pairing == NoisePairing::identical;
       const random::StreamId& noise = paired ? c.draw.paired_noise : c.draw.noise;
       if (st_.assessment.average == AverageKind::energy)
@@ -500,17 +501,22 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
   r.index = index;
   r.draw = d;
   if (keep_features) {  // each crossing's own coefficients: a mean of one (an energy mean's cepstrum)
-    r.features.resize(tests.size());
-    for (std::size_t k = 0; k < tests.size(); ++k) {
-      if (!tests[k].ok) continue;
-      try {
-        Mean m;
-        m.add(tests[k], 0);
-        m.coefficients(st, ctx.pipeline(0), r.features[k]);
-      } catch (const std::exception&) {
-        r.features[k].resize(0, 0);
+    const std::size_t T = tests.size();
+    r.features.resize(ctx.variants().size() * T);
+    r.windows.assign(r.features.size(), 0);
+    for (std::size_t v = 0; v < ctx.variants().size(); ++v)
+      for (std::size_t k = 0; k < T; ++k) {
+        if (!tests[k].ok) continue;
+        Eigen::MatrixXd& out = r.features[v * T + k];
+        try {
+          Mean m;
+          m.add(tests[k], v);
+          m.coefficients(st, ctx.pipeline(v), out);
+          r.windows[v * T + k] = tests[k].window[v];
+        } catch (const std::exception&) {
+          out.resize(0, 0);
+        }
       }
-    }
   }
   const std::vector<std::uint64_t>& ns = st.assessment.crossings;
   const std::size_t V = ctx.variants().size();
@@ -637,18 +643,19 @@ void check_study(const Study& st) {
       const bool plain = variants.size() == 1 && fv.name == "default";
       const std::string key = plain ? "features." : "features." + fv.name + ".";
       const FeatureSpec& f = fv.options;
+      const std::string column = vtbi::car_channel(f.channel, f.car, sys.params().vehicle.instrumented_car);
       bool known = false;
       std::string list;
       for (const auto& p : sys.probes()) {
-        known = known || p.name == f.channel;
+        known = known || p.name == column;
         list += (list.empty() ? "" : ", ") + p.name;
       }
       if (!known)
-        throw std::invalid_argument(key + "channel: '" + f.channel +
+        throw std::invalid_argument(key + "channel: '" + column +
                                     "' is not a recorded channel of this model (channels: " + list + ")");
       signal::BridgeFraming bf;
       try {
-        bf = vtbi::crossing_framing(sys, fs, n, f.bridge_framing());
+        bf = vtbi::crossing_framing(sys, fs, n, f.bridge_framing(), f.car);
       } catch (const std::invalid_argument& e) {
         throw std::invalid_argument(key + "frames: at " + std::to_string(v) + " km/h: " + e.what());
       }

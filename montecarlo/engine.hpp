@@ -84,10 +84,14 @@ struct SampleResult {
   /// ascending (then ok/di/position above are unused). Empty: the one
   /// assessment is ok/di/position.
   std::vector<AssessmentResult> assessments;
-  /// With EngineOptions::keep_features only: the MFCC (F x K) of each test
-  /// crossing k (the crossings.csv rows of role test, index k) of the first
-  /// feature variant; an empty matrix for a crossing that failed.
+  /// With EngineOptions::keep_features only: the MFCC (F x K_v) of every
+  /// feature variant v of each test crossing k (the crossings.csv rows of
+  /// role test, index k) at features[v x T + k], T test crossings per
+  /// sample; an empty matrix for a crossing that failed.
   std::vector<Eigen::MatrixXd> features;
+  /// Samples per frame of features[i] (0 for a crossing that failed): the
+  /// bridge framing's window steps with the speed unless fixed_window is set.
+  std::vector<std::uint64_t> windows;
 };
 
 struct Progress {

@@ -199,8 +199,14 @@ Handle open_file(const std::filesystem::path& path, unsigned flags) {
 constexpr const char* kSamplesGroup = "samples";
 constexpr const char* kFeaturesGroup = "features";
 
-/// The one variant whose features a study stores, and its coefficient count.
-std::size_t coefficients_of(const Study& study) { return feature_variants(study).front().options.mfcc.n_points - 2; }
+/// Coefficients per frame of a variant's /features dataset.
+std::size_t coefficients_of(const FeatureVariant& v) { return signal::coefficient_count(v.options.mfcc); }
+
+/// /features/<base> of variant v: the first variant's keeps the bare name
+/// (the layout of a single-variant study), every further one <base>_<name>.
+std::string features_dataset(const Study& study, std::size_t v, const std::string& base) {
+  return v == 0 ? base : base + "_" + feature_variants(study)[v].name;
+}
 
 /// Test crossings stored per sample: every one the sample simulates.
 std::uint64_t test_crossings(const Study& study) { return study.assessment.max_crossings(); }
@@ -250,8 +256,13 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   Hdf5SamplesWriter(const std::filesystem::path& path, const Study& study, const SamplesOutput& output,
                     const ResumeScan& scan)
       : file_(path.string()), study_(study), chunk_(std::max<std::size_t>(1, output.chunk_rows)),
-        features_(output.features), per_sample_(test_crossings(study)), frames_(study.features.frames),
-        coefficients_(coefficients_of(study)) {
+        features_(output.features), per_sample_(test_crossings(study)), frames_(study.features.frames) {
+    for (const FeatureVariant& v : feature_variants(study)) coefficients_.push_back(coefficients_of(v));
+    const std::size_t V = coefficients_.size();
+    mfcc_.resize(V);
+    window_.resize(V);
+    mfcc_buffer_.resize(V);
+    window_buffer_.resize(V);
     quiet();
     const std::vector<std::string> names = samples_columns(study);
     const bool resume = scan.samples_done > 0;
@@ -297,7 +308,10 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     if (features_) {
       Handle fg(ok(H5Gopen2(h5_.get(), kFeaturesGroup, H5P_DEFAULT), file_, "open /features"), H5Gclose);
       if (resume) {
-        mfcc_ = open_dataset(fg.get(), "mfcc");
+        for (std::size_t v = 0; v < V; ++v) {
+          mfcc_[v] = open_dataset(fg.get(), features_dataset(study_, v, "mfcc").c_str());
+          window_[v] = open_dataset(fg.get(), features_dataset(study_, v, "window").c_str());
+        }
         crossing_ = open_dataset(fg.get(), "crossing");
         sample_ = open_dataset(fg.get(), "sample");
       } else {
@@ -313,9 +327,12 @@ class Hdf5SamplesWriter final : public SamplesWriter {
         ok(H5Dset_extent(c.dset.get(), &n), file_, "truncate " + c.name, 0);
       }
       if (features_) {
-        const hsize_t n3[3] = {features_rows_, frames_, coefficients_};
         const hsize_t n1 = features_rows_;
-        ok(H5Dset_extent(mfcc_.get(), n3), file_, "truncate mfcc", 0);
+        for (std::size_t v = 0; v < V; ++v) {
+          const hsize_t n3[3] = {features_rows_, frames_, coefficients_[v]};
+          ok(H5Dset_extent(mfcc_[v].get(), n3), file_, "truncate mfcc", 0);
+          ok(H5Dset_extent(window_[v].get(), &n1), file_, "truncate window", 0);
+        }
         ok(H5Dset_extent(crossing_.get(), &n1), file_, "truncate crossing", 0);
         ok(H5Dset_extent(sample_.get(), &n1), file_, "truncate sample", 0);
       }
@@ -344,7 +361,8 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     if (h5_.get() < 0) return;
     write(buffered_rows_, buffered_features_);
     columns_.clear();
-    mfcc_.reset();
+    mfcc_.clear();
+    window_.clear();
     crossing_.reset();
     sample_.reset();
     if (H5Fclose(h5_.release()) < 0) fail(file_, "close");
@@ -381,24 +399,35 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     return d;
   }
 
-  /// Crossings per /features chunk: about 1 MiB (HDF5's chunk cache).
+  /// Crossings per /features chunk: about 1 MiB (HDF5's chunk cache) of the widest variant.
   std::size_t feature_chunk() const {
-    return std::max<std::size_t>(1, (std::size_t{1} << 17) / std::max<std::size_t>(1, frames_ * coefficients_));
+    const std::size_t K = *std::max_element(coefficients_.begin(), coefficients_.end());
+    return std::max<std::size_t>(1, (std::size_t{1} << 17) / std::max<std::size_t>(1, frames_ * K));
   }
 
   void create_features(hid_t group) {
-    const hsize_t zero3[3] = {0, frames_, coefficients_};
-    const hsize_t max3[3] = {H5S_UNLIMITED, frames_, coefficients_};
-    const hsize_t chunk3[3] = {feature_chunk(), frames_, coefficients_};
-    Handle s3(H5Screate_simple(3, zero3, max3), H5Sclose);
-    Handle p3 = chunked_plist(3, chunk3, file_);
-    mfcc_ = Handle(ok(H5Dcreate2(group, "mfcc", H5T_IEEE_F64LE, s3.get(), H5P_DEFAULT, p3.get(), H5P_DEFAULT), file_,
-                      "create mfcc"),
-                   H5Dclose);
-    write_string_attribute(mfcc_.get(), "feature", feature_variants(study_).front().name, file_);
-    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk3[0] * 16;
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = feature_chunk() * 16;
     Handle s1(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
     Handle p1 = chunked_plist(1, &chunk, file_);
+    for (std::size_t v = 0; v < coefficients_.size(); ++v) {
+      const hsize_t zero3[3] = {0, frames_, coefficients_[v]};
+      const hsize_t max3[3] = {H5S_UNLIMITED, frames_, coefficients_[v]};
+      const hsize_t chunk3[3] = {feature_chunk(), frames_, coefficients_[v]};
+      Handle s3(H5Screate_simple(3, zero3, max3), H5Sclose);
+      Handle p3 = chunked_plist(3, chunk3, file_);
+      const std::string name = features_dataset(study_, v, "mfcc"), wname = features_dataset(study_, v, "window");
+      mfcc_[v] = Handle(ok(H5Dcreate2(group, name.c_str(), H5T_IEEE_F64LE, s3.get(), H5P_DEFAULT, p3.get(),
+                                      H5P_DEFAULT),
+                           file_, "create " + name),
+                        H5Dclose);
+      write_string_attribute(mfcc_[v].get(), "feature", feature_variants(study_)[v].name, file_);
+      window_[v] = Handle(ok(H5Dcreate2(group, wname.c_str(), H5T_STD_U64LE, s1.get(), H5P_DEFAULT, p1.get(),
+                                        H5P_DEFAULT),
+                             file_, "create " + wname),
+                          H5Dclose);
+      write_string_attribute(window_[v].get(), "feature", feature_variants(study_)[v].name, file_);
+      write_string_attribute(window_[v].get(), "units", "samples per frame", file_);
+    }
     crossing_ = Handle(ok(H5Dcreate2(group, "crossing", H5T_STD_U64LE, s1.get(), H5P_DEFAULT, p1.get(), H5P_DEFAULT),
                           file_, "create crossing"),
                        H5Dclose);
@@ -424,25 +453,33 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   }
 
   void push_features(const SampleResult& r) {
-    if (r.features.size() != per_sample_)
+    const std::size_t V = coefficients_.size();
+    if (r.features.size() != per_sample_ * V || r.windows.size() != r.features.size())
       throw ResultsError(file_ + ": sample " + std::to_string(r.index) + " has " + std::to_string(r.features.size()) +
-                         " feature matrices, the study has " + std::to_string(per_sample_) + " test crossings");
-    for (std::size_t k = 0; k < r.features.size(); ++k) {
-      const Eigen::MatrixXd& m = r.features[k];
-      const bool have = m.rows() == static_cast<Eigen::Index>(frames_) &&
-                        m.cols() == static_cast<Eigen::Index>(coefficients_);
-      if (m.size() != 0 && !have)
-        throw ResultsError(file_ + ": sample " + std::to_string(r.index) + ": a feature matrix is " +
-                           std::to_string(m.rows()) + " x " + std::to_string(m.cols()) + ", the study's is " +
-                           std::to_string(frames_) + " x " + std::to_string(coefficients_));
-      for (std::size_t f = 0; f < frames_; ++f)
-        for (std::size_t j = 0; j < coefficients_; ++j)
-          mfcc_buffer_.push_back(have ? m(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(j))
-                                      : std::numeric_limits<double>::quiet_NaN());
+                         " feature matrices, the study has " + std::to_string(per_sample_) + " test crossings x " +
+                         std::to_string(V) + " feature variants");
+    for (std::size_t v = 0; v < V; ++v) {
+      const std::size_t K = coefficients_[v];
+      for (std::size_t k = 0; k < per_sample_; ++k) {
+        const Eigen::MatrixXd& m = r.features[v * per_sample_ + k];
+        const bool have =
+            m.rows() == static_cast<Eigen::Index>(frames_) && m.cols() == static_cast<Eigen::Index>(K);
+        if (m.size() != 0 && !have)
+          throw ResultsError(file_ + ": sample " + std::to_string(r.index) + ": a feature matrix is " +
+                             std::to_string(m.rows()) + " x " + std::to_string(m.cols()) + ", the study's is " +
+                             std::to_string(frames_) + " x " + std::to_string(K));
+        for (std::size_t f = 0; f < frames_; ++f)
+          for (std::size_t j = 0; j < K; ++j)
+            mfcc_buffer_[v].push_back(have ? m(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(j))
+                                           : std::numeric_limits<double>::quiet_NaN());
+        window_buffer_[v].push_back(have ? r.windows[v * per_sample_ + k] : 0);
+      }
+    }
+    for (std::size_t k = 0; k < per_sample_; ++k) {
       crossing_buffer_.push_back(k);
       sample_buffer_.push_back(r.index);
     }
-    buffered_features_ += r.features.size();
+    buffered_features_ += per_sample_;
   }
 
   /// Writes the first `rows` buffered rows and `crossings` buffered feature
@@ -468,15 +505,22 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     rows_ += rows;
     buffered_rows_ -= rows;
     if (features_ && crossings > 0) {
-      const hsize_t inner[2] = {frames_, coefficients_};
-      append_rows(mfcc_.get(), H5T_NATIVE_DOUBLE, mfcc_buffer_.data(), 3, features_rows_, crossings, inner, file_,
-                  "mfcc");
+      for (std::size_t v = 0; v < coefficients_.size(); ++v) {
+        const hsize_t inner[2] = {frames_, coefficients_[v]};
+        append_rows(mfcc_[v].get(), H5T_NATIVE_DOUBLE, mfcc_buffer_[v].data(), 3, features_rows_, crossings, inner,
+                    file_, "mfcc");
+        append_rows(window_[v].get(), H5T_NATIVE_UINT64, window_buffer_[v].data(), 1, features_rows_, crossings,
+                    nullptr, file_, "window");
+        mfcc_buffer_[v].erase(mfcc_buffer_[v].begin(),
+                              mfcc_buffer_[v].begin() +
+                                  static_cast<std::ptrdiff_t>(crossings * frames_ * coefficients_[v]));
+        window_buffer_[v].erase(window_buffer_[v].begin(),
+                                window_buffer_[v].begin() + static_cast<std::ptrdiff_t>(crossings));
+      }
       append_rows(crossing_.get(), H5T_NATIVE_UINT64, crossing_buffer_.data(), 1, features_rows_, crossings, nullptr,
                   file_, "crossing");
       append_rows(sample_.get(), H5T_NATIVE_UINT64, sample_buffer_.data(), 1, features_rows_, crossings, nullptr,
                   file_, "sample");
-      mfcc_buffer_.erase(mfcc_buffer_.begin(),
-                         mfcc_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings * frames_ * coefficients_));
       crossing_buffer_.erase(crossing_buffer_.begin(), crossing_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
       sample_buffer_.erase(sample_buffer_.begin(), sample_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
       features_rows_ += crossings;
@@ -505,11 +549,14 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   std::size_t chunk_;
   bool features_;
   std::uint64_t per_sample_;
-  std::size_t frames_, coefficients_;
+  std::size_t frames_;
+  std::vector<std::size_t> coefficients_;  // per variant
   Handle h5_;
   std::vector<Column> columns_;
-  Handle mfcc_, crossing_, sample_;
-  std::vector<double> mfcc_buffer_;
+  std::vector<Handle> mfcc_, window_;  // per variant
+  Handle crossing_, sample_;
+  std::vector<std::vector<double>> mfcc_buffer_;
+  std::vector<std::vector<std::uint64_t>> window_buffer_;
   std::vector<std::uint64_t> crossing_buffer_, sample_buffer_;
   std::uint64_t rows_ = 0, features_rows_ = 0;  // in the file
   std::size_t buffered_rows_ = 0, buffered_features_ = 0;
@@ -689,10 +736,13 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
   if (rows > 0 && has) {
     const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file);
     Handle fg(ok(H5Gopen2(h5.get(), kFeaturesGroup, H5P_DEFAULT), file, "open /features"), H5Gclose);
-    for (const char* name : {"mfcc", "crossing", "sample"}) {
-      if (H5Lexists(fg.get(), name, H5P_DEFAULT) <= 0)
+    std::vector<std::string> names{"crossing", "sample"};
+    for (std::size_t v = 0; v < feature_variants(study).size(); ++v)
+      for (const char* base : {"mfcc", "window"}) names.push_back(features_dataset(study, v, base));
+    for (const std::string& name : names) {
+      if (H5Lexists(fg.get(), name.c_str(), H5P_DEFAULT) <= 0)
         throw ResultsError(file + ": no dataset /features/" + name + " (damaged file?)");
-      Handle d(ok(H5Dopen2(fg.get(), name, H5P_DEFAULT), file, name), H5Dclose);
+      Handle d(ok(H5Dopen2(fg.get(), name.c_str(), H5P_DEFAULT), file, name), H5Dclose);
       Handle space(ok(H5Dget_space(d.get()), file, name), H5Sclose);
       hsize_t dims[3] = {0, 0, 0};
       H5Sget_simple_extent_dims(space.get(), dims, nullptr);

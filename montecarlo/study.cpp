@@ -342,6 +342,12 @@ vtbi::ModelParams crossing_model(const Study& st, const CrossingDraw& d) {
   m.vehicle.car.body_mass *= d.payload;
   m.vehicle.car.body_inertia *= d.payload;
   m.bridge.EI *= d.ei_factor;
+  // Every car a feature variant reads is recorded in the one simulation.
+  for (const FeatureVariant& v : feature_variants(st))
+    if (v.options.car > 0 && v.options.car != m.vehicle.instrumented_car &&
+        std::find(m.vehicle.recorded_cars.begin(), m.vehicle.recorded_cars.end(), v.options.car) ==
+            m.vehicle.recorded_cars.end())
+      m.vehicle.recorded_cars.push_back(v.options.car);
   m.bridge.damage.clear();
   if (d.damage >= 0)
     for (const auto& r : crossing_damage(st, d))

@@ -69,6 +69,7 @@ void expect_same(const mc::SampleResult& a, const mc::SampleResult& b) {
     for (Eigen::Index k = 0; k < x.size(); ++k)
       EXPECT_EQ(std::bit_cast<std::uint64_t>(x.data()[k]), std::bit_cast<std::uint64_t>(y.data()[k])) << i << " " << k;
   }
+  EXPECT_EQ(a.windows, b.windows);
   ASSERT_EQ(a.assessments.size(), b.assessments.size());
   for (std::size_t i = 0; i < a.assessments.size(); ++i) {
     const mc::AssessmentResult &x = a.assessments[i], &y = b.assessments[i];
@@ -126,6 +127,7 @@ std::vector<mc::SampleResult> samples() {
     Eigen::MatrixXd m(2, 3);
     m << 1.0, nan, -0.0, std::numeric_limits<double>::denorm_min(), 5.5, -7.25;
     r.features = {m, Eigen::MatrixXd(0, 3), m.transpose()};
+    r.windows = {229, 0, 1u << 20};
   }
   // The multi-assessment sample: ok/di/position above unused, assessments carry them.
   for (std::size_t a = 0; a < 3; ++a) {

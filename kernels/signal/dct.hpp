@@ -21,22 +21,26 @@ enum class DctType {
   ortho,  ///< orthonormal DCT-II: k = 0..M-1
 };
 
-/// Row-major K x M matrix (K = M for both types) of the transform.
+/// Row-major K x M matrix of the transform: K = M, or M - 1 for the paper's
+/// with drop_zero (its last row, k = M, is cos(pi (i + 1/2)) = 0 in exact
+/// arithmetic: a coefficient that is rounding residue, ~1e-14, whose
+/// variance a standardised score divides by).
 class CepstralTransform {
  public:
   CepstralTransform() = default;
-  CepstralTransform(std::size_t m, DctType type);
+  CepstralTransform(std::size_t m, DctType type, bool drop_zero = false);
 
-  std::size_t size() const { return m_; }
+  std::size_t size() const { return rows_; }  ///< K, the coefficients
+  std::size_t inputs() const { return m_; }   ///< M, the log energies
   DctType type() const { return type_; }
   /// Index of the first coefficient: 1 for paper, 0 for ortho.
   int first_index() const { return type_ == DctType::paper ? 1 : 0; }
   double operator()(std::size_t row, std::size_t col) const { return c_[row * m_ + col]; }
-  /// out[r] = sum_i C(r, i) in[i], r = 0..M-1 (row r is coefficient k = r + first_index()).
+  /// out[r] = sum_i C(r, i) in[i], r = 0..K-1 (row r is coefficient k = r + first_index()).
   void apply(const double* in, double* out) const;
 
  private:
-  std::size_t m_ = 0;
+  std::size_t m_ = 0, rows_ = 0;
   DctType type_ = DctType::paper;
   std::vector<double> c_;
 };

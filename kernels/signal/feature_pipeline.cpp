@@ -37,12 +37,21 @@ std::optional<OptionError> first_problem(const FeatureOptions& o) {
   if (o.window && *o.window > kMaxFftLength)
     return OptionError("window", std::to_string(*o.window) + ": at most " + std::to_string(kMaxFftLength) +
                                      " samples (the longest FFT)");
+  if (o.fixed_window == 1 || o.fixed_window > kMaxFftLength)
+    return OptionError("fixed_window", std::to_string(o.fixed_window) + ": must be in [2, " +
+                                           std::to_string(kMaxFftLength) + "] samples");
+  if (o.car < 0) return OptionError("car", std::to_string(o.car) + ": cars are numbered from 1");
   if (o.hop && *o.hop < 1) return OptionError("hop", std::to_string(*o.hop) + ": must be at least 1 sample");
   if (o.framing == FramingKind::explicit_ && !o.window && !o.hop)
     return OptionError("window", "is needed (or hop) for an explicit framing");
   if (m.n_points < 3)
     return OptionError("filters", std::to_string(m.n_points) +
                                       ": the filter bank needs at least 3 points (N_f >= 3 gives N_f - 2 >= 1 triangles)");
+  if (m.drop_zero && m.dct != DctType::paper)
+    return OptionError("drop_zero_coefficient", "only applies with dct = 'paper' (the orthonormal DCT has no zero row)");
+  if (m.drop_zero && m.n_points < 4)
+    return OptionError("drop_zero_coefficient", std::to_string(m.n_points) +
+                                                    " filter points leave no coefficient once k = N_f - 2 is dropped");
   if (m.n_points > kMaxFilterPoints)
     return OptionError("filters", std::to_string(m.n_points) + ": the filter bank takes at most " +
                                       std::to_string(kMaxFilterPoints) + " points (N_f - 2 = " +

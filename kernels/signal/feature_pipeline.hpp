@@ -66,18 +66,25 @@ const char* to_string(HannKind kind);
 
 struct FeatureOptions {
   std::string channel = "body_acc";   ///< recorded channel the features are taken from
+  /// Car whose channel it is (1-based; 0 = the model's instrumented car):
+  /// frames are centred on that car's body centre (vtbi::car_channel names
+  /// the record column). Vehicle channels only.
+  int car = 0;
   double noise = 0.05;                ///< e in [0, kMaxNoise]: noise std = e * std(clean channel); 0 = none
   FramingKind framing = FramingKind::bridge;
   /// F: bridge >= 2, covering >= 1; explicit: 0 = all frames that fit.
   std::size_t frames = 22;
   double overlap = 34.0 / 64.0;       ///< of consecutive windows, [0, 1): window/hop = 1/(1 - overlap)
   std::optional<std::size_t> window;  ///< explicit: samples per frame (>= 2); unset = from hop
+  /// bridge: > 0 fixes every frame's length in samples whatever the speed
+  /// (BridgeFramingOptions::window); 0 = the paper's, from the hop.
+  std::size_t fixed_window = 0;
   std::optional<std::size_t> hop;     ///< explicit: samples between frame starts (>= 1); unset = from window
   std::size_t start = 0;              ///< explicit: first sample of frame 0
   MfccOptions mfcc;                   ///< n_fft 0 = automatic per window length
 
   double window_over_hop() const { return 1.0 / (1.0 - overlap); }
-  BridgeFramingOptions bridge_framing() const { return {frames, window_over_hop()}; }
+  BridgeFramingOptions bridge_framing() const { return {frames, window_over_hop(), fixed_window}; }
 
   /// Record-independent checks (ranges and limits). On failure returns false
   /// and sets *error to a message starting with the offending value and

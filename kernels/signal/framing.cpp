@@ -74,7 +74,8 @@ BridgeFraming bridge_aligned_framing(double fs, double t0, double t1, double L, 
   const std::size_t F = o.frames;
   const double hop_s = (t1 - t0) / static_cast<double>(F - 1);
   const double hop_samples = hop_s * fs;
-  const auto window = static_cast<std::size_t>(std::llround(hop_samples * o.window_over_hop));
+  const auto window =
+      o.window > 0 ? o.window : static_cast<std::size_t>(std::llround(hop_samples * o.window_over_hop));
   if (window < 2)
     fail("bridge framing: the window would be " + std::to_string(window) +
          " samples; raise fs or lower the number of frames");

@@ -64,6 +64,11 @@ Framing covering_framing(std::size_t n_samples, std::size_t frames = 22,
 struct BridgeFramingOptions {
   std::size_t frames = 22;                         ///< F, frames along the span (>= 2)
   double window_over_hop = kPaperWindowOverHop;    ///< window / hop (paper 64/30)
+  /// > 0: every frame is this many samples long, whatever the speed (the
+  /// centres stay on x_j); 0: the paper's round(hop_samples x window_over_hop),
+  /// a whole number of samples that steps with the speed (223..234 samples
+  /// over 144 +- 3 km/h at 1 kHz), so features jump between speeds.
+  std::size_t window = 0;
 };
 
 struct BridgeFraming {

@@ -118,7 +118,7 @@ MfccExtractor::MfccExtractor(double fs, std::size_t window, const MfccOptions& o
   n_fft_ = fft_length(fs, window, o);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->bank = FilterBank(o.n_points, o.f_min, o.f_max, o.mel, fs, n_fft_);
-  spectrum->dct = CepstralTransform(o.n_points - 2, o.dct);
+  spectrum->dct = CepstralTransform(o.n_points - 2, o.dct, o.drop_zero);
 
   // Plan on scratch arrays with FFTW's own alignment; every workspace uses
   // fftw_alloc too, so fftw_execute_dft_r2c's alignment condition holds.

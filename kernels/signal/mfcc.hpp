@@ -46,6 +46,8 @@ struct MfccOptions {
   double f_max = 60.0;                   ///< Hz, highest point f_{N_f}; <= fs/2
   MelScale mel = MelScale::adapted;      ///< Eq. 5 (default) or Eq. 4
   DctType dct = DctType::paper;          ///< Eq. 7 (default) or orthonormal DCT-II
+  /// Paper DCT only: leave out k = N_f - 2, zero in exact arithmetic (K = N_f - 3).
+  bool drop_zero = false;
   HannKind hann = HannKind::symmetric;
   bool subtract_mean = false;            ///< remove each frame's mean before windowing
   /// FFT length; 0 = automatic: the smallest power of two >= max(2048,
@@ -57,6 +59,12 @@ struct MfccOptions {
   /// Default: the smallest normal double (ln = -708.4), below any real energy.
   double energy_floor = std::numeric_limits<double>::min();
 };
+
+/// K, the coefficients per frame these options give (N_f - 2, or N_f - 3
+/// for the paper's DCT with drop_zero).
+inline std::size_t coefficient_count(const MfccOptions& o) {
+  return o.n_points - 2 - (o.drop_zero && o.dct == DctType::paper ? 1 : 0);
+}
 
 /// The automatic n_fft for this configuration (throws std::invalid_argument
 /// if no power of two up to kMaxFftLength works).
@@ -141,7 +149,7 @@ class MfccExtractor {
   double fs() const { return fs_; }
   std::size_t window() const { return window_; }
   std::size_t n_fft() const { return n_fft_; }
-  std::size_t coefficients() const { return spectrum_->dct.size(); }  ///< K = N_f - 2
+  std::size_t coefficients() const { return spectrum_->dct.size(); }  ///< K = N_f - 2 (N_f - 3 with drop_zero)
   int first_coefficient_index() const { return spectrum_->dct.first_index(); }  ///< 1 (paper) or 0 (ortho)
   const MfccOptions& options() const { return options_; }
   const FilterBank& filter_bank() const { return spectrum_->bank; }

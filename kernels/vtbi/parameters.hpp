@@ -106,6 +106,10 @@ struct VehicleParams {
   double speed = 40.0;        ///< [m/s] (144 km/h)
   int cars = 3;               ///< N_c, Sec. 3.1
   int instrumented_car = 1;   ///< 1-based
+  /// Further cars (1-based, car10 only) whose body and bogie accelerations
+  /// are recorded besides the instrumented car's, as channels "car<c>_body_acc",
+  /// ...: every channel a study names comes from the one simulation.
+  std::vector<int> recorded_cars;
   CarParams car;
   double force = 1.0e5;       ///< moving_force: downward force [N]
   double mass = 1.0e4;        ///< sprung_mass: [kg]

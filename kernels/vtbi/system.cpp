@@ -198,6 +198,12 @@ void System::validate(const ModelParams& params) {
   if (v.instrumented_car < 1 || v.instrumented_car > cars)
     fail("vehicle.instrumented_car", "must be in [1, " + std::to_string(cars) + "] (got " +
                                          std::to_string(v.instrumented_car) + ")");
+  for (int c : v.recorded_cars) {
+    if (v.model != VehicleModel::car10)
+      fail("vehicle.recorded_cars", "further cars are recorded only with vehicle.model = 'car10'");
+    if (c < 1 || c > cars)
+      fail("vehicle.recorded_cars", "car " + std::to_string(c) + " must be in [1, " + std::to_string(cars) + "]");
+  }
 }
 
 void System::number_dofs() {
@@ -422,12 +428,13 @@ double System::crossing_end_position() const {
 
 double System::crossing_end_time() const { return crossing_end_position() / speed(); }
 
-double System::body_centre_time(double x) const {
+double System::body_centre_time(double x, int car) const {
   const auto& v = params_.vehicle;
   double offset = 0.0;
   if (v.model == VehicleModel::car10) {
     const auto& c = v.car;
-    offset = (v.instrumented_car - 1) * c.pitch() + 0.5 * c.axle_spacing + 0.5 * c.bogie_spacing;
+    const int k = car > 0 ? car : v.instrumented_car;
+    offset = (k - 1) * c.pitch() + 0.5 * c.axle_spacing + 0.5 * c.bogie_spacing;
   }
   return (x + offset) / speed();
 }
@@ -528,17 +535,32 @@ void System::build_probes() {
   const DofWeights mid = bridge_point(bridge_.x0 + 0.5 * b.span);
   probes_.push_back({"bridge_mid_disp", Quantity::displacement, mid});
   probes_.push_back({"bridge_mid_acc", Quantity::acceleration, mid});
-  const int car = params_.vehicle.instrumented_car - 1;
-  const auto d = car_dofs(car);
-  if (!d.empty()) probes_.push_back({"body_acc", Quantity::acceleration, single(d[0])});
-  if (d.size() == 6) {
-    probes_.push_back({"body_pitch_acc", Quantity::acceleration, single(d[1])});
-    probes_.push_back({"front_bogie_acc", Quantity::acceleration, single(d[2])});
-    probes_.push_back({"rear_bogie_acc", Quantity::acceleration, single(d[4])});
-  }
+  auto car_probes = [&](int car, const std::string& prefix) {
+    const auto d = car_dofs(car - 1);
+    if (!d.empty()) probes_.push_back({prefix + "body_acc", Quantity::acceleration, single(d[0])});
+    if (d.size() == 6) {
+      probes_.push_back({prefix + "body_pitch_acc", Quantity::acceleration, single(d[1])});
+      probes_.push_back({prefix + "front_bogie_acc", Quantity::acceleration, single(d[2])});
+      probes_.push_back({prefix + "rear_bogie_acc", Quantity::acceleration, single(d[4])});
+    }
+  };
+  const int instrumented = params_.vehicle.instrumented_car;
+  car_probes(instrumented, "");
   for (std::size_t i = 0; i < b.damage.size(); ++i)
     probes_.push_back({"bridge_disp_damage" + std::to_string(i + 1), Quantity::displacement,
                        bridge_point(bridge_.x0 + b.damage[i].position)});
+  // After every default probe, so that a record's existing columns keep their places.
+  std::vector<int> more = params_.vehicle.recorded_cars;
+  std::sort(more.begin(), more.end());
+  more.erase(std::unique(more.begin(), more.end()), more.end());
+  for (int c : more)
+    if (c != instrumented) car_probes(c, car_channel_prefix(c));
+}
+
+std::string car_channel_prefix(int car) { return "car" + std::to_string(car) + "_"; }
+
+std::string car_channel(const std::string& channel, int car, int instrumented_car) {
+  return car <= 0 || car == instrumented_car ? channel : car_channel_prefix(car) + channel;
 }
 
 }  // namespace driveby::vtbi

@@ -173,8 +173,9 @@ class System {
   /// Front-axle position when the last axle leaves the bridge: bridge_end()
   /// plus the largest wheel offset (what every crossing's profile must cover).
   double crossing_end_position() const;
-  /// Time at which the instrumented car body's centre is at x.
-  double body_centre_time(double x) const;
+  /// Time at which the body centre of car `car` (1-based; 0 = the
+  /// instrumented car) is at x.
+  double body_centre_time(double x, int car = 0) const;
 
   /// Positions, contact elements and irregularity of every wheel at time t.
   void wheel_states(double t, const irregularity::Profile& profile, std::vector<WheelState>& out) const;
@@ -188,7 +189,8 @@ class System {
   void add_moving_terms(const std::vector<WheelState>& states, TermSink& sink, bool static_only = false) const;
 
   /// Default probes: bridge mid-span and damage-region displacement and
-  /// acceleration, the instrumented car's body and bogie accelerations.
+  /// acceleration, the instrumented car's body and bogie accelerations; then
+  /// those of every further car in vehicle.recorded_cars (car_channel names).
   const std::vector<Probe>& probes() const { return probes_; }
   /// Beam deflection functional at x on the bridge.
   DofWeights bridge_point(double x) const;
@@ -233,6 +235,13 @@ class System {
   std::vector<Probe> probes_;
   double alpha_ = 0.0, beta_ = 0.0;
 };
+
+/// "car<c>_": the prefix of the channels of a recorded car other than the instrumented one.
+std::string car_channel_prefix(int car);
+/// The record column of vehicle channel `channel` ("body_acc", ...) of car
+/// `car` (1-based; 0 = the instrumented car): the bare name for the
+/// instrumented car, car_channel_prefix(car) + channel for another.
+std::string car_channel(const std::string& channel, int car, int instrumented_car);
 
 /// length / mesh when that is a whole number n >= 1 (to a relative 1e-9),
 /// else -1: the one rule for "is this length a whole number of elements".
