@@ -5,11 +5,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace driveby::stats::novelty {
 
 namespace {
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
 
 std::string dims(const Eigen::MatrixXd& m) { return std::to_string(m.rows()) + " x " + std::to_string(m.cols()); }
 
@@ -50,9 +57,19 @@ LedoitWolf ledoit_wolf(const Eigen::MatrixXd& y) {
 }
 
 bool MahalanobisOptions::IsValid(std::string* error) const {
-  if (min_relative_eigenvalue > 0.0 && min_relative_eigenvalue < 1.0) return true;
-  if (error) *error = "min_relative_eigenvalue " + std::to_string(min_relative_eigenvalue) + ": must lie in (0, 1)";
-  return false;
+  if (!(min_relative_eigenvalue > 0.0 && min_relative_eigenvalue < 1.0)) {
+    if (error) *error = "min_relative_eigenvalue " + std::to_string(min_relative_eigenvalue) + ": must lie in (0, 1)";
+    return false;
+  }
+  if (!(min_relative_variance > 0.0 && min_relative_variance < 1.0)) {
+    if (error) *error = "min_relative_variance " + std::to_string(min_relative_variance) + ": must lie in (0, 1)";
+    return false;
+  }
+  if (shrinkage != Shrinkage::none && shrinkage != Shrinkage::identity && shrinkage != Shrinkage::diagonal) {
+    if (error) *error = "shrinkage: unknown kind";
+    return false;
+  }
+  return true;
 }
 
 MahalanobisModel learn_mahalanobis(const Eigen::MatrixXd& x, const MahalanobisOptions& o) {
@@ -60,9 +77,37 @@ MahalanobisModel learn_mahalanobis(const Eigen::MatrixXd& x, const MahalanobisOp
   check_training(x, kMinMahalanobisVectors, "mahalanobis");
   MahalanobisModel model;
   model.mean = x.colwise().mean().transpose();
-  const LedoitWolf lw = ledoit_wolf(x.rowwise() - model.mean.transpose());
-  model.shrinkage = lw.shrinkage;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(lw.covariance);
+  Eigen::MatrixXd y = x.rowwise() - model.mean.transpose();
+  const Eigen::Index p = y.cols();
+  // With `diagonal`, the features are standardised first (scale = 1/sd) and
+  // the whitening of their covariance is mapped back: W = W_std diag(scale).
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(p);
+  if (o.shrinkage == Shrinkage::diagonal) {
+    const Eigen::VectorXd var = y.colwise().squaredNorm().transpose() / static_cast<double>(y.rows());
+    const double top = var.maxCoeff();
+    if (!(top > 0.0))
+      throw std::invalid_argument("mahalanobis: the " + std::to_string(x.rows()) +
+                                  " training vectors are all equal: no covariance to learn");
+    for (Eigen::Index i = 0; i < p; ++i) {
+      if (!(var[i] > o.min_relative_variance * top))
+        throw std::invalid_argument("mahalanobis: feature " + std::to_string(i) + " has variance " +
+                                    num(var[i]) + ", at rounding level (<= " + num(o.min_relative_variance) +
+                                    " x the largest, " + num(top) +
+                                    "): refusing to standardise it (drop that coefficient, e.g. the last of "
+                                    "Eq. 7's DCT, which is zero in exact arithmetic)");
+      scale[i] = 1.0 / std::sqrt(var[i]);
+    }
+    y = y * scale.asDiagonal();
+  }
+  Eigen::MatrixXd sigma;
+  if (o.shrinkage == Shrinkage::none) {
+    sigma = (y.transpose() * y) / static_cast<double>(y.rows());
+  } else {
+    LedoitWolf lw = ledoit_wolf(y);
+    model.shrinkage = lw.shrinkage;
+    sigma = std::move(lw.covariance);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sigma);
   if (eig.info() != Eigen::Success) throw std::invalid_argument("mahalanobis: the covariance eigensolver failed");
   const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
   const double top = lambda[lambda.size() - 1];
@@ -70,9 +115,13 @@ MahalanobisModel learn_mahalanobis(const Eigen::MatrixXd& x, const MahalanobisOp
     throw std::invalid_argument("mahalanobis: the " + std::to_string(x.rows()) +
                                 " training vectors are all equal: no covariance to learn");
   if (!(lambda[0] > o.min_relative_eigenvalue * top))
-    throw std::invalid_argument("mahalanobis: the shrunk covariance is singular (smallest eigenvalue " +
-                                std::to_string(lambda[0]) + ", largest " + std::to_string(top) + ")");
+    throw std::invalid_argument(std::string("mahalanobis: the ") +
+                                (o.shrinkage == Shrinkage::none ? "sample" : "shrunk") +
+                                " covariance is singular (smallest eigenvalue " + num(lambda[0]) +
+                                ", largest " + num(top) + ", " + std::to_string(x.rows()) +
+                                " vectors of " + std::to_string(p) + " features)");
   model.whitening = lambda.cwiseSqrt().cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  if (o.shrinkage == Shrinkage::diagonal) model.whitening = model.whitening * scale.asDiagonal();
   return model;
 }
 
@@ -176,6 +225,93 @@ double score(const RegressionModel& model, const Eigen::Ref<const Eigen::VectorX
              const Eigen::Ref<const Eigen::VectorXd>& z) {
   check_vector(model.coefficients.cols(), x, "regressed");
   return score(model.residual, x - predict(model, z));
+}
+
+bool JointOptions::IsValid(std::string* error) const {
+  if (!residual.IsValid(error)) return false;
+  if (order < 1 || order > kMaxJointOrder) {
+    if (error) *error = "order " + std::to_string(order) + ": must lie in [1, " + std::to_string(kMaxJointOrder) + "]";
+    return false;
+  }
+  if (constant_covariate >= 0.0 && constant_covariate < 1.0) return true;
+  if (error) *error = "constant_covariate " + std::to_string(constant_covariate) + ": must lie in [0, 1)";
+  return false;
+}
+
+namespace {
+
+/// Appends to d[at...] the monomials of degree `degree` in u[first...],
+/// each times `prefix`, in lexicographic order of their factors.
+void monomials(const Eigen::VectorXd& u, Eigen::Index first, unsigned degree, double prefix, Eigen::VectorXd& d,
+               Eigen::Index& at) {
+  if (degree == 0) {
+    d[at++] = prefix;
+    return;
+  }
+  for (Eigen::Index i = first; i < u.size(); ++i) monomials(u, i, degree - 1, prefix * u[i], d, at);
+}
+
+}  // namespace
+
+Eigen::VectorXd joint_design(const JointModel& m, const Eigen::Ref<const Eigen::VectorXd>& z) {
+  if (z.size() != m.covariate_mean.size())
+    throw std::invalid_argument("joint: " + std::to_string(z.size()) + " covariates, the model has " +
+                                std::to_string(m.covariate_mean.size()));
+  Eigen::VectorXd u(z.size());
+  for (Eigen::Index i = 0; i < z.size(); ++i)
+    u[i] = m.covariate_scale[i] > 0.0 ? (z[i] - m.covariate_mean[i]) / m.covariate_scale[i] : 0.0;
+  Eigen::VectorXd d(static_cast<Eigen::Index>(joint_terms(m.order, static_cast<std::size_t>(z.size()))));
+  Eigen::Index at = 0;
+  for (unsigned g = 0; g <= m.order; ++g) monomials(u, 0, g, 1.0, d, at);
+  return d;
+}
+
+JointModel learn_joint(const Eigen::MatrixXd& x, const Eigen::MatrixXd& z, const JointOptions& o) {
+  if (std::string why; !o.IsValid(&why)) throw std::invalid_argument("joint: " + why);
+  const std::size_t c = static_cast<std::size_t>(z.cols());
+  check_training(x, min_joint_vectors(o.order, c), "joint");
+  if (z.rows() != x.rows())
+    throw std::invalid_argument("joint: " + std::to_string(x.rows()) + " training crossings but " +
+                                std::to_string(z.rows()) + " covariate rows");
+  if (!z.allFinite()) throw std::invalid_argument("joint: a covariate is not finite");
+  JointModel model;
+  model.order = o.order;
+  const double m = static_cast<double>(x.rows());
+  model.covariate_mean = z.colwise().mean().transpose();
+  model.covariate_scale = Eigen::VectorXd::Zero(z.cols());
+  for (Eigen::Index i = 0; i < z.cols(); ++i) {
+    const double sd = std::sqrt((z.col(i).array() - model.covariate_mean[i]).square().sum() / m);
+    if (sd > o.constant_covariate * std::max(1.0, std::abs(model.covariate_mean[i]))) model.covariate_scale[i] = sd;
+  }
+  const Eigen::Index terms = static_cast<Eigen::Index>(joint_terms(o.order, c));
+  Eigen::MatrixXd d(x.rows(), terms);
+  for (Eigen::Index k = 0; k < x.rows(); ++k) d.row(k) = joint_design(model, z.row(k).transpose()).transpose();
+  // Monomials of a left-out covariate are zero columns: the complete
+  // orthogonal decomposition gives them the minimum-norm coefficient, 0.
+  const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(d);
+  model.coefficients = cod.solve(x);
+  model.rank = static_cast<double>(cod.rank());
+  if (m - model.rank < static_cast<double>(kMinMahalanobisVectors))
+    throw std::invalid_argument("joint: " + std::to_string(x.rows()) + " training crossings leave " +
+                                std::to_string(static_cast<long>(m - model.rank)) +
+                                " degrees of freedom for the residual covariance");
+  model.residual = learn_mahalanobis(x - d * model.coefficients, o.residual);
+  // The residuals of a least-squares fit scatter less than the errors by
+  // (m - rank) / m: Sigma is scaled up by m / (m - rank), W down by its root.
+  model.residual.whitening *= std::sqrt((m - model.rank) / m);
+  return model;
+}
+
+double score(const JointModel& model, const Eigen::Ref<const Eigen::VectorXd>& x,
+             const Eigen::Ref<const Eigen::MatrixXd>& z) {
+  check_vector(model.coefficients.cols(), x, "joint");
+  if (z.rows() < 1) throw std::invalid_argument("joint: an assessment of no crossings");
+  Eigen::VectorXd mean_design = Eigen::VectorXd::Zero(model.coefficients.rows());
+  for (Eigen::Index i = 0; i < z.rows(); ++i) mean_design += joint_design(model, z.row(i).transpose());
+  mean_design /= static_cast<double>(z.rows());
+  // mean_i f(z_i) = B^T mean_i design(z_i): the model is linear in its design.
+  return static_cast<double>(z.rows()) *
+         score(model.residual, x - model.coefficients.transpose() * mean_design);
 }
 
 }  // namespace driveby::stats::novelty

@@ -32,6 +32,29 @@
 // Mahalanobis detector above. Score: the squared Mahalanobis distance of
 // x - prediction(z) from the training residuals.
 //
+// Shrinkage (MahalanobisOptions::shrinkage, every Mahalanobis-type score):
+// `identity` is the Ledoit-Wolf estimate above; `diagonal` standardises every
+// feature by its training sd first and shrinks the correlation matrix
+// towards I, i.e. Sigma = D^1/2 LW(Y D^-1/2) D^1/2 with D = diag(S): the
+// target is diag(S), so features of very different scales are not pulled
+// towards their mean variance. A feature whose variance is at rounding level
+// (at most min_relative_variance of the largest) is refused rather than
+// standardised: standardising would blow its rounding residue up to unit
+// variance (the last coefficient of the paper's Eq. 7 DCT is zero in exact
+// arithmetic). `none` takes S itself (needs more vectors than features).
+//
+// Joint (per-crossing) regression: every feature of the whole frames x
+// coefficients vector of ONE crossing is fitted by least squares on the
+// monomials of the standardised covariates up to total degree `order`
+// (order 1: 1, z1, z2; order 2 adds z1^2, z1 z2, z2^2), learned on all N
+// training crossings. The residual covariance Sigma (Mahalanobis above, any
+// shrinkage) is scaled by N / (N - rank) for the fitted degrees of freedom.
+// An assessment of n crossings with features x_i and covariates z_i is
+// scored by its mean residual r = mean_i (x_i - f(z_i)) against Sigma / n:
+// score = n (r - r0)^T Sigma^-1 (r - r0), r0 the training residuals' mean
+// (0 up to rounding). Under the model (independent crossings) the healthy
+// score does not depend on n.
+//
 // Every learn_* throws std::invalid_argument (naming what is wrong) on too
 // few vectors, non-finite input or training vectors that do not vary: a
 // model, once learned, gives a finite score for every finite vector.
@@ -59,10 +82,21 @@ struct LedoitWolf {
 /// The Ledoit-Wolf estimate from centred rows (each row minus the mean).
 LedoitWolf ledoit_wolf(const Eigen::MatrixXd& centred);
 
+/// The covariance a Mahalanobis-type score whitens with (see above).
+enum class Shrinkage {
+  none,      ///< the maximum-likelihood covariance S
+  identity,  ///< Ledoit-Wolf towards mu I (the default)
+  diagonal,  ///< Ledoit-Wolf on standardised features: towards diag(S)
+};
+
 struct MahalanobisOptions {
   /// Eigenvalues of Sigma below this fraction of the largest are refused
   /// (the model would amplify round-off): in (0, 1).
   double min_relative_eigenvalue = 1e-12;
+  Shrinkage shrinkage = Shrinkage::identity;
+  /// With `diagonal`: a feature whose variance is at most this fraction of
+  /// the largest feature variance is refused (rounding level): in (0, 1).
+  double min_relative_variance = 1e-12;
   bool IsValid(std::string* error) const;
 };
 
@@ -117,5 +151,49 @@ double score(const RegressionModel& model, const Eigen::Ref<const Eigen::VectorX
              const Eigen::Ref<const Eigen::VectorXd>& covariates);
 /// The model's prediction of the features at `covariates`.
 Eigen::VectorXd predict(const RegressionModel& model, const Eigen::Ref<const Eigen::VectorXd>& covariates);
+
+/// Most covariate monomial degree of a joint model.
+inline constexpr unsigned kMaxJointOrder = 3;
+
+/// Columns of a joint model's design: the monomials of total degree <= order
+/// in `covariates` variables, binomial(order + covariates, covariates).
+inline constexpr std::size_t joint_terms(unsigned order, std::size_t covariates) {
+  std::size_t t = 1;  // binomial(order + c, c), exact at every step
+  for (std::size_t i = 1; i <= covariates; ++i) t = t * (order + i) / i;
+  return t;
+}
+
+/// Fewest training crossings a joint model of `order` in `covariates`
+/// covariates accepts: the fit's terms plus those of a Mahalanobis model.
+inline constexpr std::size_t min_joint_vectors(unsigned order, std::size_t covariates) {
+  return joint_terms(order, covariates) + kMinMahalanobisVectors;
+}
+
+struct JointOptions {
+  MahalanobisOptions residual;
+  unsigned order = 1;  ///< in [1, kMaxJointOrder]
+  /// As RegressionOptions::constant_covariate: in [0, 1).
+  double constant_covariate = 1e-9;
+  bool IsValid(std::string* error) const;
+};
+
+struct JointModel {
+  Eigen::VectorXd covariate_mean, covariate_scale;  ///< c; scale 0 = covariate left out
+  unsigned order = 1;
+  Eigen::MatrixXd coefficients;  ///< terms x p
+  MahalanobisModel residual;     ///< of the training residuals, dof-corrected
+  double rank = 0.0;             ///< rank of the design (degrees of freedom fitted)
+};
+
+/// `training` N x p: ONE crossing's feature vector per row (not group
+/// means); `covariates` N x c, the crossing's measured conditions.
+JointModel learn_joint(const Eigen::MatrixXd& training, const Eigen::MatrixXd& covariates,
+                       const JointOptions& options = {});
+/// Score of an assessment of n = covariates.rows() crossings: `mean_features`
+/// is the mean of their feature vectors, `covariates` one row per crossing.
+double score(const JointModel& model, const Eigen::Ref<const Eigen::VectorXd>& mean_features,
+             const Eigen::Ref<const Eigen::MatrixXd>& covariates);
+/// The model's design row at `covariates` (1, then the monomials).
+Eigen::VectorXd joint_design(const JointModel& model, const Eigen::Ref<const Eigen::VectorXd>& covariates);
 
 }  // namespace driveby::stats::novelty
