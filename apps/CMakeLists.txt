@@ -2,8 +2,10 @@
 file(GLOB DRIVEBY_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER DRIVEBY_APP_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 driveby_add_layer(app DIRECTORY apps SOURCES ${DRIVEBY_APP_SOURCES})
-# `driveby analyze` carries tools/plot_analysis.py inside the binary (apps/plot_script.hpp).
-set(DRIVEBY_PLOT_PY_FILE ${PROJECT_SOURCE_DIR}/tools/plot_analysis.py)
+# `driveby analyze` carries python/driveby/plot.py (the module driveby.plot,
+# runnable as a script) inside the binary (apps/plot_script.hpp): the same
+# figures with or without the Python package installed.
+set(DRIVEBY_PLOT_PY_FILE ${PROJECT_SOURCE_DIR}/python/driveby/plot.py)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${DRIVEBY_PLOT_PY_FILE})
 file(READ ${DRIVEBY_PLOT_PY_FILE} DRIVEBY_PLOT_PY)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/plot_script.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/apps/plot_script.hpp @ONLY)

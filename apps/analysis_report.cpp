@@ -577,6 +577,9 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
       j["di_min"] = sr.moments.min;
       j["di_max"] = sr.moments.max;
     }
+    // A random damage case: severity and position above describe its
+    // support (scenarios.csv), not one damage; figures label it as drawn.
+    if (sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario]) j["random"] = true;
     jsc.push_back(tag(j, r.cell_variant(s)));
   }
   report["scenarios"] = jsc;

@@ -12,7 +12,7 @@
 #include "apps/csv_table.hpp"
 #include "apps/input_error.hpp"
 #include "apps/study_analysis.hpp"
-#include "apps/plot_script.hpp"  // generated from tools/plot_analysis.py
+#include "apps/plot_script.hpp"  // generated from python/driveby/plot.py
 #include "apps/study_results.hpp"
 #include "stats/analysis.hpp"
 #include "stats/zscore.hpp"

@@ -206,7 +206,10 @@ StudyDevice study_device(const StudyConfig& c, const std::string& device_option,
 }
 
 StudyConfig load_study_config(const std::filesystem::path& path) {
-  const toml::value root = parse_toml_file(path);
+  return load_study_config(parse_toml_file(path), path);
+}
+
+StudyConfig load_study_config(const toml::value& root, const std::filesystem::path& path) {
   const std::string file = path.string();
   StudyConfig c;
   c.source = path;

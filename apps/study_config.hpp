@@ -10,6 +10,7 @@
 #include "montecarlo/study.hpp"
 
 #include <nlohmann/json.hpp>
+#include <toml.hpp>
 
 #include <cstddef>
 #include <filesystem>
@@ -33,6 +34,10 @@ struct StudyConfig {
 
 /// Reads and checks a study file; throws InputError naming the file and key.
 StudyConfig load_study_config(const std::filesystem::path& path);
+
+/// The same for a document already parsed (Python's dict configs); `name`
+/// stands for the file in messages (e.g. "<dict>").
+StudyConfig load_study_config(const toml::value& document, const std::filesystem::path& name);
 
 /// The output of a run: cfg.output with `format` ("csv", "hdf5"; empty = the
 /// file's [output] format) in its place, study_hash and version filled in.

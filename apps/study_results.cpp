@@ -56,13 +56,15 @@ const std::vector<double>* StudyResults::values(const std::string& name) const {
   return nullptr;
 }
 
-StudyResults read_study(const fs::path& dir) {
+StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     throw InputError(dir.string() + ": not a directory (give the --out directory of `driveby study`)");
   const fs::path sj = dir / "study.json", sc = dir / "scenarios.csv";
   // samples.h5 when the study wrote HDF5 ([output] format), else samples.csv.
-  const fs::path sm = fs::exists(dir / "samples.h5") ? dir / "samples.h5" : dir / "samples.csv";
+  const fs::path sm = options.source == "h5" || (options.source != "csv" && fs::exists(dir / "samples.h5"))
+                         ? dir / "samples.h5"
+                         : dir / "samples.csv";
   for (const auto& p : {sj, sc, sm})
     if (!fs::exists(p))
       throw InputError(dir.string() + ": not a study's output directory: no " + p.filename().string() +
@@ -150,6 +152,7 @@ StudyResults read_study(const fs::path& dir) {
   mc::SamplesReadSummary sum;
   try {
     sum = mc::read_samples(sm, layout, [&](const mc::SampleView& v) {
+      if (options.on_sample) options.on_sample(v);
       if (!v.ok) {
         ++s.failed;
         return;
@@ -173,7 +176,12 @@ StudyResults read_study(const fs::path& dir) {
     throw InputError(e.what());
   }
   if (sum.partial_line) s.warnings.push_back("samples.csv ends in a partial row (study interrupted?): ignored");
-  if (sum.incomplete_last_sample) s.warnings.push_back("the last sample in samples.csv is incomplete: ignored");
+  const std::string name = sm.filename().string();
+  if (sum.incomplete_last_sample) s.warnings.push_back("the last sample in " + name + " is incomplete: ignored");
+  if (sum.rows_past_commit)
+    s.warnings.push_back(name + " holds " + std::to_string(sum.rows_past_commit) +
+                         " rows past rows_committed (written by a study that was killed or is still running): "
+                         "ignored");
   if (s.failed)
     s.warnings.push_back(std::to_string(s.failed) + " failed samples (ok = 0 in samples.csv) are left out");
   if (s.sample_id.empty()) throw InputError(sm.string() + ": no complete samples to analyse");

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,13 @@ struct StudyResults {
   std::size_t samples() const { return sample_id.size(); }  ///< assessments
 };
 
-StudyResults read_study(const std::filesystem::path& dir);
+/// How read_study reads (Python's load_study: the same reader as analyze).
+struct StudyReadOptions {
+  std::string source = "auto";  ///< "auto" (samples.h5 when the folder has one), "csv" or "h5"
+  /// Called with every block read, failed samples too, before it is kept.
+  std::function<void(const montecarlo::SampleView&)> on_sample;
+};
+
+StudyResults read_study(const std::filesystem::path& dir, const StudyReadOptions& options = {});
 
 }  // namespace driveby::app

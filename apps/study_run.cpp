@@ -207,7 +207,7 @@ mc::EngineOptions engine_options(const mc::Study& st, vtbi::Device device, bool 
 /// The study run of one process, or of rank 0 of an MPI job (co: the other
 /// ranks compute chunks too, rank 0 alone writes).
 StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator* co, int ranks) {
-  const StudyConfig cfg = load_study_config(a.config);
+  const StudyConfig cfg = a.document ? load_study_config(*a.document, a.config) : load_study_config(a.config);
   const StudyDevice device = study_device(cfg, a.device, a.lanes);  // a missing GPU fails before anything is written
   const mc::Study& st = cfg.study;
   const std::size_t lanes = device.lanes;
@@ -433,6 +433,12 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     writer->append(rs);
     crossings->append(rs);
   };
+  if (a.progress) {
+    mc::Progress start;
+    start.done = scan.samples_done;
+    start.total = total;
+    a.progress(start);
+  }
   const mc::EngineSummary sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
   writer->close();
   crossings->close();
@@ -490,7 +496,7 @@ StudyRunOutcome run_worker(const StudyRunRequest& a, const cluster::World& world
   std::optional<StudyDevice> device;
   cluster::Hello hello;
   try {
-    cfg.emplace(load_study_config(a.config));
+    cfg.emplace(a.document ? load_study_config(*a.document, a.config) : load_study_config(a.config));
     device.emplace(study_device(*cfg, a.device, a.lanes));
     hello = hello_of(*cfg, device->lanes);
   } catch (const std::exception& e) {

@@ -9,14 +9,20 @@
 // are finished and written; a second signal quits at once).
 #include "montecarlo/engine.hpp"
 
+#include <toml.hpp>
+
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <string>
 
 namespace driveby::app {
 
 struct StudyRunRequest {
-  std::string config;     ///< the study file (TOML)
+  std::string config;     ///< the study file (TOML), or the name that stands for `document` in messages
+  /// A study already parsed (Python's dict configs): read instead of the
+  /// file, by the same reader (on every MPI rank).
+  std::shared_ptr<const toml::value> document;
   std::string out;        ///< output directory: empty or missing, or the study's own with resume
   int threads = 0;        ///< 0: every core
   std::size_t lanes = 0;  ///< 0: [study] lanes, else the device's default (study_config.hpp: study_device)
@@ -24,8 +30,9 @@ struct StudyRunRequest {
   bool resume = false;    ///< continue the study in `out` (checked to be the same study)
   bool quiet = false;     ///< no progress lines on stderr
   std::string format;     ///< "csv" or "hdf5": overrides [output] format; empty = the file's
-  /// Called after every commit, on the committing thread, besides the
-  /// progress line; must not throw.
+  /// Called once before the first crossing (done = the samples already
+  /// written), then after every commit, on the committing thread, besides
+  /// the progress line; must not throw.
   std::function<void(const montecarlo::Progress&)> progress;
 };
 

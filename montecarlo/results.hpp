@@ -253,6 +253,9 @@ struct SamplesReadSummary {
   bool partial_line = false;          ///< the file ends in a line without '\n' (ignored)
   bool dropped_last_line = false;     ///< drop_bad_last_line applied
   bool incomplete_last_sample = false;  ///< the last sample lacks frame rows (ignored)
+  /// samples.h5: rows written past rows_committed (a study killed, or still
+  /// running, mid-write): not read.
+  std::uint64_t rows_past_commit = 0;
   std::uintmax_t valid_bytes = 0;     ///< end of the last complete sample (or of the header)
   std::uintmax_t file_bytes = 0;
 };

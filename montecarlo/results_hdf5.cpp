@@ -629,6 +629,7 @@ SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const Sa
     if (n < rows)
       throw ResultsError(file + ": /samples/" + name + " has " + std::to_string(n) + " rows, rows_committed says " +
                          std::to_string(rows) + " (damaged file?)");
+    sum.rows_past_commit = std::max<std::uint64_t>(sum.rows_past_commit, n - rows);
     columns.push_back(std::move(c));
   });
   SampleBlocks blocks(layout, file, on_sample, options, /*rows=*/true);

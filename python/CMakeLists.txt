@@ -6,7 +6,8 @@
 # DRIVEBY_PYTHON_INSTALL_DIR (relative to the prefix).
 set(DRIVEBY_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/driveby)
 
-pybind11_add_module(driveby_python MODULE src/module.cpp)
+pybind11_add_module(driveby_python MODULE src/module.cpp src/stats_bindings.cpp
+                    src/results_bindings.cpp)
 set_target_properties(driveby_python PROPERTIES
   OUTPUT_NAME _driveby
   LIBRARY_OUTPUT_DIRECTORY ${DRIVEBY_PYTHON_PACKAGE_DIR})
@@ -51,4 +52,19 @@ if(DRIVEBY_BUILD_TESTS)
       SKIP_RETURN_CODE 77 TIMEOUT 300
       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DRIVEBY_BINARY=$<TARGET_FILE:driveby>;DRIVEBY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endforeach()
+
+  # pip install --no-build-isolation of this checkout into a fresh venv,
+  # reusing this build tree (pyproject.toml, python/backend), the suite run
+  # from the venv, pip wheel, pip uninstall (docs/python.md).
+  add_test(NAME Python.pip_install
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/pip_install.py ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR})
+  set_tests_properties(Python.pip_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+  # The notebook, executed as a user would (Debian jupyter-nbconvert, python3-ipykernel).
+  add_test(NAME Python.notebook_quickstart
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/run_notebook.py
+                   ${PROJECT_SOURCE_DIR}/examples/python/quickstart.ipynb)
+  set_tests_properties(Python.notebook_quickstart PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DRIVEBY_BINARY=$<TARGET_FILE:driveby>;DRIVEBY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()

@@ -11,6 +11,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   libhdf5-dev python3-h5py
   pybind11-dev python3-dev python3-pandas python3-pytest
+  python3-venv python3-tqdm python3-xarray python3-h5netcdf jupyter-nbconvert python3-ipykernel
 )
 missing=()
 for p in "${packages[@]}"; do

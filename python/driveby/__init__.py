@@ -27,7 +27,18 @@ import numpy as np
 from . import _driveby
 from ._driveby import InputError
 
+from . import stats  # noqa: E402  (driveby.stats: the statistics on your own arrays)
+
 InputError.__module__ = __name__  # shown as driveby.InputError
+
+
+def __getattr__(name):
+    # driveby.plot needs matplotlib: imported when first used.
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module 'driveby' has no attribute {name!r}")
 
 __all__ = [
     "InputError",
@@ -39,6 +50,8 @@ __all__ = [
     "run_study",
     "load_study",
     "analyze",
+    "stats",
+    "plot",
     "__version__",
 ]
 
@@ -232,20 +245,61 @@ def di(u, d, fs, *, t0=0.0, window=None, hop=None, start=0, frames=None, nfft=No
 
 # ---------------------------------------------------------------- studies
 
-def run_study(path, out, *, threads: int = 0, lanes: int = 0, resume: bool = False,
-              progress: Optional[Callable[[dict], None]] = None, quiet: bool = True) -> dict:
+def _tqdm_progress():
+    """A progress callable drawing a tqdm bar (Debian python3-tqdm; in a
+    notebook the widget bar when ipywidgets is there, else the text one)."""
+    try:
+        from tqdm.auto import tqdm
+    except ImportError as e:  # pragma: no cover
+        raise ImportError("run_study(progress='tqdm') needs tqdm (Debian: apt-get install python3-tqdm)") from e
+    state = {}
+
+    def update(p):
+        bar = state.get("bar")
+        if bar is None:
+            bar = state["bar"] = tqdm(total=p["total"], initial=p["done"], unit="sample", desc="study")
+        bar.n = p["done"]
+        if p["crossings_per_second"] is not None:
+            bar.set_postfix_str(f"{p['crossings_per_second']:.1f} crossings/s", refresh=False)
+        bar.refresh()
+        if p["final"]:
+            bar.close()
+
+    return update
+
+
+def run_study(config, out, *, threads: int = 0, lanes: int = 0, device: Optional[str] = None,
+              format: Optional[str] = None, resume: bool = False,
+              progress: Any = None, interval: float = 0.5, quiet: bool = True) -> dict:
     """Runs (or resumes) a Monte Carlo study into ``out`` (``driveby study``).
 
-    The computation runs without the GIL; ``progress``, if given, is called
-    after every committed batch with a dict (done, total, done_this_run,
-    crossings, elapsed) on a worker thread holding the GIL. An exception it
-    raises ends the calls and is raised when the study has stopped. Ctrl-C
-    (SIGINT) or SIGTERM stops the study as it stops the command: the samples
-    in flight are finished and written, and KeyboardInterrupt is raised with
-    the way to resume. Returns the run's summary (samples committed,
-    crossings, wall time, failures).
+    ``config`` is a study file (path) or a dict with the TOML file's
+    structure, read by the same strict reader (messages name ``<dict>``).
+    ``threads``, ``lanes``, ``device`` (``"cpu"``, ``"cuda"``) and
+    ``format`` (``"csv"``, ``"hdf5"``) are the command's flags; None keeps
+    the study's own ``[study] device`` / ``[output] format``.
+
+    ``progress``: a callable, or ``"tqdm"`` for a progress bar. It is called
+    on the calling thread once the study has started, then every
+    ``interval`` seconds (default 0.5), and once at the end (``final`` is
+    True), with a dict: ``done`` and ``total`` (samples, counting those of an
+    earlier run), ``done_this_run``, ``crossings`` (this run), ``elapsed``
+    (s), ``crossings_per_second`` and ``eta`` (s; None until the first
+    samples are written), ``final``. An exception it raises ends the calls
+    and is raised when the study has stopped.
+
+    The computation runs without the GIL. Ctrl-C (SIGINT, a notebook's
+    "interrupt") or SIGTERM stops the study as it stops the command: the
+    samples in flight are finished and written, and KeyboardInterrupt is
+    raised with the way to resume (``resume=True``). Returns the run's
+    summary (samples committed, crossings, wall time, failures).
     """
-    config = _path("run_study", "path", path)
+    if isinstance(config, dict):
+        cfg: Any = config
+        shown = "<dict>"
+    else:
+        cfg = _path("run_study", "config", config)
+        shown = repr(cfg)
     out = _path("run_study", "out", out)
     threads = _count("run_study", "threads", threads)
     lanes = _count("run_study", "lanes", lanes)
@@ -253,95 +307,111 @@ def run_study(path, out, *, threads: int = 0, lanes: int = 0, resume: bool = Fal
         raise ValueError(f"run_study(): threads={threads}: must be in [0, 1024] (0: every core)")
     if lanes > 64:
         raise ValueError(f"run_study(): lanes={lanes}: must be in [0, 64] (0: the study's or the SIMD width)")
+    if device is not None and device not in ("cpu", "cuda"):
+        raise ValueError(f"run_study(): device={device!r}: expected 'cpu', 'cuda' or None (the study's [study] device)")
+    if format is not None and format not in ("csv", "hdf5"):
+        raise ValueError(f"run_study(): format={format!r}: expected 'csv', 'hdf5' or None (the study's [output] format)")
     if not isinstance(resume, bool):
         raise TypeError(f"run_study(): resume must be True or False (got {type(resume).__name__})")
+    if isinstance(progress, str):
+        if progress != "tqdm":
+            raise ValueError(f"run_study(): progress={progress!r}: expected a callable, 'tqdm' or None")
+        progress = _tqdm_progress()
     if progress is not None and not callable(progress):
-        raise TypeError(f"run_study(): progress must be callable (got {type(progress).__name__})")
-    r = _driveby.run_study(config, out, threads, lanes, resume, bool(quiet), progress)
+        raise TypeError(f"run_study(): progress must be callable or 'tqdm' (got {type(progress).__name__})")
+    interval = _real("run_study", "interval", interval)
+    if not (0.01 <= interval <= 60):
+        raise ValueError(f"run_study(): interval={interval}: must be in [0.01, 60] s")
+    r = _driveby.run_study(cfg, out, threads, lanes, resume, bool(quiet), progress, device or "", format or "",
+                           interval)
     if not r["complete"]:
+        again = f"driveby.run_study({shown if shown != '<dict>' else 'config'}, {out!r}, resume=True)"
         raise KeyboardInterrupt(
-            f"study interrupted after {r['next']} of {r['total']} samples, all written in order to {out}; continue with "
-            f"driveby.run_study({config!r}, {out!r}, resume=True) or `driveby study {config} --out {out} --resume`")
+            f"study interrupted after {r['next']} of {r['total']} samples, all written in order to {out}; "
+            f"continue with {again}")
     return r
 
 
-def _samples_h5(path: str):
-    """samples.h5: the group /samples holds one 1-D dataset per samples.csv
-    column (same names), in the order of the root attribute ``columns`` when
-    it is there."""
-    import h5py
+def _samples_frame(d: str, source: str):
+    """The samples of study folder ``d`` as read by analyze's reader (one
+    schema for CSV and HDF5), and what that reader left out."""
     import pandas as pd
 
-    with h5py.File(path, "r") as f:
-        if "samples" not in f:
-            raise InputError(f"{path}: no group /samples")
-        g = f["samples"]
-        names = list(g.keys())
-        if "columns" in f.attrs:
-            order = [c.decode() if isinstance(c, bytes) else str(c) for c in np.atleast_1d(f.attrs["columns"])]
-            missing = [c for c in order if c not in g]
-            if missing:
-                raise InputError(f"{path}: the attribute 'columns' names {missing[0]!r}, which /samples lacks")
-            names = order + [n for n in names if n not in order]
-        data = {}
-        for n in names:
-            v = g[n][()]
-            if v.dtype.kind in "SO":
-                v = np.array([x.decode() if isinstance(x, bytes) else x for x in v], dtype=object)
-            data[n] = v
-    return pd.DataFrame(data)
+    r = _driveby.load_samples(d, source)
+    cols = {}
+    for name in r["columns"]:
+        v = r["data"][name]
+        if name in r["missing"]:
+            # Ids that do not apply: pandas' missing value, whatever sentinel
+            # (an empty CSV cell, samples.h5's _FillValue) the file holds.
+            cols[name] = pd.arrays.IntegerArray(np.asarray(v, dtype=np.uint64), np.asarray(r["missing"][name]))
+        elif isinstance(v, list):
+            cols[name] = np.array(v, dtype=object)
+        elif v.dtype == np.uint64:  # counts and ids, all below 2^63 (docs/limits.md)
+            cols[name] = v.astype(np.int64)
+        else:
+            cols[name] = v
+    return pd.DataFrame(cols, columns=list(r["columns"])), list(r["warnings"])
 
 
 def load_study(dir, *, scenarios: bool = True, source: str = "auto"):
     """A study's samples as a pandas DataFrame, one row per sample and frame
     (samples.csv's rows and columns, docs/studies.md).
 
-    ``source``: ``"auto"`` reads samples.h5 when the directory has one, else
-    samples.csv; ``"csv"`` or ``"h5"`` chooses. With ``scenarios`` (default)
-    the scenario's columns of scenarios.csv are joined on ``scenario`` (as
-    ``speed_kmh_nominal``, ``track_class``, ``damage``, ``regions``,
-    ``severity``, ``position_damage``, ``length``); ``frame.attrs`` holds
-    ``study`` (study.json) and ``scenarios`` (scenarios.csv as a DataFrame).
+    The rows are read by the reader ``driveby analyze`` uses, with its
+    checks: a malformed or foreign file raises InputError naming the line
+    (row); what it leaves out - a cut last row, the incomplete last sample
+    of an interrupted study, samples.h5 rows past ``rows_committed`` - is
+    said in a RuntimeWarning and in ``frame.attrs["warnings"]``.
+
+    One schema for both formats: ``source`` ``"auto"`` (samples.h5 when the
+    folder has one, else samples.csv), ``"csv"`` or ``"h5"`` give the same
+    DataFrame, values and dtypes: counts and ids int64, ``frame`` int64,
+    ``ok`` bool, reals float64, text object; the ids that may not apply
+    (``profile_*``, ``ref_profile_*``, ``damage_count``) are pandas nullable
+    ``UInt64`` with missing values (``pd.NA``) where the file has an empty
+    cell (CSV) or the fill value 2^64 - 2 (HDF5).
+
+    With ``scenarios`` (default) the scenario's columns of scenarios.csv are
+    joined on ``scenario`` (as ``scenario_speed_kmh``, ``scenario_damage``,
+    ...); ``frame.attrs`` holds ``study`` (study.json), ``scenarios``
+    (scenarios.csv as a DataFrame) and ``warnings``.
     """
     import pandas as pd
 
     d = _path("load_study", "dir", dir)
     if source not in ("auto", "csv", "h5"):
         raise ValueError(f"load_study(): source={source!r}: expected 'auto', 'csv' or 'h5'")
-    h5 = os.path.join(d, "samples.h5")
-    csv = os.path.join(d, "samples.csv")
-    if source == "h5" or (source == "auto" and os.path.exists(h5)):
-        if not os.path.exists(h5):
-            raise InputError(f"{h5}: no such file")
-        samples = _samples_h5(h5)
-    else:
-        if not os.path.exists(csv):
-            raise InputError(f"{d}: no samples.csv (nor samples.h5): not a study's output directory")
-        samples = pd.read_csv(csv, float_precision="round_trip")
-    meta_path = os.path.join(d, "study.json")
-    meta = {}
-    if os.path.exists(meta_path):
-        with open(meta_path) as f:
-            meta = json.load(f)
-    scen_path = os.path.join(d, "scenarios.csv")
-    scen = pd.read_csv(scen_path, float_precision="round_trip") if os.path.exists(scen_path) else None
+    wanted = {"csv": "samples.csv", "h5": "samples.h5"}.get(source)
+    if wanted and os.path.isdir(d) and not os.path.exists(os.path.join(d, wanted)):
+        raise InputError(f"{os.path.join(d, wanted)}: no such file")
+    samples, dropped = _samples_frame(d, source)
+    for w in dropped:
+        _warnings.warn(f"load_study(): {w}", RuntimeWarning, stacklevel=2)
+    with open(os.path.join(d, "study.json")) as f:
+        meta = json.load(f)
+    scen = pd.read_csv(os.path.join(d, "scenarios.csv"), float_precision="round_trip")
     frame = samples
-    if scenarios and scen is not None:
+    if scenarios:
         renamed = scen.rename(columns={c: "scenario_" + c for c in scen.columns if c != "scenario"})
         frame = samples.merge(renamed, on="scenario", how="left", sort=False)
     frame.attrs["study"] = meta
     frame.attrs["scenarios"] = scen
+    frame.attrs["warnings"] = dropped
     return frame
 
 
 def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confidence=0.95, bootstrap=2000,
-            pod=0.9, out=None) -> dict:
+            pod=0.9, out=None, figures=None) -> dict:
     """Detection statistics of a study (``driveby analyze``), computed by the
     same code, in memory: a dict of DataFrames named like the files the
     command writes (``"roc"`` for roc.csv, ``"auc"``, ``"thresholds"``,
     ``"pod"``, ...), plus ``"report"`` (report.json as a dict; figures
     "skipped") and ``"summary"`` (the printed text). With ``out`` the tables
-    and report.json are also written there (no figures).
+    and report.json are also written there, and with ``figures`` (``"png"``,
+    ``"svg"`` or ``"pdf"``) the command's figures too, drawn by
+    driveby.plot.analysis_figures into ``out/figures`` (``result["figures"]``
+    lists them).
     """
     import pandas as pd
 
@@ -358,6 +428,11 @@ def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confide
         o["tolerance"] = _real("analyze", "tolerance", tolerance)
     if out is not None:
         o["out"] = _path("analyze", "out", out)
+    if figures is not None:
+        if figures not in ("png", "svg", "pdf"):
+            raise ValueError(f"analyze(): figures={figures!r}: expected 'png', 'svg', 'pdf' or None")
+        if out is None:
+            raise ValueError("analyze(): figures= needs out= (the folder the tables and figures/ go to)")
     files, report, text = _driveby.analyze(o)
     result: Dict[str, Any] = {}
     for name, data in files:
@@ -365,4 +440,8 @@ def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confide
         result[key] = pd.read_csv(io.BytesIO(data), float_precision="round_trip") if data.strip() else pd.DataFrame()
     result["report"] = report
     result["summary"] = text
+    if figures is not None:
+        from . import plot
+
+        result["figures"] = plot.analysis_figures(o["out"], format=figures)
     return result

@@ -16,17 +16,26 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <exception>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace py = pybind11;
 namespace app = driveby::app;
+
+void bind_stats(py::module_& m);    // stats_bindings.cpp
+void bind_results(py::module_& m);  // results_bindings.cpp
 
 namespace {
 
@@ -242,44 +251,123 @@ py::tuple di(const py::array_t<double, py::array::c_style>& u, const py::array_t
 
 // ------------------------------------------------------------ study
 
-py::dict run_study(const std::string& config, const std::string& out, int threads, std::size_t lanes, bool resume,
-                   bool quiet, const py::object& progress) {
+// The study runs on a thread of its own; this (the caller's) thread wakes
+// at least every `interval` s and calls `progress` with the latest commit's
+// counts, so a notebook's bar moves between the engine's commits (which
+// come every chunk of samples) and the callback always runs on the thread
+// that called run_study. An exception it raises ends the calls and is
+// raised once the study has stopped.
+py::dict run_study(const py::object& config, const std::string& out, int threads, std::size_t lanes, bool resume,
+                   bool quiet, const py::object& progress, const std::string& device, const std::string& format,
+                   double interval) {
   driveby::simd::active();
   app::StudyRunRequest r;
-  r.config = config;
+  if (py::isinstance<py::dict>(config)) {
+    r.config = "<dict>";
+    r.document = std::make_shared<const toml::value>(to_table(config, ""));
+  } else {
+    r.config = py::cast<std::string>(config);
+  }
   r.out = out;
   r.threads = threads;
   r.lanes = lanes;
   r.resume = resume;
   r.quiet = quiet;
-  // The hook runs on a worker thread: it takes the GIL for the callback
-  // alone, and an exception it raises is kept (the run goes on without
-  // further calls) and raised once the study has stopped.
-  std::atomic<bool> failed{false};
-  std::optional<py::error_already_set> error;
+  r.device = device;
+  r.format = format;
+  struct Shared {
+    std::mutex m;
+    std::condition_variable cv;
+    driveby::montecarlo::Progress last;
+    bool started = false, finished = false;
+  } sh;
   if (!progress.is_none()) {
-    r.progress = [&](const driveby::montecarlo::Progress& p) {
-      if (failed.load()) return;
-      py::gil_scoped_acquire acquire;
-      try {
-        py::dict d;
-        d["done"] = p.done;
-        d["total"] = p.total;
-        d["done_this_run"] = p.done_this_run;
-        d["crossings"] = p.crossings;
-        d["elapsed"] = p.elapsed;
-        progress(d);
-      } catch (py::error_already_set& e) {
-        failed.store(true);
-        error.emplace(std::move(e));
+    r.progress = [&sh](const driveby::montecarlo::Progress& p) {
+      {
+        const std::lock_guard<std::mutex> lock(sh.m);
+        sh.last = p;
+        sh.started = true;
       }
+      sh.cv.notify_one();
     };
   }
   app::StudyRunOutcome o;
+  std::exception_ptr failure;
+  std::optional<py::error_already_set> error;
+  auto call = [&](const driveby::montecarlo::Progress& p, double elapsed, bool final_call) {
+    if (error) return;
+    try {
+      py::dict d;
+      d["done"] = p.done;
+      d["total"] = p.total;
+      d["done_this_run"] = p.done_this_run;
+      d["crossings"] = p.crossings;
+      d["elapsed"] = elapsed;
+      // Rates over the engine's time to the last commit (the counts' own
+      // clock); None until a commit has come in.
+      const double busy = final_call ? elapsed : p.elapsed;
+      if (busy > 0 && p.done_this_run > 0) {
+        d["crossings_per_second"] = double(p.crossings) / busy;
+        const double per_sample = busy / double(p.done_this_run);
+        d["eta"] = std::max(0.0, double(p.total - p.done) * per_sample - (elapsed - busy));
+      } else {
+        d["crossings_per_second"] = py::none();
+        d["eta"] = py::none();
+      }
+      d["final"] = final_call;
+      progress(d);
+    } catch (py::error_already_set& e) {
+      error.emplace(std::move(e));
+    }
+  };
   {
     py::gil_scoped_release release;
-    o = app::run_study_directory(r);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::thread worker([&] {
+      try {
+        o = app::run_study_directory(r);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      {
+        const std::lock_guard<std::mutex> lock(sh.m);
+        sh.finished = true;
+      }
+      sh.cv.notify_one();
+    });
+    if (!progress.is_none()) {
+      // The first call as soon as the study has started, then one every
+      // `interval` s whether or not a commit came in between.
+      std::unique_lock<std::mutex> lock(sh.m);
+      bool reported = false;
+      auto next = std::chrono::steady_clock::now();
+      for (;;) {
+        sh.cv.wait_until(lock, next, [&] { return sh.finished || (sh.started && !reported); });
+        if (sh.finished) break;
+        next = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                       std::chrono::duration<double>(interval));
+        if (!sh.started) continue;  // still reading the study: nothing to report yet
+        reported = true;
+        const driveby::montecarlo::Progress p = sh.last;
+        lock.unlock();
+        {
+          py::gil_scoped_acquire acquire;
+          call(p, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), false);
+        }
+        lock.lock();
+      }
+    }
+    worker.join();
+    if (!failure && !progress.is_none() && sh.started) {
+      py::gil_scoped_acquire acquire;
+      driveby::montecarlo::Progress p = sh.last;
+      p.done = o.summary.next;
+      p.done_this_run = o.summary.committed;
+      p.crossings = o.summary.crossings;
+      call(p, o.summary.wall_seconds, true);
+    }
   }
+  if (failure) std::rethrow_exception(failure);
   if (error) throw std::move(*error);
   py::dict d;
   d["exit_code"] = o.exit_code;
@@ -345,7 +433,10 @@ PYBIND11_MODULE(_driveby, m) {
   m.def("mfcc", &mfcc, py::arg("signal"), py::arg("fs"), py::arg("t0"), py::arg("options"));
   m.def("di", &di, py::arg("u"), py::arg("d"), py::arg("fs"), py::arg("t0"), py::arg("options"));
   m.def("run_study", &run_study, py::arg("config"), py::arg("out"), py::arg("threads"), py::arg("lanes"),
-        py::arg("resume"), py::arg("quiet"), py::arg("progress"));
+        py::arg("resume"), py::arg("quiet"), py::arg("progress"), py::arg("device"), py::arg("format"),
+        py::arg("interval"));
   m.def("analyze", &analyze, py::arg("options"));
+  bind_stats(m);
+  bind_results(m);
   m.def("instruction_set", [] { return std::string(driveby::simd::name(driveby::simd::active())); });
 }

@@ -108,6 +108,10 @@ def test_ctrl_c_stops_the_study_cleanly_and_it_resumes(tmp_path):
     p = python_subprocess(code)
     first = p.stdout.readline()
     assert first.startswith("progress"), first + p.stderr.read()
+    # The first call comes at the start (done 0); interrupt once samples are in.
+    while first.startswith("progress") and int(first.split()[1]) == 0:
+        first = p.stdout.readline()
+    assert first.startswith("progress"), first + p.stderr.read()
     p.send_signal(signal.SIGINT)
     rest, err = p.communicate(timeout=120)
     assert p.returncode == 3, rest + err
@@ -139,38 +143,33 @@ def test_load_study_csv(study):
     s = driveby.load_study(d / "py")
     raw = pd.read_csv(d / "py" / "samples.csv", float_precision="round_trip")
     assert list(s.columns[:len(raw.columns)]) == list(raw.columns)
-    pd.testing.assert_frame_equal(s[raw.columns], raw, check_exact=True)
+    # The same values; the dtypes are load_study's one schema (docs/python.md:
+    # reals float64 even where every value is integral, ok bool).
+    for c in raw.columns:
+        if str(s[c].dtype) == "UInt64":  # ids: every one set in this study
+            assert [int(v) for v in s[c]] == [int(v) for v in raw[c]], c
+        else:
+            pd.testing.assert_series_equal(s[c], raw[c], check_exact=True, check_dtype=False)
+    assert s["ei_factor"].dtype == np.float64 and s["ok"].dtype == bool
     assert set(s["scenario_damage"]) == {"healthy", "d25"}
     assert s.attrs["study"]["status"] == "complete"
     assert len(s.attrs["scenarios"]) == 2
     bare = driveby.load_study(d / "py", scenarios=False)
     assert list(bare.columns) == list(raw.columns)
-    with pytest.raises(driveby.InputError, match="samples.csv"):
+    # analyze's message: the same reader.
+    with pytest.raises(driveby.InputError, match="not a study's output directory"):
         driveby.load_study(d)
 
 
 def test_load_study_h5(tmp_path, study):
-    h5py = pytest.importorskip("h5py")
-    d, _, _, _ = study
-    raw = pd.read_csv(d / "py" / "samples.csv", float_precision="round_trip")
-    out = tmp_path / "h5study"
-    out.mkdir()
-    for name in ("study.json", "scenarios.csv"):
-        (out / name).write_bytes((d / "py" / name).read_bytes())
-    # Datasets written in reverse order: the root attribute `columns` gives the order.
-    with h5py.File(out / "samples.h5", "w") as f:
-        g = f.create_group("samples")
-        for c in reversed(raw.columns):
-            g.create_dataset(c, data=raw[c].to_numpy())
-        f.attrs["columns"] = np.array(list(raw.columns), dtype=h5py.string_dtype())
-    s = driveby.load_study(out, scenarios=False)
-    assert list(s.columns) == list(raw.columns)
-    pd.testing.assert_frame_equal(s, raw, check_exact=True, check_dtype=False)
-    # Without the attribute every dataset still becomes a column.
-    with h5py.File(out / "samples.h5", "a") as f:
-        del f.attrs["columns"]
-    assert set(driveby.load_study(out, scenarios=False).columns) == set(raw.columns)
-    assert "scenario_damage" in driveby.load_study(out).columns
+    # A study written as samples.h5 loads as the same DataFrame as its CSV
+    # (load_study reads both with analyze's reader: one schema).
+    d, cfg, _, _ = study
+    driveby.run_study(cfg, tmp_path / "h5study", threads=2, format="hdf5")
+    assert (tmp_path / "h5study" / "samples.h5").exists()
+    s = driveby.load_study(tmp_path / "h5study", scenarios=False)
+    pd.testing.assert_frame_equal(s, driveby.load_study(d / "py", scenarios=False), check_exact=True)
+    assert "scenario_damage" in driveby.load_study(tmp_path / "h5study").columns
     with pytest.raises(driveby.InputError, match="samples.h5"):
         driveby.load_study(d / "py", source="h5")
 
