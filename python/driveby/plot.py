@@ -239,7 +239,7 @@ def roc(result, *, ax=None, label=None, far=None, color_=None, chance=True, poin
 
 
 def pod(fit=None, *, data=None, ax=None, percent=True, confidence=0.95, pod_level=0.9, status=None, a90=None,
-        a90_95=None, link="logistic"):
+        a90_95=None, link="logistic", notes=()):
     """POD vs severity: the fitted curve with its pointwise band, the
     observed hit rates with their intervals, a90 and a90/95.
 
@@ -249,7 +249,7 @@ def pod(fit=None, *, data=None, ax=None, percent=True, confidence=0.95, pod_leve
     are drawn only when the status is ok and they lie within the severities
     studied; otherwise the legend says where they are (or why there are
     none). With a single severity no curve is drawn: the data cannot
-    support one."""
+    support one. ``notes``: more lines for the figure's note box."""
     ax = _axes(ax, (6.4, 4.8))
     scale = 100.0 if percent else 1.0
     curve = getattr(fit, "curve", fit)
@@ -278,7 +278,7 @@ def pod(fit=None, *, data=None, ax=None, percent=True, confidence=0.95, pod_leve
         ax.axvspan(xs.min(), xs.max(), color="0.85", alpha=0.4, lw=0, label="severities studied")
     ax.axhline(pod_level, color="0.5", ls=":", lw=1)
     studied = (xs.min() / scale, xs.max() / scale) if xs is not None else None
-    notes = []
+    notes = list(notes)
     if single:
         notes.append("one severity studied: no POD curve")
     elif status not in (None, "ok"):
@@ -511,7 +511,15 @@ def _variant_figures(tables, scenarios, inputs, axis, variant, suffix, w):
     def cond_key(speed, track):
         return (float(speed), track)
 
-    threshold_of = {cond_key(r["speed_kmh"], r["track_class"]): (fnum(r["threshold"]), r["source"])
+    def thr_source(r):
+        # thresholds.csv's far_status (when the file has it) says whether the
+        # data certify the FAR asked.
+        st = r.get("far_status")
+        if st and st != "certified":
+            return "%s, FAR %s" % (r["source"].replace("_", " "), st.replace("_", " "))
+        return r["source"].replace("_", " ")
+
+    threshold_of = {cond_key(r["speed_kmh"], r["track_class"]): (fnum(r["threshold"]), thr_source(r))
                     for r in tables["thresholds"]}
     conditions = []
     for s in scenarios:
@@ -572,9 +580,9 @@ def _variant_figures(tables, scenarios, inputs, axis, variant, suffix, w):
             curve = [r for r in tables["pod_curve"] if cond_key(r["speed_kmh"], r["track_class"]) == key]
             data = [r for r in tables["pod_data"] if cond_key(r["speed_kmh"], r["track_class"]) == key]
             fig, ax = _plt().subplots(figsize=(6.4, 4.8))
+            status, a90, a90_95, notes = _pod_row(p)
             pod(curve or None, data=data or None, ax=ax, confidence=conf, pod_level=inputs.get("pod_level", 0.9),
-                status=p.get("status"), a90=fnum(p.get("a90")), a90_95=fnum(p.get("a90_95")),
-                link=inputs.get("pod_link", "logit"))
+                status=status, a90=a90, a90_95=a90_95, link=inputs.get("pod_link", "logit"), notes=notes)
             n = sum(int(float(r.get("n", 0) or 0)) for r in data) if data and "n" in data[0] else None
             ax.set_title("POD vs severity, %s%s\n(hit: %s > %s, threshold at FAR %s)" % (
                 ctext, "" if n is None else ", %d assessments" % n, _short(axis), fmt(fnum(p["threshold"])),
@@ -606,6 +614,28 @@ def _variant_figures(tables, scenarios, inputs, axis, variant, suffix, w):
             fig.suptitle("DI along the span (per frame), %s" % ctext, fontsize=10)
             fig.tight_layout()
             w(fig, "di_span_%s" % label)
+
+
+def _pod_row(p):
+    """(status, a90, a90/95, notes) of a pod.csv / pod_severity.csv row.
+    pod.csv names a90 by its unit (a90_fraction, a90_95_fraction: empty
+    unless the data support it) and says why not in a90_status; older files
+    have a90, a90_95 and the fit's status only."""
+    if "a90_status" in p:
+        status = p["a90_status"] or p.get("status", "")
+        a90, a90_95 = fnum(p.get("a90_fraction")), fnum(p.get("a90_95_fraction"))
+        notes = []
+        if status not in ("ok", ""):
+            notes.append("a90 status: %s" % status.replace("_", " "))
+        if p.get("a90_95_method"):
+            notes.append("a90/95 by the %s bound" % p["a90_95_method"].replace("_", "-"))
+        if p.get("hit_rate_at_largest") not in (None, ""):
+            notes.append("observed hit rate at %s: %s [%s, %s]" % (
+                pct(fnum(p["largest_severity_fraction"])), fmt(fnum(p["hit_rate_at_largest"])),
+                fmt(fnum(p["hit_rate_at_largest_lower"])), fmt(fnum(p["hit_rate_at_largest_upper"]))))
+        # The values were left empty where unsupported: draw what is there.
+        return ("ok" if p.get("status") == "ok" else p.get("status")), a90, a90_95, notes
+    return p.get("status"), fnum(p.get("a90")), fnum(p.get("a90_95")), []
 
 
 def _random_damage_figures(d, inputs, axis, w):
@@ -665,11 +695,13 @@ def _random_damage_figures(d, inputs, axis, w):
         for r, c, name in ((pr, DAMAGED[0], "hit/miss"), (ahat, DAMAGED[2], "a-hat")):
             if r is None:
                 continue
-            status = r.get("status", "ok")
+            status, a90, a90_95, more = _pod_row(r) if "a90_status" in r else (r.get("status", "ok"), fnum(
+                r.get("a90")), fnum(r.get("a90_95")), [])
+            notes += ["%s: %s" % (name, m) for m in more]
             if status not in ("ok", "", None):
                 notes.append("%s: no a90 (%s)" % (name, status.replace("_", " ")))
                 continue
-            for v, ls, what in ((fnum(r.get("a90")), "--", "a90"), (fnum(r.get("a90_95")), ":", "a90/95")):
+            for v, ls, what in ((a90, "--", "a90"), (a90_95, ":", "a90/95")):
                 if math.isnan(v):
                     continue
                 if ok.sum() > 0 and sev[ok].min() <= v <= sev[ok].max():

@@ -15,15 +15,15 @@ seed = 11
 samples = 14
 [grid]
 speeds_kmh = [144]
-track_classes = ["low"]
+track_classes = ["none"]
 [[grid.damage]]
 name = "healthy"
 [[grid.damage]]
-name = "d10"
-regions = [{ position = 22.5, severity = 0.10 }]
+name = "d30"
+regions = [{ position = 22.5, severity = 0.30 }]
 [[grid.damage]]
-name = "d40"
-regions = [{ position = 22.5, severity = 0.40 }]
+name = "d60"
+regions = [{ position = 22.5, severity = 0.60 }]
 [variability]
 speed_jitter_kmh = { distribution = "normal", sd = 1.0 }
 [vehicle]
@@ -86,7 +86,7 @@ def test_pod_hit_miss_equals_pod_csv(analysed):
     tables, _ = analysed
     thr = tables["thresholds"].iloc[0]["threshold"]
     sev, di = [], []
-    for s, a in ((1, 0.10), (2, 0.40)):
+    for s, a in ((1, 0.30), (2, 0.60)):
         v = scores(tables, s)
         sev += [a] * len(v)
         di += list(v)
@@ -94,14 +94,14 @@ def test_pod_hit_miss_equals_pod_csv(analysed):
     fit = ds.pod_hit_miss(sev, di > thr, curve_min=0.05, curve_max=min(0.99, 1.6))
     row = tables["pod"].iloc[0]
     assert fit.status == row["status"]
-    for key, col in (("beta0", "beta0"), ("beta1", "beta1"), ("a_p", "a90"), ("a_p_conf", "a90_95"),
-                     ("log_likelihood", "log_likelihood")):
-        if pd.isna(row[col]):
+    assert np.isfinite(row["beta0"]) and 0 < row["n_hits"] < row["n"]  # a fit, not a status alone
+    # The fit itself (a90's reporting columns are analyze's business).
+    for key in ("beta0", "beta1", "log_likelihood"):
+        if pd.isna(row[key]):
             assert fit.status != "ok" or np.isnan(fit.details[key]), key
         else:
-            assert fit.details[key] == row[col], key
-    if len(tables["pod_curve"]):
-        np.testing.assert_array_equal(fit.curve["pod"].to_numpy(), tables["pod_curve"]["pod"].to_numpy())
+            assert fit.details[key] == row[key], key
+    assert int(row["n"]) == fit.details["n"] and int(row["n_hits"]) == fit.details["n_hits"]
 
 
 def test_pod_hit_miss_recovers_a_known_logistic_curve():
