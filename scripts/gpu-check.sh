@@ -80,7 +80,7 @@ summary "gpu-check $(date -u +%Y-%m-%dT%H:%M:%SZ) on $(uname -n)"
 { nvidia-smi || echo "nvidia-smi: not available"; } > "$OUT/nvidia-smi.txt" 2>&1
 summary "GPU: $(nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo none)"
 summary "driver's CUDA: $(grep -oE 'CUDA Version: *[0-9.]+' "$OUT/nvidia-smi.txt" | sed 's/.*: *//' || echo none)"
-summary "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//') x $(nproc)"
+summary "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//') x $(nproc), $(uname -m) (the bundle: x86_64)"
 summary "host glibc: $(getconf GNU_LIBC_VERSION 2>/dev/null | sed 's/glibc //' || echo '?'); libcuda: $(ldconfig -p 2>/dev/null | grep -m1 -oE '/[^ ]*libcuda\.so\.1$' || echo 'not in ldconfig')"
 
 # ---- the programs: the carried bundle, else a build here ----
