@@ -73,11 +73,11 @@ void BM_PeakFmaFlops(benchmark::State& state) {
   const long reps = 1 << 20;
   double flops = 0;
   for (auto _ : state) {
-    flops = vtbi::lanes::peak_flops(isa_of(state), reps);
+    flops = vtbi::lanes::kernel(isa_of(state)).peak_flops(reps);
     benchmark::DoNotOptimize(flops);
   }
   state.counters["flops"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["width"] = double(vtbi::lanes::pack_width(isa_of(state), 64));
+  state.counters["width"] = double(vtbi::lanes::kernel(isa_of(state)).pack_width(64));
 }
 BENCHMARK(BM_PeakFmaFlops)->DenseRange(1, 2)->ArgName("isa");
 
@@ -97,7 +97,7 @@ void BM_SkylineSolve(benchmark::State& state) {
   std::vector<double> b(static_cast<std::size_t>(n) * lanes), x(b.size());
   for (std::size_t k = 0; k < b.size(); ++k) b[k] = std::sin(0.37 * static_cast<double>(k)) * 1e3;
   for (auto _ : state) {
-    vtbi::lanes::solve(isa_of(state), chol.view(), x.data(), lanes, b.data());
+    vtbi::lanes::kernel(isa_of(state)).solve(chol.view(), x.data(), lanes, b.data());
     benchmark::DoNotOptimize(x.data());
   }
   const double flops = (4.0 * chol.stored_off_diagonal() + 3.0 * n) * lanes;

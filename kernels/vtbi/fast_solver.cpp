@@ -160,7 +160,7 @@ struct Records {
 
 }  // namespace
 
-std::size_t FastCrossingBatch::simd_width() { return lanes::pack_width(simd::active(), /*lanes=*/2); }
+std::size_t FastCrossingBatch::simd_width() { return lanes::kernel(simd::active()).pack_width(/*lanes=*/2); }
 
 FastCrossingBatch::FastCrossingBatch(const System& structure, const NewmarkOptions& newmark)
     : track_(structure.params().track),
@@ -307,7 +307,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   lanes::Problem p;
   p.L = L;
   p.scalar = !simd;
-  const std::size_t w = simd ? lanes::pack_width(isa, L) : 1;
+  const std::size_t w = simd ? lanes::kernel(isa).pack_width(L) : 1;
   const std::size_t Lp = (L + w - 1) / w * w;
   p.Lp = Lp;
   p.ns = static_cast<std::size_t>(n_s_);
@@ -489,7 +489,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   pattern(W, {&p.G}, p.g_start, p.g_col);
   if (!loop) {  // a time loop of its own keeps its own scratch
     std::size_t doubles = 0, indices = 0;
-    lanes::scratch_sizes(isa, p, doubles, indices);
+    lanes::kernel(isa).scratch_sizes(p, doubles, indices);
     // At least one huge page: the step walks all of it (four structure
     // vectors and the blocks' data, ~0.6 MB at 8 lanes, 1.1 MB at 16), and on
     // 4 KiB pages its 150-300 pages miss the first-level TLB all the time:
@@ -510,7 +510,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
 
   // ---- time loop: the instruction set's kernel; no allocation in it ----
   if (loop) (*loop)(p, systems);
-  else lanes::run(isa, p);
+  else lanes::kernel(isa).run(p);
 
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (auto& r : rec.results) r.wall_seconds = wall;

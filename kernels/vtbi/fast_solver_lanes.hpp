@@ -89,21 +89,27 @@ struct Problem {
   void* context = nullptr;
 };
 
-// Each instruction set's kernel (fast_solver_lanes.cpp) defines, in its namespace:
-//   run(p)                   advances every lane max_steps steps; Lp a multiple of pack_width(L)
-//   pack_width(lanes)        lanes per pack for a batch of that many (1 for a single lane,
-//                            whose pack would be mostly padding)
-//   scratch_sizes(p, d, i)   the sizes run needs of p.scratch and p.iscratch
-//   solve(factor, x, lanes, rhs)  its triangular sweeps alone, x = A^{-1} rhs (in place
-//                            when rhs is null; benchmarks, tests)
-//   peak_flops(reps)         runs 12 independent multiply-add chains of its widest pack
-//                            reps times; returns the flops done (the machine's peak)
-// and these call the one `isa` names:
-void run(simd::InstructionSet isa, Problem& p);
-std::size_t pack_width(simd::InstructionSet isa, std::size_t lanes);
-void scratch_sizes(simd::InstructionSet isa, const Problem& p, std::size_t& doubles, std::size_t& indices);
-void solve(simd::InstructionSet isa, const linalg::SkylineView& factor, double* x, std::size_t lanes,
-           const double* rhs = nullptr);
-double peak_flops(simd::InstructionSet isa, long reps);
+/// One instruction set's lane kernel (fast_solver_lanes.cpp, compiled once
+/// per set, each in a namespace of its own), its functions by name.
+struct Kernel {
+  simd::InstructionSet isa;
+  /// Advances every lane max_steps steps; Lp a multiple of pack_width(L).
+  void (*run)(Problem& p);
+  /// Lanes per pack for a batch of that many (1 for a single lane, whose
+  /// pack would be mostly padding).
+  std::size_t (*pack_width)(std::size_t lanes);
+  /// The sizes run needs of p.scratch and p.iscratch.
+  void (*scratch_sizes)(const Problem& p, std::size_t& doubles, std::size_t& indices);
+  /// Its triangular sweeps alone, x = A^{-1} rhs (in place when rhs is null;
+  /// benchmarks, tests).
+  void (*solve)(const linalg::SkylineView& factor, double* x, std::size_t lanes, const double* rhs);
+  /// Runs 12 independent multiply-add chains of its widest pack reps times;
+  /// returns the flops done (the machine's peak).
+  double (*peak_flops)(long reps);
+};
+
+/// The kernel of `isa`. Throws std::invalid_argument for a set this CPU or
+/// build lacks (its code would stop at an illegal instruction).
+const Kernel& kernel(simd::InstructionSet isa);
 
 }  // namespace driveby::vtbi::lanes
