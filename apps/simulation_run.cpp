@@ -2,7 +2,7 @@
 
 #include "apps/commands.hpp"
 #include "apps/input_error.hpp"
-#include "kernels/cuda/crossing_batch.hpp"
+#include "kernels/cuda/crossing_runner.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
 
 #include <chrono>
@@ -12,13 +12,16 @@ namespace driveby::app {
 
 namespace {
 
-/// One crossing with the fast solver's time loop on the GPU.
-vtbi::CrossingResult simulate_cuda(const vtbi::System& system, const irregularity::Profile& profile,
-                                   const vtbi::CrossingOptions& options) {
+/// The crossing: the fast solver's time loop where the configuration puts it
+/// (the engine's choice of CPU kernel or GPU: CrossingRunner), or the
+/// reference solver.
+vtbi::CrossingResult simulate_one(const SimulationConfig& config, const vtbi::System& system,
+                                  const irregularity::Profile& profile, const vtbi::CrossingOptions& options) {
+  if (solver_kind(config) != vtbi::SolverKind::fast) return vtbi::simulate(system, profile, options, solver_kind(config));
   const vtbi::FastCrossingBatch batch(system, options.newmark);
   const vtbi::System* s = &system;
   const irregularity::Profile* p = &profile;
-  return std::move(vtbi::cuda::CrossingBatch(batch).run({&s, 1}, {&p, 1}, options).front());
+  return std::move(vtbi::CrossingRunner(config.device, batch).run({&s, 1}, {&p, 1}, options).front());
 }
 
 }  // namespace
@@ -46,8 +49,7 @@ SimulationOutput run_simulation(const SimulationConfig& config, const PreparedSi
   vtbi::CrossingOptions options = config.crossing;
   options.progress = std::move(progress);
   SimulationOutput o;
-  o.result = config.device == vtbi::Device::cuda ? simulate_cuda(system, prepared.profile, options)
-                                                 : vtbi::simulate(system, prepared.profile, options, solver_kind(config));
+  o.result = simulate_one(config, system, prepared.profile, options);
   if (!o.result.status.ok) throw std::runtime_error(o.result.status.message);
 
   nlohmann::json& run = o.run;

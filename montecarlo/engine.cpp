@@ -1,6 +1,7 @@
 #include "montecarlo/engine.hpp"
 
 #include "kernels/common/format.hpp"
+#include "kernels/cuda/crossing_runner.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "kernels/vtbi/crossing_framing.hpp"
@@ -80,7 +81,7 @@ struct Structure {
   explicit Structure(const vtbi::ModelParams& m) : system(m) {}
   vtbi::System system;
   std::unique_ptr<vtbi::FastCrossingBatch> batch;
-  std::unique_ptr<vtbi::cuda::CrossingBatch> gpu;  // device cuda: batch's time loop on the GPU
+  std::unique_ptr<vtbi::CrossingRunner> runner;  // batch's time loop on the CPU or the GPU
 };
 
 /// A cache slot: its mutex serialises the one build of the structure.
@@ -150,7 +151,7 @@ class Context {
       if (key.damage < 0) m.bridge.damage.clear();  // a group of random damage lanes: the healthy structure
       auto s = std::make_shared<Structure>(m);
       s->batch = std::make_unique<vtbi::FastCrossingBatch>(s->system, st_.newmark);
-      if (device_ == vtbi::Device::cuda) s->gpu = std::make_unique<vtbi::cuda::CrossingBatch>(*s->batch);
+      s->runner = std::make_unique<vtbi::CrossingRunner>(device_, *s->batch);
       entry->structure = std::move(s);
       factorised_.fetch_add(1);
     }
@@ -257,7 +258,7 @@ class Context {
     };
     std::vector<vtbi::CrossingResult> results;
     try {
-      results = s.gpu ? s.gpu->run(sp, pp, options) : s.batch->run(sp, pp, options, /*simd=*/lanes.size() > 1);
+      results = s.runner->run(sp, pp, options);
     } catch (const std::exception& e) {
       fail_all(lanes, std::string("solver: ") + e.what());
       return;
