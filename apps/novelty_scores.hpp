@@ -3,6 +3,7 @@
 // of stats/novelty: the montecarlo layer does not depend on stats, so the
 // command line joins the two.
 #include "montecarlo/engine.hpp"
+#include "stats/novelty.hpp"
 
 namespace driveby::app {
 
@@ -10,5 +11,10 @@ namespace driveby::app {
 /// regressed (speed and measured payload as covariates) from one frame's
 /// training vectors.
 montecarlo::ScoreLearner novelty_learner();
+/// Learns joint (stats/novelty learn_joint, study.scores.joint_order) from
+/// one row per training crossing.
+montecarlo::JointLearner joint_learner();
+/// The Mahalanobis options of every Mahalanobis-type score (study.scores.shrinkage).
+stats::novelty::MahalanobisOptions mahalanobis_options(const montecarlo::Scores& scores);
 
 }  // namespace driveby::app

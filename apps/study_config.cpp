@@ -127,9 +127,10 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
   std::optional<toml::value> store;
   std::vector<std::string> allowed{"di"};
   for (mc::ScoreKind k : mc::kScoreKinds) allowed.emplace_back(mc::to_string(k));
-  std::vector<std::string> names = allowed;  // default: every score
+  // default: every per-frame score (joint, added later, is asked for by name)
+  std::vector<std::string> names{"di", "mahalanobis", "pca", "regressed"};
   if (const toml::value* k = take(t, "kinds", store)) {
-    const std::string list = "di, mahalanobis, pca, regressed";
+    const std::string list = "di, mahalanobis, pca, regressed, joint";
     if (!k->is_array() || k->as_array().empty())
       key_fail(file, "scores.kinds", k, "must be a non-empty array of score names from: " + list);
     names.clear();
@@ -153,6 +154,17 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
       "training_crossings", learned ? 64 : 0, learned ? 1 : 0, static_cast<long>(mc::kMaxTrainingCrossings)));
   st.scores.pca_variance = r.number("pca_variance", 0.99, 0.0, 1.0, /*open_lo=*/true);
   st.scores.payload_error_sd = r.number("payload_error_sd", 0.0, 0.0, 1.0);
+  // Read only when given: a study without them keeps its hash.
+  if (r.has("shrinkage")) {
+    const std::string sh = r.choice("shrinkage", "identity", {"none", "identity", "diagonal"});
+    st.scores.shrinkage = sh == "none" ? mc::ShrinkageKind::none
+                                       : (sh == "diagonal" ? mc::ShrinkageKind::diagonal : mc::ShrinkageKind::identity);
+  }
+  if (r.has("joint_order")) {
+    if (!st.scores.has(mc::ScoreKind::joint)) r.fail("joint_order", "is an option of the joint score, which kinds does not list");
+    st.scores.joint_order =
+        static_cast<unsigned>(r.integer("joint_order", 1, 1, static_cast<long>(mc::kMaxJointOrder)));
+  }
   r.finish();
   if (const std::string p = st.scores.problem(st.assessment); !p.empty()) {
     const std::string key = p.substr(0, p.find(':'));
@@ -505,6 +517,10 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
         r.integer("reference_crossings", 1, 1, static_cast<long>(mc::kMaxAssessmentCrossings)));
     st.assessment.average =
         r.choice("average", "mfcc", {"mfcc", "energy"}) == "energy" ? mc::AverageKind::energy : mc::AverageKind::mfcc;
+    // The gates are read only when given, so a study without them keeps its hash.
+    if (r.has("speed_window_kmh"))
+      st.assessment.speed_window_kmh = r.number("speed_window_kmh", 0.0, 0.0, 1000.0, /*open_lo=*/true);
+    if (r.has("payload_window")) st.assessment.payload_window = r.number("payload_window", 0.0, 0.0, 1.0, true);
     r.finish();
   }
 

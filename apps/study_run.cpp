@@ -172,6 +172,11 @@ nlohmann::json scores_meta(const StudyConfig& cfg) {
       "the means of disjoint groups of n (N / n vectors); the detectors are learned per frame (docs/novelty.md)";
   j["covariates"] = "regressed: mean speed (km/h) and mean measured payload (payload + payload_error_sd x N(0, 1)) "
                     "of the assessment's crossings";
+  if (st.scores.has(mc::ScoreKind::joint))
+    j["joint"] = "one model per (feature, speed, track class) learned on every kept training crossing on its own: "
+                 "the F x K coefficients regressed on the monomials of speed and measured payload up to joint_order, "
+                 "the n residuals of an assessment averaged and scored against the residual covariance / n; one "
+                 "number per assessment, written in every frame (docs/novelty.md)";
   return j;
 }
 
@@ -201,6 +206,7 @@ mc::EngineOptions engine_options(const mc::Study& st, vtbi::Device device, bool 
   eo.first = first;
   eo.stop = &g_stop;
   if (st.scores.enabled()) eo.learner = novelty_learner();
+  if (st.scores.has(mc::ScoreKind::joint)) eo.joint_learner = joint_learner();
   return eo;
 }
 
@@ -454,6 +460,26 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     this_run["training_seconds"] = sum.training_seconds;
     this_run["scoring_seconds"] = sum.scoring_seconds;
     if (!sum.training_failures.empty()) this_run["training_failures"] = sum.training_failures;
+  }
+  if (st.assessment.gated()) {
+    // From the crossings' drawn conditions alone (the same on every rank).
+    std::uint64_t tr = 0, tr_kept = 0;
+    if (st.scores.enabled())
+      for (std::size_t sv = 0; sv < st.speeds_kmh.size(); ++sv)
+        for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
+          tr += st.scores.training_crossings;
+          tr_kept += mc::training_kept(st, sv, tc);
+        }
+    const mc::GateCount tests = mc::test_kept(st, scan.samples_done, sum.next);
+    this_run["gates"] = {{"test_crossings", tests.crossings},
+                         {"test_kept", tests.kept},
+                         {"training_crossings", tr},
+                         {"training_kept", tr_kept}};
+    if (!a.quiet)
+      std::fprintf(stderr, "driveby study: the gates kept %ju of %ju test crossings (%.1f %%)%s\n", tests.kept,
+                   tests.crossings, tests.crossings ? 100.0 * double(tests.kept) / double(tests.crossings) : 0.0,
+                   tr ? (", " + std::to_string(tr_kept) + " of " + std::to_string(tr) + " training crossings").c_str()
+                      : "");
   }
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;

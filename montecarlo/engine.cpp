@@ -394,41 +394,52 @@ Reference make_reference(const Study& st, const Context& ctx, std::span<const Cr
 }
 
 /// The detectors of one (variant, n, speed, track class): per score kind,
-/// per frame.
+/// per frame; a whole-assessment kind (joint) has no frame models but the
+/// one detector of its (variant, speed, track class), shared by every n.
 struct Trained {
   bool ok = true;
   std::string message;
   std::vector<std::vector<std::unique_ptr<const FrameScorer>>> models;  // [kind][frame]
+  std::shared_ptr<const AssessmentScorer> joint;
 };
 
-/// Covariates of an assessment of crossings cs: mean speed and mean measured
-/// payload, summed in crossing order.
-Eigen::Vector2d covariates(std::span<const Crossing> cs) {
+/// Covariates of one crossing: speed (km/h) and measured payload.
+Eigen::Vector2d covariates(const Crossing& c) { return {c.draw.speed_kmh, c.draw.measured_payload}; }
+
+/// Mean covariates of an assessment's crossings, summed in crossing order.
+Eigen::Vector2d covariates(std::span<const Crossing* const> cs) {
   Eigen::Vector2d z = Eigen::Vector2d::Zero();
-  for (const Crossing& c : cs) z += Eigen::Vector2d(c.draw.speed_kmh, c.draw.measured_payload);
+  for (const Crossing* c : cs) z += covariates(*c);
   return z / static_cast<double>(cs.size());
 }
 
-/// Learns the detectors of variant v at n from the training crossings of one
-/// (speed, track class): training vector i is the mean of crossings
-/// [i n, (i + 1) n) (a group with a failed crossing is left out).
-Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, std::span<const Crossing> set,
+/// An F x K coefficient matrix as one frame-major vector (index j K + k).
+void flatten(const Eigen::MatrixXd& m, Eigen::Ref<Eigen::VectorXd, 0, Eigen::InnerStride<>> out) {
+  for (Eigen::Index j = 0; j < m.rows(); ++j)
+    for (Eigen::Index k = 0; k < m.cols(); ++k) out[j * m.cols() + k] = m(j, k);
+}
+
+/// Learns the detectors of variant v at n from the kept training crossings
+/// of one (speed, track class): training vector i is the mean of crossings
+/// [i n, (i + 1) n) of `set` (a group with a failed crossing is left out).
+Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, std::span<const Crossing* const> set,
               std::size_t v, std::uint64_t n) {
   Trained t;
+  if (st.scores.min_vectors() == 0) return t;  // no per-frame kind
   const std::uint64_t groups = set.size() / n;
   std::vector<Eigen::MatrixXd> vectors;
   std::vector<Eigen::Vector2d> z;
   std::string failed;
   try {
     for (std::uint64_t i = 0; i < groups; ++i) {
-      const std::span<const Crossing> g = set.subspan(i * n, n);
-      const auto bad = std::find_if(g.begin(), g.end(), [](const Crossing& c) { return !c.ok; });
+      const std::span<const Crossing* const> g = set.subspan(i * n, n);
+      const auto bad = std::find_if(g.begin(), g.end(), [](const Crossing* c) { return !c->ok; });
       if (bad != g.end()) {
-        if (failed.empty()) failed = bad->message;
+        if (failed.empty()) failed = (*bad)->message;
         continue;
       }
       Mean m;
-      for (const Crossing& c : g) m.add(c, v);
+      for (const Crossing* c : g) m.add(*c, v);
       vectors.emplace_back();
       m.coefficients(st, ctx.pipeline(v), vectors.back());
       z.push_back(covariates(g));
@@ -450,7 +461,8 @@ Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, 
   Eigen::MatrixXd zs(m, 2), x(m, K);
   for (Eigen::Index i = 0; i < m; ++i) zs.row(i) = z[static_cast<std::size_t>(i)].transpose();
   t.models.resize(st.scores.kinds.size());
-  for (std::size_t k = 0; k < st.scores.kinds.size(); ++k)
+  for (std::size_t k = 0; k < st.scores.kinds.size(); ++k) {
+    if (!per_frame(st.scores.kinds[k])) continue;
     for (Eigen::Index j = 0; j < F; ++j) {
       for (Eigen::Index i = 0; i < m; ++i) x.row(i) = vectors[static_cast<std::size_t>(i)].row(j);
       try {
@@ -463,20 +475,71 @@ Trained train(const Study& st, const Context& ctx, const ScoreLearner& learner, 
         return t;
       }
     }
+  }
   return t;
 }
 
-/// Every score of one assessment (coefficients F x K of its n crossings
-/// `cs`); false with `why` when a model is missing or a score not finite.
-bool score_assessment(const Study& st, const Trained& t, const Eigen::MatrixXd& test, std::span<const Crossing> cs,
-                      std::vector<std::vector<double>>& out, std::string& why) {
+/// The joint detector of variant v from every kept training crossing on its
+/// own (failed ones left out): one frame-major row each.
+Trained train_joint(const Study& st, const JointLearner& learner, std::span<const Crossing* const> set,
+                    std::size_t v) {
+  Trained t;
+  std::vector<const Crossing*> ok;
+  std::string failed;
+  for (const Crossing* c : set) {
+    if (c->ok) ok.push_back(c);
+    else if (failed.empty()) failed = c->message;
+  }
+  if (ok.size() < st.scores.min_joint_crossings()) {
+    t.ok = false;
+    t.message = "training joint: " + std::to_string(ok.size()) + " of " + std::to_string(set.size()) +
+                " kept training crossings succeeded, joint_order " + std::to_string(st.scores.joint_order) +
+                " needs " + std::to_string(st.scores.min_joint_crossings()) +
+                (failed.empty() ? "" : " (a training crossing: " + failed + ")");
+    return t;
+  }
+  const Eigen::MatrixXd& f0 = ok.front()->features[v];
+  const Eigen::Index p = f0.rows() * f0.cols();
+  Eigen::MatrixXd x(static_cast<Eigen::Index>(ok.size()), p), z(x.rows(), 2);
+  for (Eigen::Index i = 0; i < x.rows(); ++i) {
+    // a crossing's own coefficients: its features (an mfcc average of one)
+    flatten(ok[static_cast<std::size_t>(i)]->features[v], x.row(i).transpose());
+    z.row(i) = covariates(*ok[static_cast<std::size_t>(i)]).transpose();
+  }
+  try {
+    t.joint = learner(x, z, st.scores);
+  } catch (const std::exception& e) {
+    t.ok = false;
+    t.message = std::string("training joint: ") + e.what();
+  }
+  return t;
+}
+
+/// Every score of one assessment (coefficients F x K of the crossings `cs`
+/// it averages); false with `why` when a model is missing or a score not finite.
+bool score_assessment(const Study& st, const Trained& t, const Eigen::MatrixXd& test,
+                      std::span<const Crossing* const> cs, std::vector<std::vector<double>>& out, std::string& why) {
   if (!t.ok) {
     why = t.message;
     return false;
   }
   const Eigen::Vector2d z = covariates(cs);
   out.assign(st.scores.kinds.size(), std::vector<double>(static_cast<std::size_t>(test.rows())));
-  for (std::size_t k = 0; k < out.size(); ++k)
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if (!per_frame(st.scores.kinds[k])) {
+      Eigen::VectorXd x(test.size());
+      flatten(test, x);
+      Eigen::MatrixXd zs(static_cast<Eigen::Index>(cs.size()), 2);
+      for (std::size_t i = 0; i < cs.size(); ++i) zs.row(static_cast<Eigen::Index>(i)) = covariates(*cs[i]).transpose();
+      const double s = t.joint->score(x, zs);
+      if (!std::isfinite(s)) {
+        why = std::string("score ") + to_string(st.scores.kinds[k]) + " is not finite";
+        out.clear();
+        return false;
+      }
+      std::fill(out[k].begin(), out[k].end(), s);
+      continue;
+    }
     for (Eigen::Index j = 0; j < test.rows(); ++j) {
       const double s = t.models[k].at(static_cast<std::size_t>(j))->score(test.row(j).transpose(), z);
       if (!std::isfinite(s)) {
@@ -486,6 +549,7 @@ bool score_assessment(const Study& st, const Trained& t, const Eigen::MatrixXd& 
       }
       out[k][static_cast<std::size_t>(j)] = s;
     }
+  }
   return true;
 }
 
@@ -515,9 +579,11 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
   const std::vector<std::uint64_t>& ns = st.assessment.crossings;
   const std::size_t V = ctx.variants().size();
   const bool single = V == 1 && ns.size() == 1 && ns.front() == 1;
+  const double grid_kmh = st.speeds_kmh[scenario(st, d.scenario).speed];
   for (std::size_t v = 0; v < V; ++v) {
     Mean m;
     std::string failed;  // the first failed test crossing fails every n that needs it
+    std::vector<const Crossing*> used;  // the kept crossings averaged so far
     std::size_t k = 0;
     for (std::size_t ni = 0; ni < ns.size(); ++ni) {
       const std::uint64_t n = ns[ni];
@@ -527,9 +593,18 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
       if (!ref.ok) failed = ref.message;
       for (; failed.empty() && k < n; ++k) {
         const Crossing& t = tests[k];
+        // A gated-out crossing is dropped whether or not it succeeded: its
+        // measured conditions are known without its record.
+        if (!st.assessment.keeps(t.draw.speed_kmh, grid_kmh, t.draw.measured_payload)) continue;
         if (!t.ok) failed = (single ? "test crossing: " : "test crossing " + std::to_string(k) + ": ") + t.message;
-        else m.add(t, v);
+        else {
+          m.add(t, v);
+          used.push_back(&t);
+        }
       }
+      if (failed.empty() && used.empty())
+        failed = "gates: none of the " + std::to_string(n) + " test crossings is within assessment.speed_window_kmh / "
+                 "payload_window";
       if (!failed.empty()) {
         a.ok = false;
         a.message = failed;
@@ -539,11 +614,11 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
           m.coefficients(st, ctx.pipeline(v), test);
           const Eigen::VectorXd di = signal::FeaturePipeline::damage_index(ref.coefficients[v], test);
           a.di.assign(di.data(), di.data() + di.size());
-          a.position = tests[0].position[v];
+          a.position = used.front()->position[v];
           if (trained) {
             const auto t0 = Clock::now();
             std::string why;
-            if (!score_assessment(st, trained[v * ns.size() + ni], test, tests.first(n), a.scores, why)) {
+            if (!score_assessment(st, trained[v * ns.size() + ni], test, used, a.scores, why)) {
               a.ok = false;
               a.message = why;
             }
@@ -588,10 +663,44 @@ double profile_end(const Study& study) {
   return sys.crossing_end_position() + 1.0;
 }
 
+namespace {
+
+/// The gates keep a training set the scores can learn from, in every
+/// (speed, track class): the training crossings' conditions are drawn
+/// (nothing is simulated) and counted.
+void check_gates(const Study& st) {
+  const std::string key = st.assessment.speed_window_kmh > 0.0 && st.assessment.payload_window > 0.0
+                              ? "assessment.speed_window_kmh / payload_window"
+                              : (st.assessment.speed_window_kmh > 0.0 ? "assessment.speed_window_kmh"
+                                                                      : "assessment.payload_window");
+  const std::uint64_t N = st.scores.training_crossings, n = st.assessment.max_crossings();
+  for (std::size_t sv = 0; sv < st.speeds_kmh.size(); ++sv)
+    for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
+      const std::uint64_t kept = training_kept(st, sv, tc);
+      const std::string where = "the gates keep " + std::to_string(kept) + " of the " + std::to_string(N) +
+                                " training crossings at " + readable_number(st.speeds_kmh[sv]) + " km/h, track " +
+                                to_string(st.track_classes[tc]) + "; ";
+      if (kept < st.scores.min_joint_crossings())
+        throw std::invalid_argument(key + ": " + where + "joint of joint_order " +
+                                    std::to_string(st.scores.joint_order) + " needs at least " +
+                                    std::to_string(st.scores.min_joint_crossings()) +
+                                    " (widen the gates or raise scores.training_crossings)");
+      if (st.scores.min_vectors() > 0 && kept / n < st.scores.min_vectors())
+        throw std::invalid_argument(key + ": " + where + "they give " + std::to_string(kept / n) +
+                                    " training vectors at n = " + std::to_string(n) +
+                                    " and the per-frame scores need " + std::to_string(st.scores.min_vectors()) +
+                                    ", so at least " + std::to_string(st.scores.min_vectors() * n) +
+                                    " kept crossings (widen the gates or raise scores.training_crossings)");
+    }
+}
+
+}  // namespace
+
 void check_study(const Study& st) {
   if (st.samples == 0) throw std::invalid_argument("study.samples: must be at least 1");
   if (const std::string p = st.assessment.problem(); !p.empty()) throw std::invalid_argument("assessment." + p);
   if (const std::string p = st.scores.problem(st.assessment); !p.empty()) throw std::invalid_argument("scores." + p);
+  if (st.scores.enabled() && st.assessment.gated()) check_gates(st);
   for (const FeatureVariant& fv : st.variants)
     if (fv.options.frames != st.features.frames)
       throw std::invalid_argument("features." + fv.name + ".frames: every variant needs the same number of frames (" +
@@ -733,6 +842,8 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
       const bool shared = opt.share_training && opt.partition.ranks > 1;
       const auto rank = static_cast<std::uint64_t>(opt.partition.rank),
                  ranks = static_cast<std::uint64_t>(opt.partition.ranks);
+      if (st.scores.has(ScoreKind::joint) && !opt.joint_learner)
+        throw std::invalid_argument("scores: the engine needs a joint learner (EngineOptions::joint_learner)");
       trained.resize(st.speeds_kmh.size() * st.track_classes.size() * V * A);
       for (std::size_t sv = 0; sv < st.speeds_kmh.size() && !training_stopped; ++sv)
         for (std::size_t tc = 0; tc < st.track_classes.size(); ++tc) {
@@ -741,6 +852,11 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
           for (std::uint64_t j = 0; j < N; ++j) {
             set[j].draw = training_crossing(st, sv, tc, static_cast<std::uint32_t>(j));
             set[j].role = Role::reference;  // own noise, whatever the variant's pairing
+            // Gated-out training crossings are never used: not simulated.
+            if (!st.assessment.keeps(set[j].draw.speed_kmh, st.speeds_kmh[sv], set[j].draw.measured_payload)) {
+              set[j].message = "outside the gates";
+              continue;
+            }
             if (!shared || j % ranks == rank) ptrs.push_back(&set[j]);
           }
           // A stop during training ends it at the next batch: the detectors
@@ -768,9 +884,26 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
           }
           if (training_stopped) break;
           const std::size_t g = baseline_group(st, sv, tc);
-          tbb::parallel_for(std::size_t{0}, V * A, [&](std::size_t i) {
-            trained[g * V * A + i] = train(st, ctx, opt.learner, set, i / A, st.assessment.crossings[i % A]);
+          // The gates drop a training crossing as they drop a test crossing.
+          std::vector<const Crossing*> kept;
+          for (const Crossing& c : set)
+            if (st.assessment.keeps(c.draw.speed_kmh, st.speeds_kmh[sv], c.draw.measured_payload)) kept.push_back(&c);
+          const bool joint = st.scores.has(ScoreKind::joint);
+          std::vector<Trained> joints(joint ? V : 0);
+          tbb::parallel_for(std::size_t{0}, V * A + joints.size(), [&](std::size_t i) {
+            if (i < V * A) trained[g * V * A + i] = train(st, ctx, opt.learner, kept, i / A, st.assessment.crossings[i % A]);
+            else joints[i - V * A] = train_joint(st, opt.joint_learner, kept, i - V * A);
           });
+          for (std::size_t i = 0; i < V * A && joint; ++i) {
+            Trained& t = trained[g * V * A + i];
+            const Trained& j = joints[i / A];
+            if (!j.ok && t.ok) {
+              t.ok = false;
+              t.message = j.message;
+              t.models.clear();
+            }
+            t.joint = j.joint;
+          }
         }
       for (std::size_t i = 0; i < trained.size() && !training_stopped; ++i)
         if (!trained[i].ok) {
@@ -819,10 +952,17 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
                     const std::uint64_t g = c->begin + i;
                     const std::uint64_t s = g / st.samples, k = g % st.samples;
                     draws[i] = draw_sample(st, s, k);
+                    const double grid_kmh = st.speeds_kmh[scenario(st, s).speed];
                     for (std::uint64_t j = 0; j < maxn; ++j) {
                       Crossing& t = tests[i * maxn + j];
                       t.draw = j == 0 ? draws[i].test : draw_crossing(st, s, k, Role::test, static_cast<std::uint32_t>(j));
-                      todo.push_back(&t);
+                      // A crossing outside the gates is known to be dropped
+                      // from its conditions alone: it is not simulated.
+                      if (st.assessment.keeps(t.draw.speed_kmh, grid_kmh, t.draw.measured_payload)) {
+                        todo.push_back(&t);
+                      } else {
+                        t.message = "outside the gates";
+                      }
                     }
                     if (fresh)
                       for (std::uint64_t j = 0; j < R; ++j) {

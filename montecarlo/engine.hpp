@@ -60,6 +60,24 @@ class FrameScorer {
 using ScoreLearner = std::function<std::unique_ptr<const FrameScorer>(
     ScoreKind kind, const Eigen::MatrixXd& training, const Eigen::MatrixXd& covariates, const Scores& scores)>;
 
+/// A learned detector of a whole assessment (every frame at once) of one
+/// (variant, speed, track class), the same for every n: ScoreKind::joint.
+class AssessmentScorer {
+ public:
+  virtual ~AssessmentScorer() = default;
+  /// `features`: the mean of the assessment's crossings' F x K coefficients,
+  /// frame-major (index j K + k); `covariates`: one row per crossing used
+  /// (speed in km/h, measured payload factor).
+  virtual double score(const Eigen::Ref<const Eigen::VectorXd>& features,
+                       const Eigen::Ref<const Eigen::MatrixXd>& covariates) const = 0;
+};
+
+/// Learns the joint detector from ONE row per training crossing (N x F K,
+/// frame-major, not group means) and its covariates (N x 2); throws
+/// std::invalid_argument when it cannot.
+using JointLearner = std::function<std::unique_ptr<const AssessmentScorer>(
+    const Eigen::MatrixXd& training, const Eigen::MatrixXd& covariates, const Scores& scores)>;
+
 /// The DI of one (feature variant, n) of a sample.
 struct AssessmentResult {
   std::size_t variant = 0;      ///< index into feature_variants(study)
@@ -69,6 +87,7 @@ struct AssessmentResult {
   std::vector<double> di;
   std::vector<double> position;
   /// Per study.scores.kinds (in order), per frame; empty without [scores].
+  /// A joint score is one number per assessment, written in every frame.
   std::vector<std::vector<double>> scores;
 };
 
@@ -140,6 +159,8 @@ struct EngineOptions {
   Partition partition;                   ///< this process's chunks (all of them by default)
   /// Required when study.scores.enabled(): learns the detectors.
   ScoreLearner learner;
+  /// Required when study.scores.has(ScoreKind::joint).
+  JointLearner joint_learner;
   /// Keep every test crossing's MFCC in SampleResult::features (samples.h5
   /// /features); off, nothing is copied.
   bool keep_features = false;

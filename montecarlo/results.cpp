@@ -150,9 +150,10 @@ double& score_cell(SampleRow& row, ScoreKind k) {
   switch (k) {
     case ScoreKind::mahalanobis: return row.mahalanobis;
     case ScoreKind::pca: return row.pca;
-    case ScoreKind::regressed: break;
+    case ScoreKind::regressed: return row.regressed;
+    case ScoreKind::joint: break;
   }
-  return row.regressed;
+  return row.joint;
 }
 
 /// Positions of a file's columns (the X-macro's order) in its header;

@@ -71,7 +71,8 @@ namespace driveby::montecarlo {
   X(di_max_position, Real, "m")           \
   X(mahalanobis, Real, "")                \
   X(pca, Real, "")                        \
-  X(regressed, Real, "")
+  X(regressed, Real, "")                  \
+  X(joint, Real, "")
 
 #define DRIVEBY_SCENARIOS_COLUMNS(X) \
   X(scenario, Count)                 \

@@ -118,6 +118,30 @@ std::string DamageCase::random_problem(const vtbi::BridgeParams& b) const {
   return "";
 }
 
+std::uint64_t training_kept(const Study& st, std::size_t sv, std::size_t tc) {
+  std::uint64_t kept = 0;
+  for (std::uint64_t j = 0; j < st.scores.training_crossings; ++j) {
+    const CrossingDraw d = training_crossing(st, sv, tc, static_cast<std::uint32_t>(j));
+    kept += st.assessment.keeps(d.speed_kmh, st.speeds_kmh[sv], d.measured_payload) ? 1 : 0;
+  }
+  return kept;
+}
+
+GateCount test_kept(const Study& st, std::uint64_t begin, std::uint64_t end) {
+  GateCount g;
+  const std::uint64_t maxn = st.assessment.max_crossings();
+  for (std::uint64_t i = begin; i < end; ++i) {
+    const std::uint64_t s = i / st.samples, k = i % st.samples;
+    const double grid = st.speeds_kmh[scenario(st, s).speed];
+    for (std::uint64_t j = 0; j < maxn; ++j) {
+      const CrossingDraw d = draw_crossing(st, s, k, Role::test, static_cast<std::uint32_t>(j));
+      g.kept += st.assessment.keeps(d.speed_kmh, grid, d.measured_payload) ? 1 : 0;
+    }
+    g.crossings += maxn;
+  }
+  return g;
+}
+
 bool random_damage(const Study& study) {
   for (const auto& d : study.damage)
     if (d.random()) return true;
@@ -205,7 +229,17 @@ std::string Assessment::problem() const {
   }
   if (reference_crossings < 1 || reference_crossings > kMaxAssessmentCrossings)
     return "reference_crossings: " + std::to_string(reference_crossings) + " is outside " + bound;
+  if (!(speed_window_kmh >= 0.0 && speed_window_kmh <= 1000.0))
+    return "speed_window_kmh: " + readable_number(speed_window_kmh) + " is outside [0, 1000] km/h (0 = no gate)";
+  if (!(payload_window >= 0.0 && payload_window <= 1.0))
+    return "payload_window: " + readable_number(payload_window) + " is outside [0, 1] (0 = no gate)";
   return "";
+}
+
+bool Assessment::keeps(double speed_kmh, double grid_kmh, double measured_payload) const {
+  if (speed_window_kmh > 0.0 && !(std::abs(speed_kmh - grid_kmh) <= speed_window_kmh)) return false;
+  if (payload_window > 0.0 && !(std::abs(measured_payload - 1.0) <= payload_window)) return false;
+  return true;
 }
 
 const char* to_string(ScoreKind k) {
@@ -213,6 +247,16 @@ const char* to_string(ScoreKind k) {
     case ScoreKind::mahalanobis: return "mahalanobis";
     case ScoreKind::pca: return "pca";
     case ScoreKind::regressed: return "regressed";
+    case ScoreKind::joint: return "joint";
+  }
+  return "?";
+}
+
+const char* to_string(ShrinkageKind k) {
+  switch (k) {
+    case ShrinkageKind::none: return "none";
+    case ShrinkageKind::identity: return "identity";
+    case ShrinkageKind::diagonal: return "diagonal";
   }
   return "?";
 }
@@ -229,6 +273,13 @@ std::uint64_t Scores::min_vectors() const {
   return m;
 }
 
+std::uint64_t Scores::min_joint_crossings() const {
+  // stats/novelty min_joint_vectors(joint_order, 2): binomial(order + 2, 2) + 3.
+  if (!has(ScoreKind::joint)) return 0;
+  const std::uint64_t q = joint_order;
+  return (q + 1) * (q + 2) / 2 + 3;
+}
+
 std::string Scores::problem(const Assessment& a) const {
   if (!enabled()) return "";
   if (!(pca_variance > 0.0 && pca_variance <= 1.0))
@@ -238,11 +289,24 @@ std::string Scores::problem(const Assessment& a) const {
   if (training_crossings < 1 || training_crossings > kMaxTrainingCrossings)
     return "training_crossings: " + std::to_string(training_crossings) + " is outside [1, " +
            std::to_string(kMaxTrainingCrossings) + "]";
+  if (has(ScoreKind::joint)) {
+    if (joint_order < 1 || joint_order > kMaxJointOrder)
+      return "joint_order: " + std::to_string(joint_order) + " is outside [1, " + std::to_string(kMaxJointOrder) + "]";
+    if (a.average != AverageKind::mfcc)
+      return "kinds: joint averages the n crossings' residuals, which is the mean of their coefficients only with "
+             "assessment.average = \"mfcc\"";
+    if (training_crossings < min_joint_crossings())
+      return "joint_order: order " + std::to_string(joint_order) + " in speed and payload fits " +
+             std::to_string(min_joint_crossings() - 3) + " terms per feature and the residual covariance needs 3 "
+             "crossings beyond them: at least " + std::to_string(min_joint_crossings()) +
+             " training crossings, scores.training_crossings is " + std::to_string(training_crossings);
+  }
   const std::uint64_t need = min_vectors();
   for (const std::uint64_t n : a.crossings)
-    if (training_crossings / n < need) {
+    if (need > 0 && training_crossings / n < need) {
       std::string which;
-      for (ScoreKind k : kinds) which += (which.empty() ? "" : ", ") + std::string(to_string(k));
+      for (ScoreKind k : kinds)
+        if (per_frame(k)) which += (which.empty() ? "" : ", ") + std::string(to_string(k));
       return "training_crossings: " + std::to_string(training_crossings) + " crossings give " +
              std::to_string(training_crossings / n) + " training vectors (disjoint groups) at n = " +
              std::to_string(n) + " crossings per assessment; the scores " + which + " need at least " +

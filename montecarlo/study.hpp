@@ -129,14 +129,32 @@ struct Assessment {
   std::vector<std::uint64_t> crossings{1};  ///< n values, strictly ascending, in [1, kMaxAssessmentCrossings]
   std::uint64_t reference_crossings = 1;    ///< healthy crossings averaged into the reference
   AverageKind average = AverageKind::mfcc;
+  /// Condition gates (0 = none): a test or training crossing is used only
+  /// when its speed is within speed_window_kmh of its grid speed and its
+  /// measured payload within payload_window of the nominal factor 1. An
+  /// assessment of n averages the kept ones among its n crossings.
+  double speed_window_kmh = 0.0;
+  double payload_window = 0.0;
+  bool gated() const { return speed_window_kmh > 0.0 || payload_window > 0.0; }
+  /// Whether a crossing of measured speed / payload at grid speed `grid_kmh` passes the gates.
+  bool keeps(double speed_kmh, double grid_kmh, double measured_payload) const;
   std::uint64_t max_crossings() const { return crossings.empty() ? 1 : crossings.back(); }
   /// Empty string if valid, else "<key>: <what is wrong>".
   std::string problem() const;
 };
 
 /// The novelty scores written beside the DI (docs/novelty.md).
-enum class ScoreKind { mahalanobis, pca, regressed };
-inline constexpr ScoreKind kScoreKinds[] = {ScoreKind::mahalanobis, ScoreKind::pca, ScoreKind::regressed};
+enum class ScoreKind { mahalanobis, pca, regressed, joint };
+inline constexpr ScoreKind kScoreKinds[] = {ScoreKind::mahalanobis, ScoreKind::pca, ScoreKind::regressed,
+                                            ScoreKind::joint};
+/// Whether a kind scores each frame on its own (joint scores the whole assessment).
+inline bool per_frame(ScoreKind k) { return k != ScoreKind::joint; }
+
+/// The covariance of the Mahalanobis-type scores (stats/novelty Shrinkage).
+enum class ShrinkageKind { none, identity, diagonal };
+const char* to_string(ShrinkageKind k);
+/// Most joint_order (stats/novelty kMaxJointOrder).
+inline constexpr unsigned kMaxJointOrder = 3;
 const char* to_string(ScoreKind k);
 
 /// Most training crossings per (speed, track class): they are simulated and
@@ -151,10 +169,14 @@ struct Scores {
   std::uint64_t training_crossings = 0;  ///< N per (speed, track class)
   double pca_variance = 0.99;          ///< variance fraction of the removed components, (0, 1]
   double payload_error_sd = 0.0;       ///< sd of the on-board payload measurement (absolute, factor units)
+  ShrinkageKind shrinkage = ShrinkageKind::identity;  ///< of mahalanobis, regressed and joint
+  unsigned joint_order = 1;            ///< total degree of joint's covariate monomials, [1, kMaxJointOrder]
   bool enabled() const { return !kinds.empty(); }
   bool has(ScoreKind k) const;
-  /// Fewest training vectors (N / n for an assessment of n crossings) the kinds need.
+  /// Fewest training vectors (N / n for an assessment of n crossings) the per-frame kinds need.
   std::uint64_t min_vectors() const;
+  /// Fewest (kept) training crossings joint needs: its terms + 3 (0 without joint).
+  std::uint64_t min_joint_crossings() const;
   /// Empty string if valid for `assessment`, else "<key>: <what is wrong>".
   std::string problem(const Assessment& assessment) const;
 };
@@ -241,6 +263,16 @@ CrossingDraw training_crossing(const Study& study, std::size_t speed, std::size_
 inline std::uint64_t baseline_group(const Study& study, std::size_t speed, std::size_t track) {
   return speed * study.track_classes.size() + track;
 }
+
+/// Training crossings of (speed, track class) within the gates (all of them
+/// without gates): their conditions are drawn, nothing is simulated.
+std::uint64_t training_kept(const Study& study, std::size_t speed, std::size_t track);
+/// Test crossings (max n per sample) of global samples [begin, end) and how
+/// many of them are within the gates.
+struct GateCount {
+  std::uint64_t crossings = 0, kept = 0;
+};
+GateCount test_kept(const Study& study, std::uint64_t begin, std::uint64_t end);
 
 /// Whether any damage case of the study is random (drawn per sample).
 bool random_damage(const Study& study);
