@@ -1,4 +1,4 @@
-// `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed] [--tolerance M]
+// `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed|joint] [--tolerance M]
 // [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--out DIR2] [--no-figures]`: detection
 // statistics of a finished (or interrupted) study (docs/analysis.md). Reads
 // the study (apps/study_results), maps its samples to stats records, runs
@@ -7,6 +7,7 @@
 // distributions.csv, span.csv, frontier.csv and report.json all or nothing
 // (apps/analysis_report), then, through /usr/bin/python3 with matplotlib,
 // PNG figures in figures/.
+#include "apps/condition_tail.hpp"
 #include "apps/analysis_report.hpp"
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
@@ -299,15 +300,19 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
     const auto more = random_damage_tables(ctx, result, drawn);
     files.insert(files.end(), more.begin(), more.end());
   }
+  const ConditionTail tail = condition_tail(s, in, result);
+  files.emplace_back("condition_tail.csv", tail.csv);
   std::vector<std::string> outputs;
   for (const auto& f : files) outputs.push_back(f.first);
   outputs.push_back("report.json");
   const std::vector<std::string> warnings = analysis_warnings(ctx, result);
   nlohmann::json report = analysis_report(ctx, result, outputs, warnings);
   if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
+  report["condition_tail"] = tail.report;
   files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
   std::string printed = analysis_summary(ctx, result, warnings, out.string());
   if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
+  printed += tail.printed;
   return {std::move(files), std::move(report), std::move(printed)};
 }
 
@@ -324,7 +329,8 @@ void register_analyze_command(CLI::App& app) {
                   "zmax (largest DI standardised per frame by the healthy samples, leave-one-out)");
   cmd->add_option("--score", a->score,
                   "Which per-frame score is summarised: di (Eq. 9, default) or a score column of a study with [scores] "
-                  "(mahalanobis, pca, regressed); frontier.csv lists every score either way");
+                  "(mahalanobis, pca, regressed, joint; joint is one number per assessment, the same in every frame); "
+                  "frontier.csv lists every score either way");
   args->tolerance_option = cmd->add_option(
       "--tolerance", args->tolerance,
       "Localisation tolerance, m: |peak - true position| <= M counts as located (default: frame spacing)");

@@ -162,6 +162,8 @@ StudyResults read_study(const fs::path& dir) {
                          !v.rows.empty() && v.rows.front().damage_count.has_value();
       s.sample_damage_severity.push_back(drawn ? v.rows.front().damage_severity : std::nan(""));
       s.sample_damage_position.push_back(drawn ? v.rows.front().damage_position : std::nan(""));
+      s.sample_speed.push_back(v.rows.empty() ? std::nan("") : v.rows.front().speed_kmh);
+      s.sample_payload.push_back(v.rows.empty() ? std::nan("") : v.rows.front().payload);
       for (const auto& r : v.rows) {
         s.position.push_back(r.position);
         s.di.push_back(r.di);

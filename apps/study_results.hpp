@@ -45,6 +45,8 @@ struct StudyResults {
   /// of a random damage case (NaN otherwise, and in studies without one).
   std::vector<double> sample_damage_severity, sample_damage_position;
   std::vector<bool> scenario_random;  ///< by scenario id: a random damage case
+  /// Per assessment: its sample's first test crossing's speed (km/h) and payload factor.
+  std::vector<double> sample_speed, sample_payload;
   bool random_damage() const;
   std::vector<double> position, di;  ///< samples x frames, row-major
   /// The score columns of a study with [scores] (study.json scores.columns),

@@ -60,3 +60,39 @@ BENCHMARK(BM_Score<1>)->Name("score_pca")->DRIVEBY_NOVELTY_ARGS;
 BENCHMARK(BM_Score<2>)->Name("score_regressed")->DRIVEBY_NOVELTY_ARGS;
 
 BENCHMARK_MAIN();
+
+namespace {
+
+// The joint detector on the paper bank's whole vector: F = 22 frames x K = 47
+// coefficients (drop_zero_coefficient) = 1034 features, N training crossings
+// (256 or 4096), Ledoit-Wolf on standardised features, order 1.
+void BM_LearnJoint(benchmark::State& state) {
+  const Eigen::MatrixXd x = draws(state.range(1), state.range(0), 1);
+  const Eigen::MatrixXd z = draws(state.range(1), 2, 2);
+  nv::JointOptions o;
+  o.residual.shrinkage = nv::Shrinkage::diagonal;
+  for (auto _ : state) benchmark::DoNotOptimize(nv::learn_joint(x, z, o));
+}
+
+// Scoring 10^4 assessments of n = 16 crossings each (one call per assessment,
+// as the engine does): the figure issue 27 asks to compare with the crossings'
+// cost (10^4 x 16 crossings at ~1 thread-second each).
+void BM_ScoreJoint10k(benchmark::State& state) {
+  const Eigen::Index p = state.range(0);
+  const Eigen::MatrixXd x = draws(256, p, 1);
+  const Eigen::MatrixXd z = draws(256, 2, 2);
+  nv::JointOptions o;
+  o.residual.shrinkage = nv::Shrinkage::diagonal;
+  const nv::JointModel model = nv::learn_joint(x, z, o);
+  const Eigen::VectorXd v = draws(1, p, 3).row(0).transpose();
+  const Eigen::MatrixXd zt = draws(16, 2, 4);
+  for (auto _ : state)
+    for (int a = 0; a < 10000; ++a) benchmark::DoNotOptimize(nv::score(model, v, zt));
+}
+
+}  // namespace
+
+BENCHMARK(BM_LearnJoint)->Name("learn_joint")->ArgsProduct({{1034}, {256, 4096}})->ArgNames({"p", "N"})
+    ->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_ScoreJoint10k)->Name("score_joint_10k_assessments")->Arg(1034)->ArgName("p")
+    ->Unit(benchmark::kMillisecond)->Iterations(1);
