@@ -167,11 +167,19 @@ void TableReader::finish() const {
   if (!table_) return;
   for (const auto& [k, v] : table_->as_table())
     if (!read_.count(k)) {
+      std::set<std::string> shown = hint_add_;
+      for (const auto& r : read_)
+        if (!hint_remove_.count(r)) shown.insert(r);
       std::string known;
-      for (const auto& r : read_) known += (known.empty() ? "" : ", ") + r;
+      for (const auto& r : shown) known += (known.empty() ? "" : ", ") + r;
       throw InputError(file_ + ": unknown key '" + shown_key(dotted(k)) + "'" + line_note(v) +
                        "; known keys here: " + known);
     }
+}
+
+void TableReader::hint(const std::vector<std::string>& add, const std::vector<std::string>& remove) {
+  hint_add_.insert(add.begin(), add.end());
+  hint_remove_.insert(remove.begin(), remove.end());
 }
 
 toml::value parse_toml_file(const std::filesystem::path& path) {
@@ -186,7 +194,11 @@ toml::value parse_toml_file(const std::filesystem::path& path) {
   if (!ec && size > kMaxConfigBytes)
     throw InputError(path.string() + ": the file holds " + std::to_string(size) + " bytes; a configuration file may hold " +
                      "at most " + std::to_string(kMaxConfigBytes) + " (see docs/limits.md)");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_toml_text((std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>())), path.string());
+}
+
+toml::value parse_toml_text(std::string text, const std::string& file) {
+  const std::filesystem::path path(file);
   if (text.size() > kMaxConfigBytes)
     throw InputError(path.string() + ": the file holds more than " + std::to_string(kMaxConfigBytes) +
                      " bytes, the most a configuration file may hold (see docs/limits.md)");
@@ -200,6 +212,7 @@ toml::value parse_toml_file(const std::filesystem::path& path) {
     ++line;
     start = i + 1;
   }
+  check_nesting(text, path.string());
   try {
     std::istringstream is(std::move(text));
     return toml::parse(is, path.string());
@@ -207,6 +220,51 @@ toml::value parse_toml_file(const std::filesystem::path& path) {
     throw InputError(path.string() + ": malformed TOML: " + e.what());
   } catch (const std::exception& e) {
     throw InputError(path.string() + ": cannot read: " + e.what());
+  }
+}
+
+void check_nesting(const std::string& text, const std::string& file) {
+  // A lexer just deep enough to skip strings and comments, so that a '[' in
+  // a name or a comment does not count; malformed text is toml11's to refuse.
+  std::size_t depth = 0, line = 1, i = 0;
+  const std::size_t n = text.size();
+  const auto starts = [&](const char* s) { return text.compare(i, std::char_traits<char>::length(s), s) == 0; };
+  const auto skip_to_line_end = [&] {
+    while (i < n && text[i] != '\n') ++i;
+  };
+  while (i < n) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      ++i;
+    } else if (c == '#') {
+      skip_to_line_end();
+    } else if (starts("\"\"\"") || starts("'''")) {
+      const std::string close = text.substr(i, 3);
+      const bool escapes = c == '"';
+      for (i += 3; i < n && !starts(close.c_str()); ++i) {
+        if (text[i] == '\n') ++line;
+        if (escapes && text[i] == '\\' && i + 1 < n) {
+          if (text[i + 1] == '\n') ++line;
+          ++i;
+        }
+      }
+      i += 3;
+    } else if (c == '"' || c == '\'') {
+      for (++i; i < n && text[i] != c && text[i] != '\n'; ++i)
+        if (c == '"' && text[i] == '\\' && i + 1 < n && text[i + 1] != '\n') ++i;
+      if (i < n && text[i] == c) ++i;
+    } else {
+      if (c == '[' || c == '{') {
+        if (++depth > kMaxConfigNesting)
+          throw InputError(file + ": line " + std::to_string(line) + ": arrays and inline tables nest deeper than " +
+                           std::to_string(kMaxConfigNesting) + " levels, the most a configuration file may nest " +
+                           "(see docs/limits.md)");
+      } else if ((c == ']' || c == '}') && depth > 0) {
+        --depth;
+      }
+      ++i;
+    }
   }
 }
 

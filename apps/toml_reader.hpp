@@ -43,6 +43,10 @@ class TableReader {
 
   /// Refuses keys that were not read.
   void finish() const;
+  /// What finish()'s "known keys here" lists beyond the keys read: `add`, the
+  /// keys a caller took from the table before this reader saw it; minus
+  /// `remove`, keys read here that this file may not set.
+  void hint(const std::vector<std::string>& add, const std::vector<std::string>& remove = {});
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const;
   const std::string& file() const { return file_; }
@@ -54,7 +58,7 @@ class TableReader {
   const toml::value* table_;
   std::string path_, file_;
   nlohmann::json* resolved_;
-  std::set<std::string> read_;
+  std::set<std::string> read_, hint_add_, hint_remove_;
 };
 
 /// Parses a TOML file; unreadable or malformed files become InputError, and
@@ -64,7 +68,16 @@ class TableReader {
 /// length.
 inline constexpr std::uintmax_t kMaxConfigBytes = 1 << 20;
 inline constexpr std::size_t kMaxConfigLineBytes = 4096;
+/// toml11 parses nested arrays and inline tables by recursion, so ~6,000
+/// levels overflow the stack; a configuration needs 3 or 4.
+inline constexpr std::size_t kMaxConfigNesting = 32;
+/// Throws InputError naming `file` and the line where the brackets and braces
+/// of `text` (outside strings and comments) nest deeper than kMaxConfigNesting.
+void check_nesting(const std::string& text, const std::string& file);
 toml::value parse_toml_file(const std::filesystem::path& path);
+/// The checks and parse of parse_toml_file on text already read; `file`
+/// names it in messages.
+toml::value parse_toml_text(std::string text, const std::string& file);
 
 /// The value at a dotted key ("bridge.damage[2].length", indices from 1) of
 /// `root`, or null.
