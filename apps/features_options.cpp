@@ -40,7 +40,8 @@ void with_option_names(const OptionFail& fail, const std::function<void()>& body
 }
 
 void read_features(const toml::value* table, const std::string& file, nlohmann::json& resolved,
-                   FeaturesConfig& f, const std::string& path) {
+                   FeaturesConfig& f, const std::string& path, const std::vector<std::string>& hint_add,
+                   const std::vector<std::string>& hint_remove) {
   // `enabled` is the one boolean key; read it here and hand the rest of the
   // table to the strict reader.
   std::optional<toml::value> rest;
@@ -61,6 +62,7 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
   resolved["enabled"] = f.enabled;
   sig::FeatureOptions& o = f.options;
   TableReader r(t, path, file, resolved);
+  r.hint(hint_add, hint_remove);
   o.channel = r.string("channel", o.channel);
   o.noise = r.number("noise", o.noise, 0.0, sig::kMaxNoise);
   f.noise_seed = static_cast<std::uint64_t>(r.integer("noise_seed", static_cast<long>(f.noise_seed), 0, kLongMax));

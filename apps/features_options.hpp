@@ -56,7 +56,8 @@ struct FeaturesConfig {
 /// resolved values stored in `resolved`; the options' own checks
 /// (FeatureOptions::IsValid) fail naming `<path>.<key>` (a study's variant: `features[2]`).
 void read_features(const toml::value* table, const std::string& file, nlohmann::json& resolved,
-                   FeaturesConfig& features, const std::string& path = "features");
+                   FeaturesConfig& features, const std::string& path = "features",
+                   const std::vector<std::string>& hint_add = {}, const std::vector<std::string>& hint_remove = {});
 
 /// Explicit framing of a record of n samples from options.window / hop /
 /// start / frames (frames 0 = all that fit): frame j covers samples start +

@@ -4,6 +4,7 @@
 #include "apps/input_error.hpp"
 #include "apps/model_config.hpp"
 #include "apps/toml_reader.hpp"
+#include "kernels/common/format.hpp"
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/signal/framing.hpp"
 #include "kernels/vtbi/crossing.hpp"
@@ -95,9 +96,10 @@ mc::Distribution read_distribution(const toml::value* v, const std::string& key,
   }
   d.quantum = r.number("quantum", 0.0, 0.0, hi);
   r.finish();
-  if (positive && !(d.lowest() > 0.0)) {
-    const std::string k = kind == "fixed" ? "value" : (kind == "normal" ? "sd" : "min");
-    r.fail(k, "the factor must stay > 0 for every draw (" + d.describe() + " reaches " + std::to_string(d.lowest()) +
+  // The support a sample can draw: quantisation can round a positive draw to 0.
+  if (positive && !(mc::support_low(d) > 0.0)) {
+    const std::string k = d.quantum > 0.0 && d.lowest() > 0.0 ? "quantum" : (kind == "fixed" ? "value" : (kind == "normal" ? "sd" : "min"));
+    r.fail(k, "the factor must stay > 0 for every draw (" + d.describe() + " reaches " + readable_number(mc::support_low(d)) +
                   (kind == "normal" ? "; a normal draw can reach mean - 8.6 sd" : "") + ")");
   }
   return d;
@@ -158,6 +160,30 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
     const std::string key = p.substr(0, p.find(':'));
     fail_at_key(root, file, "scores." + key, p.substr(p.find(':') + 2));
   }
+}
+
+/// check_study's message "KEY: why" as "FILE: key 'KEY' (line N): why", the
+/// line where the file sets KEY; a damage case's region, reported as the
+/// model's "grid.damage[i] ('name'): bridge.damage[j].KEY: why", is the key
+/// grid.damage[i].regions[j].KEY of the study file.
+[[noreturn]] void fail_with_line(const toml::value& root, const std::string& file, const std::string& message) {
+  const std::size_t colon = message.find(": ");
+  if (colon != std::string::npos) {
+    std::string key = message.substr(0, colon), why = message.substr(colon + 2);
+    const std::size_t name = key.find(" (");
+    const std::string region = "bridge.damage[";
+    if (name != std::string::npos && why.compare(0, region.size(), region) == 0 && why.find(": ") != std::string::npos) {
+      const std::string inner = why.substr(0, why.find(": "));
+      key = key.substr(0, name) + ".regions[" + inner.substr(region.size());
+      why = why.substr(inner.size() + 2);
+    }
+    if (key.find(' ') == std::string::npos && find_dotted(root, key)) fail_at_key(root, file, key, why);
+    // The nearest key the file sets (a region's table when its key is a default).
+    for (std::size_t cut = key.rfind('.'); cut != std::string::npos && cut > 0; cut = key.rfind('.', cut - 1))
+      if (key.find(' ') == std::string::npos && find_dotted(root, key.substr(0, cut)))
+        throw InputError(file + ": key '" + key + "'" + line_note(*find_dotted(root, key.substr(0, cut))) + ": " + why);
+  }
+  throw InputError(file + ": " + message);
 }
 
 }  // namespace
@@ -275,12 +301,18 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
       st.track_classes.push_back(s == "none" ? mc::TrackClass::none : (s == "low" ? mc::TrackClass::low : mc::TrackClass::high));
     res["grid"]["track_classes"] = names;
     TableReader r(&grid, "grid", file, res["grid"]);
+    r.hint({"speeds_kmh", "track_classes"});
     std::set<std::string> seen;
     for (auto d : r.tables("damage")) {
       mc::DamageCase dc;
+      d.hint({"count"});  // read only when present
       dc.name = d.string("name", "");
       if (dc.name.empty()) d.fail("name", "every damage case needs a non-empty name");
       if (dc.name.find_first_of(",\"\n") != std::string::npos) d.fail("name", "must not contain commas, quotes or newlines");
+      // A '\r' or '\0' in a CSV cell makes readers (pandas) split or cut the row.
+      if (std::any_of(dc.name.begin(), dc.name.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; }))
+        d.fail("name", "must not contain control characters (tab, carriage return, NUL, ...: it is a cell of "
+                       "scenarios.csv; see docs/limits.md)");
       if (!seen.insert(dc.name).second) d.fail("name", "'" + dc.name + "' names two damage cases");
       bool random = false;
       for (auto g : damage_regions(d, "regions")) {
@@ -326,7 +358,9 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
     st.speed_jitter_kmh = read_distribution(sj, "variability.speed_jitter_kmh", file, res["variability"]["speed_jitter_kmh"], 0.0, false);
     st.payload = read_distribution(pl, "variability.payload", file, res["variability"]["payload"], 1.0, true);
     st.stiffness = read_distribution(bs, "variability.bridge_stiffness", file, res["variability"]["bridge_stiffness"], 1.0, true);
-    TableReader(&var, "variability", file, res["variability"]).finish();
+    TableReader vr(&var, "variability", file, res["variability"]);
+    vr.hint({"speed_jitter_kmh", "payload", "bridge_stiffness"});
+    vr.finish();
   }
 
   // Model sections: the grid sets the speed, the damage and the irregularity.
@@ -363,7 +397,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
       const std::size_t colon = p.find(": ");
       fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
     }
-    d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + st.speed_jitter_kmh.lowest();
+    d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + mc::support_low(st.speed_jitter_kmh);
     if (d.speed_kmh > 0.0) {  // else check_study names the jitter
       vtbi::CrossingOptions o;
       o.newmark = st.newmark;
@@ -435,7 +469,10 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
           {"start", "a study uses bridge-aligned framing"}};
       refuse(ft, path, file, derived);
       FeaturesConfig f;
-      read_features(&ft, file, out, f, path);
+      std::vector<std::string> refused;
+      for (const auto& kv : derived) refused.push_back(kv.first);
+      read_features(&ft, file, out, f, path, array ? std::vector<std::string>{"name", "noise_pairing"} : std::vector<std::string>{"noise_pairing"},
+                    refused);
       for (const auto& kv : derived) out.erase(kv.first);
       v.options = f.options;
       // The options checked against the nominal record (first grid speed).
@@ -534,7 +571,7 @@ StudyConfig load_study_config(const std::filesystem::path& path) {
   try {
     mc::check_study(st);
   } catch (const std::invalid_argument& e) {
-    throw InputError(file + ": " + e.what());
+    fail_with_line(root, file, e.what());
   }
   nlohmann::json hashed = res;
   hashed["study"].erase("lanes");

@@ -617,8 +617,8 @@ void check_study(const Study& st) {
   }
   std::vector<double> speeds;
   for (double v : st.speeds_kmh) {
-    speeds.push_back(v + st.speed_jitter_kmh.lowest());
-    speeds.push_back(v + st.speed_jitter_kmh.highest());
+    speeds.push_back(v + support_low(st.speed_jitter_kmh));  // quantisation included: what a sample can draw
+    speeds.push_back(v + support_high(st.speed_jitter_kmh));
   }
   for (double v : speeds) {
     if (!(v > 0.0))

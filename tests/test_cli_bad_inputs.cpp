@@ -54,6 +54,13 @@ std::vector<BadInput> cases() {
   std::string many_cases = "[[grid.damage]]\nname = \"many\"\nregions = [\n";
   for (int i = 0; i < 101; ++i) many_cases += "  { severity = 0.1 },\n";
   many_cases += "]\n";
+  std::string deep_arrays = "[simulation]\nduration = 0.05\nx = ", deep_tables = deep_arrays;
+  for (int i = 0; i < 6000; ++i) deep_arrays += "[\n";
+  for (int i = 0; i < 6000; ++i) deep_arrays += "]\n";
+  for (int i = 0; i < 600; ++i) deep_tables += "{a=";  // inline tables stay on one line (< 4096 characters)
+  deep_tables += "1" + std::string(600, '}') + "\n";
+  // Brackets inside strings and comments do not nest: 40 of each stay legal.
+  const std::string quoted = "# " + std::string(40, '[') + "\n[simulation]\nduration = 0.05\nnote = \"" + std::string(40, '[') + "\"\n";
   std::string huge = simulate_file();
   while (huge.size() <= (1u << 20)) huge += "# a comment line that makes the file large, one of many\n";
   return {
@@ -85,6 +92,14 @@ std::vector<BadInput> cases() {
       {"SimulateLongLine", "simulate", "[simulation]\nduration = 0.05\n[vehicle]\nmodel = \"moving_force\"\n[track]\nmodel = \"none\"\n" + regions,
        "line 10", "", ""},
       {"SimulateHugeFile", "simulate", huge, "1048576", "", ""},
+      // ~6,000 nested arrays or inline tables overflowed the parser's stack (exit 139).
+      {"SimulateDeepArrays", "simulate", deep_arrays, "line 35", "nest deeper than 32", ""},
+      {"SimulateDeepInlineTables", "simulate", deep_tables, "line 3", "nest deeper than 32", ""},
+      {"StudyDeepArrays", "study", study_file("x = " + std::string(40, '[') + std::string(40, ']') + "\n"), "line 3",
+       "nest deeper than 32", ""},
+      // Counted outside strings and comments only: refused for the unknown key, not the brackets.
+      {"SimulateBracketsInStrings", "simulate", quoted + "[vehicle]\nspeed_kmh = 144\n", "unknown key 'simulation.note'", "(line 4)",
+       "nest"},
       {"SimulateLongUnknownKey", "simulate", simulate_file("duration = 0.05\n" + long_name + " = 1\n"), "unknown key", "(line 3)",
        long_name.substr(0, 100)},
       // Study: model errors name the model key and line, never features.frames.
@@ -106,6 +121,34 @@ std::vector<BadInput> cases() {
       {"StudyZeroSamples", "study", study_file("samples = 0\n"), "study.samples", "[1, 1000000000]", "[0,"},
       {"StudyBareNegativePayload", "study", study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n", "payload = -1.0\n"),
        "variability.payload", "(line 8)", ""},
+      // Quantisation is part of the support: these round a draw to a speed < 0 or a factor of 0.
+      {"StudyQuantisedJitter", "study",
+       study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n",
+                  "speed_jitter_kmh = { distribution = \"uniform\", min = -100, max = 0, quantum = 200 }\n"),
+       "variability.speed_jitter_kmh", "-56", ""},
+      {"StudyQuantisedPayload", "study",
+       study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n",
+                  "payload = { distribution = \"uniform\", min = 0.4, max = 1.0, quantum = 1.0 }\n"),
+       "variability.payload.quantum", "(line 8)", ""},
+      {"StudyQuantisedStiffness", "study",
+       study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n", "bridge_stiffness = { value = 0.4, quantum = 1 }\n"),
+       "variability.bridge_stiffness.quantum", "(line 8)", ""},
+      // Control characters in a name break scenarios.csv's rows for CSV readers.
+      {"StudyCarriageReturnInName", "study", study_file() + "[[grid.damage]]\nname = \"bad\\rname\"\n", "grid.damage[2].name",
+       "(line 13)", ""},
+      {"StudyNulInName", "study", study_file() + "[[grid.damage]]\nname = \"bad\\u0000\"\n", "grid.damage[2].name", "(line 13)", ""},
+      // "known keys here" lists what the section takes, whoever reads it, and nothing a study refuses.
+      {"StudyUnknownVariabilityKey", "study", study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n", "foo = 1\n"),
+       "known keys here: bridge_stiffness, payload, speed_jitter_kmh", "(line 8)", ""},
+      {"StudyUnknownGridKey", "study", "[study]\nseed = 1\n[grid]\nspeeds_kmh = [144]\nfoo = 1\n[[grid.damage]]\nname = \"h\"\n",
+       "known keys here: damage, speeds_kmh, track_classes", "(line 5)", ""},
+      {"StudyUnknownDamageCaseKey", "study", study_file() + "[[grid.damage]]\nname = \"d\"\nfoo = 1\n",
+       "known keys here: count, name, regions", "(line 14)", ""},
+      {"StudyUnknownFeaturesKey", "study", study_file() + "[features]\nfoo = 1\n", "unknown key 'features.foo'", "(line 13)", "noise_seed"},
+      // A fixed region off the span: the region's key and line, not only the damage case.
+      {"StudyRegionOutsideSpan", "study",
+       study_file() + "[[grid.damage]]\nname = \"off\"\nregions = [{ position = 100.0, severity = 0.2 }]\n",
+       "grid.damage[2].regions[1].position", "(line 14)", ""},
       {"StudyBadVariabilityType", "study", study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n", "payload = \"x\"\n"),
        "variability.payload", "(line 8)", ""},
   };
