@@ -10,6 +10,7 @@
 #include "apps/analysis_report.hpp"
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
+#include "apps/directory_lock.hpp"
 #include "apps/input_error.hpp"
 #include "apps/study_analysis.hpp"
 #include "apps/plot_script.hpp"  // generated from tools/plot_analysis.py
@@ -169,7 +170,10 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
         throw InputError("--summary " + a.summary + ": position " + format_number(summary.rule.position) +
                          " m lies outside the frames [" + format_number(x.front()) + ", " + format_number(x.back()) +
                          "] m");
-      throw InputError(std::string("samples.csv: ") + e.what());
+      // The statistics' message without the name of the function that said it.
+      const std::string why = e.what();
+      throw InputError(dir.string() + ": sample " + std::to_string(s.sample_id[i]) + " of scenario " +
+                       std::to_string(s.sample_scenario[i]) + ": " + why.substr(why.find(": ") + 2));
     }
     st::AssessmentRecord rec{s.sample_scenario[i], s.sample_id[i], c.value, c.peak_position};
     rec.feature = s.sample_feature[i];
@@ -212,6 +216,8 @@ int run_analyze(const Args& args) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
+  // Two analyses writing one folder at once would leave a mix of their files.
+  const DirectoryLock lock(out, kAnalysisOutputBusy);
   write_files_atomically(out, outcome.files);
 
   FigureResult fr;

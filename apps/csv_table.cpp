@@ -1,6 +1,7 @@
 #include "apps/csv_table.hpp"
 
 #include "kernels/common/csv_cells.hpp"
+#include "montecarlo/results.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -143,26 +144,10 @@ void CsvWriter::add_row(std::span<const double> values) {
 }
 
 void write_text_atomically(const std::filesystem::path& path, std::string_view text) {
-  namespace fs = std::filesystem;
-  const fs::path tmp = path.string() + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path.string() + ": cannot write output file (cannot create " + tmp.string() + ")");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(path.string() + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ec2;
-    fs::remove(tmp, ec2);
-    throw InputError(path.string() + ": cannot rename the finished temporary file into place: " + ec.message());
+  try {
+    montecarlo::write_file_atomically(path, text);
+  } catch (const montecarlo::ResultsError& e) {
+    throw InputError(e.what());
   }
 }
 

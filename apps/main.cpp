@@ -8,6 +8,7 @@
 #include <malloc.h>
 #endif
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -41,6 +42,9 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
 #endif
+  // A file-size limit (ulimit -f) then fails the write with EFBIG, reported
+  // with the file's name like a full disk, instead of killing the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   // Before anything else, as MPI asks; ends after every command has run.
   const driveby::app::cluster::Session mpi(&argc, &argv);
   CLI::App app{"driveby: probabilistic drive-by damage detection of railway bridges"};

@@ -1,12 +1,15 @@
 #include "apps/study_results.hpp"
 
 #include "apps/csv_table.hpp"
+#include "apps/directory_lock.hpp"
 #include "apps/input_error.hpp"
+#include "montecarlo/results_hdf5.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <utility>
 
 namespace driveby::app {
@@ -47,6 +50,56 @@ std::vector<bool> random_cases(const StudyResults& s) {
   return out;
 }
 
+/// Why a running study's samples file could not be read.
+std::string still_running(const fs::path& dir, const fs::path& samples, const std::string& why) {
+  return dir.string() + ": the study is still running (its process holds the directory's lock), and " +
+         samples.filename().string() + " cannot be read while it is being written (" + why +
+         "); the file is not damaged: analyse the study when it has ended, or stop it (Ctrl-C or SIGTERM; --resume "
+         "continues it)";
+}
+
+/// samples.h5 names the study that wrote it: another study's file of the same
+/// shape would otherwise be analysed under this study.json's name.
+void check_samples_hash(const fs::path& sm, const std::string& hash, bool running) {
+  std::string theirs;
+  try {
+    theirs = mc::hdf5_study_hash(sm);
+  } catch (const mc::ResultsError& e) {
+    throw InputError(running ? still_running(sm.parent_path(), sm, e.what()) : std::string(e.what()));
+  }
+  if (theirs != hash)
+    throw InputError(sm.string() + ": its study_hash " + theirs + " is not study.json's (" + hash +
+                     "): the file was written by another study; refusing to analyse it under this study's name");
+}
+
+/// The complete blocks (sample, variant, n) of a samples file, in order, and the first gap.
+struct BlocksSeen {
+  std::uint64_t count = 0, next = 0;
+  std::optional<std::uint64_t> first_missing;
+  void add(std::uint64_t key) {
+    if (key > next && !first_missing) first_missing = next;
+    next = key + 1;
+    ++count;
+  }
+};
+
+/// A study.json that says complete must have every sample it counts.
+void check_complete(const json& meta, const mc::SamplesLayout& layout, const BlocksSeen& seen, const fs::path& sm,
+                    std::vector<std::string>& warnings) {
+  if (!meta.contains("samples_total") || !meta["samples_total"].is_number_unsigned()) return;
+  const std::uint64_t per = layout.variants.size() * layout.crossings.size();
+  const std::uint64_t total = meta["samples_total"].get<std::uint64_t>(), want = total * per;
+  if (seen.count == want) return;
+  const std::uint64_t missing = seen.count < want ? want - seen.count : 0;
+  const std::uint64_t first = (seen.first_missing ? *seen.first_missing : seen.next) / per;
+  warnings.push_back("study.json says complete with " + std::to_string(total) + " samples, but " +
+                     sm.filename().string() + " holds " + std::to_string(seen.count / per) + " whole ones (" +
+                     std::to_string(missing / per) + " missing, the first: global sample " + std::to_string(first) +
+                     " = scenario " + std::to_string(first / layout.samples_per_scenario) + ", sample " +
+                     std::to_string(first % layout.samples_per_scenario) +
+                     "): the file was cut or edited; the results cover the samples present only");
+}
+
 }  // namespace
 
 const std::vector<double>* StudyResults::values(const std::string& name) const {
@@ -79,8 +132,17 @@ StudyResults read_study(const fs::path& dir) {
       !unsigned_key("seed") || !unsigned_key("frames") || !unsigned_key("samples_per_scenario"))
     throw InputError(sj.string() + ": not a driveby study.json (needs study_hash, seed, frames and samples_per_scenario)");
   const std::string status = s.meta.value("status", std::string("unknown"));
-  if (status != "complete")
+  // A study running here holds its directory's lock (apps/study_run.cpp).
+  const bool running = directory_locked(dir);
+  if (running)
+    s.warnings.push_back("the study is still running (its process holds the directory's lock): analysing the "
+                         "samples written so far");
+  else if (status == "running")
+    s.warnings.push_back("study status is 'running' but no process holds the directory's lock: the study was "
+                         "killed; analysing the samples written so far (--resume continues it)");
+  else if (status != "complete")
     s.warnings.push_back("study status is '" + status + "', not 'complete': analysing the samples written so far");
+  if (sm.extension() == ".h5") check_samples_hash(sm, s.meta["study_hash"].get<std::string>(), running);
   s.frames = s.meta["frames"].get<std::size_t>();
   if (s.frames < 1) throw InputError(sj.string() + ": frames must be >= 1");
   const std::uint64_t per = s.meta["samples_per_scenario"].get<std::uint64_t>();
@@ -148,8 +210,11 @@ StudyResults read_study(const fs::path& dir) {
                layout.crossings != std::vector<std::uint64_t>{1};
   s.scenario_random = random_cases(s);
   mc::SamplesReadSummary sum;
+  BlocksSeen seen;
   try {
     sum = mc::read_samples(sm, layout, [&](const mc::SampleView& v) {
+      seen.add(((v.scenario * per + v.sample) * layout.variants.size() + v.variant) * layout.crossings.size() +
+               v.assessment);
       if (!v.ok) {
         ++s.failed;
         return;
@@ -170,8 +235,9 @@ StudyResults read_study(const fs::path& dir) {
       }
     });
   } catch (const mc::ResultsError& e) {
-    throw InputError(e.what());
+    throw InputError(running ? still_running(dir, sm, e.what()) : std::string(e.what()));
   }
+  if (status == "complete") check_complete(s.meta, layout, seen, sm, s.warnings);
   if (sum.partial_line) s.warnings.push_back("samples.csv ends in a partial row (study interrupted?): ignored");
   if (sum.incomplete_last_sample) s.warnings.push_back("the last sample in samples.csv is incomplete: ignored");
   if (s.failed)

@@ -7,6 +7,7 @@
 
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
+#include "apps/directory_lock.hpp"
 #include "apps/input_error.hpp"
 #include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
@@ -44,7 +45,7 @@ namespace mc = driveby::montecarlo;
 namespace {
 
 std::atomic<bool> g_stop{false};
-std::atomic<int> g_signal{0};  // the first SIGINT / SIGTERM received
+std::atomic<int> g_signal{0};  // the first stop signal received
 // Under MPI: the workers print nothing on a signal (rank 0 speaks for the
 // job), and rank 0 marks study.json interrupted at the first signal, since
 // the launcher may kill every rank a moment later (mpirun: 1 s after it
@@ -61,7 +62,8 @@ struct KilledMeta {
 /// Writes g_killed (async-signal-safe calls only).
 void write_killed_meta() {
   if (g_killed.path.empty()) return;
-  const int fd = ::open(g_killed.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  ::unlink(g_killed.tmp.c_str());  // a planted symlink is removed, never followed
+  const int fd = ::open(g_killed.tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd >= 0) {
     const char* p = g_killed.text.data();
     std::size_t left = g_killed.text.size();
@@ -78,6 +80,9 @@ void write_killed_meta() {
 }
 
 extern "C" void on_stop_signal(int sig) {
+  // Once stderr's reader is gone, every message raises SIGPIPE again: only
+  // the first counts, and none is a reason to quit at once.
+  if (sig == SIGPIPE && g_signal.load() != 0) return;
   if (g_signal.exchange(sig) != 0) {
     const char msg[] = "\ndriveby study: second signal: quitting at once; study.json says interrupted and --resume "
                        "continues (it drops what the samples file holds past its last whole sample)\n";
@@ -89,43 +94,16 @@ extern "C" void on_stop_signal(int sig) {
   }
   g_stop.store(true);
   if (g_mark_at_first_signal) write_killed_meta();
-  if (g_worker) return;
+  if (g_worker || sig == SIGPIPE) return;
   const char msg[] = "\ndriveby study: interrupt: no new samples are scheduled; finishing the samples in flight and "
                      "writing them in order, or ending the scores' training at its next batch (interrupt again to "
                      "quit at once; --resume continues)\n";
   [[maybe_unused]] auto n = ::write(STDERR_FILENO, msg, sizeof msg - 1);
 }
 
-/// Exclusive advisory lock on the output directory for the life of the object.
-/// The directory itself is locked (no lock file): nothing is added to a
-/// directory that a refused run must leave as it was.
-class DirectoryLock {
- public:
-  explicit DirectoryLock(const fs::path& dir) {
-    fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (fd_ < 0)
-      throw InputError(dir.string() + ": cannot open the output directory to lock it: " + std::strerror(errno));
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      const int err = errno;
-      ::close(fd_);
-      if (err == EWOULDBLOCK)
-        throw InputError(dir.string() + ": another driveby study is writing to this directory (it holds the lock, an "
-                                        "exclusive flock on the directory); wait for it to end or choose another "
-                                        "--out (nothing was changed)");
-      throw InputError(dir.string() + ": cannot take the lock (flock) on the output directory: " +
-                       std::strerror(err) + "; a study writes only to a directory it can lock (nothing was changed)");
-    }
-  }
-  DirectoryLock(const DirectoryLock&) = delete;
-  DirectoryLock& operator=(const DirectoryLock&) = delete;
-  ~DirectoryLock() { ::close(fd_); }
-
- private:
-  int fd_ = -1;
-};
-
-/// SIGINT and SIGTERM (what schedulers send) stop the study the same way;
-/// the previous handlers come back when the object goes.
+/// SIGINT, SIGTERM (what schedulers send), SIGHUP (the terminal closed) and
+/// SIGPIPE (stderr piped into a reader that left, as `| head` does) stop the
+/// study the same way; the previous handlers come back when the object goes.
 class StopSignals {
  public:
   StopSignals() {
@@ -138,17 +116,124 @@ class StopSignals {
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, &old_int_);
     sigaction(SIGTERM, &sa, &old_term_);
+    // An ignored SIGHUP (nohup) or SIGPIPE (the Python interpreter) stays ignored.
+    for (auto [sig, old] : {std::pair{SIGHUP, &old_hup_}, std::pair{SIGPIPE, &old_pipe_}}) {
+      sigaction(sig, nullptr, old);
+      if (old->sa_handler != SIG_IGN) sigaction(sig, &sa, nullptr);
+    }
   }
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
   ~StopSignals() {
     sigaction(SIGINT, &old_int_, nullptr);
     sigaction(SIGTERM, &old_term_, nullptr);
+    sigaction(SIGHUP, &old_hup_, nullptr);
+    sigaction(SIGPIPE, &old_pipe_, nullptr);
   }
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  struct sigaction old_int_ {}, old_term_ {}, old_hup_ {}, old_pipe_ {};
 };
+
+/// Why a sample failed ("" when it did not): its own message or its first failed assessment's.
+std::string failure_of(const mc::SampleResult& r) {
+  if (r.ok) return {};
+  for (const auto& x : r.assessments)
+    if (!x.ok && r.message.empty()) return x.message;
+  return r.message.empty() ? std::string("(no message)") : r.message;
+}
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+/// The files of `dir` when every one is a temporary a killed run left
+/// (`NAME.tmp.PID`, `study.json.killed.PID`), else none.
+std::vector<fs::path> leftover_temporaries(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    std::size_t dot = n.rfind('.');
+    const bool pid = dot != std::string::npos && dot + 1 < n.size() &&
+                     n.find_first_not_of("0123456789", dot + 1) == std::string::npos;
+    const std::string stem = pid ? n.substr(0, dot) : std::string();
+    const bool temporary = pid && (stem == "study.json.killed" ||
+                                   (stem.size() > 4 && stem.compare(stem.size() - 4, 4, ".tmp") == 0));
+    if (!temporary || !e.is_regular_file(ec) || e.is_symlink(ec)) return {};
+    out.push_back(e.path());
+  }
+  return out;
+}
+
+/// The fields of study.json that --resume reads, type-checked, so that a
+/// hand-edited or foreign file is refused naming the field before anything
+/// is changed.
+void check_resume_fields(const nlohmann::json& j, const fs::path& file) {
+  auto bad = [&](const std::string& field, const std::string& want) {
+    throw InputError(file.string() + ": --resume: field '" + field + "' must be " + want + " (got " +
+                     (field.empty() ? j : j.contains(field) ? j[field] : nlohmann::json()).type_name() +
+                     "); not a driveby study.json, nothing was changed");
+  };
+  if (!j.is_object()) bad("", "an object");
+  for (const char* k : {"study_hash", "study_file", "driveby_version", "status"})
+    if (j.contains(k) && !j[k].is_string()) bad(k, "a string");
+  if (!j.contains("runs")) return;
+  if (!j["runs"].is_array()) bad("runs", "an array of objects");
+  for (std::size_t i = 0; i < j["runs"].size(); ++i) {
+    const auto& r = j["runs"][i];
+    const std::string at = "runs[" + std::to_string(i) + "]";
+    auto wrong = [&](const std::string& field, const std::string& want, const nlohmann::json& v) {
+      throw InputError(file.string() + ": --resume: field '" + at + field + "' must be " + want + " (got " +
+                       v.type_name() + "); not a driveby study.json, nothing was changed");
+    };
+    if (!r.is_object()) wrong("", "an object", r);
+    for (const char* k : {"instruction_set", "device"})
+      if (r.contains(k) && !r[k].is_string()) wrong(std::string(".") + k, "a string", r[k]);
+    if (r.contains("arithmetic_revision") && !r["arithmetic_revision"].is_number_integer())
+      wrong(".arithmetic_revision", "an integer", r["arithmetic_revision"]);
+  }
+}
+
+/// `text` as one word of a POSIX shell command line (single-quoted when it
+/// holds anything but plain path characters).
+std::string shell_word(const std::string& text) {
+  if (!text.empty() &&
+      text.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=+:,@%") ==
+          std::string::npos)
+    return text;
+  std::string q = "'";
+  for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// The command that continues this study, ready to paste into a shell.
+std::string resume_command(const StudyRunRequest& a) {
+  return "driveby study " + shell_word(a.config) + " --out " + shell_word(a.out) + " --resume" +
+         (a.format.empty() ? "" : " --format " + a.format);
+}
+
+/// A samples or crossings file could not be written (disk full, a file-size
+/// limit): the samples committed before stay valid and --resume continues
+/// from them, so study.json says interrupted, and the error is the user's
+/// to fix (exit 2), naming the file and errno.
+template <class WriteMeta>
+[[noreturn]] void fail_on_write_error(const mc::ResultsError& e, nlohmann::json run, const WriteMeta& write_meta,
+                                      const std::string& resume) {
+  g_mark_at_first_signal = 0;
+  run["finished"] = now_utc();
+  run["error"] = e.what();
+  std::string meta_note = "study.json says interrupted";
+  try {
+    write_meta("interrupted", run);
+  } catch (const std::exception& m) {
+    meta_note = std::string("study.json could not be updated either (") + m.what() + ")";
+  }
+  throw InputError(std::string(e.what()) + "; " + meta_note + "; once there is room, `" + resume + "` continues");
+}
 
 std::string duration_text(double s) {
   char buf[64];
@@ -175,12 +260,6 @@ nlohmann::json scores_meta(const StudyConfig& cfg) {
   return j;
 }
 
-std::string now_utc() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
 
 int resolved_threads(const StudyRunRequest& a) {
   return a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -225,9 +304,15 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   if (a.resume && !exists) throw InputError(nothing_to_resume);
   fs::create_directories(out, ec);
   if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
-  const DirectoryLock lock(out);
-  const bool empty = fs::is_empty(out, ec);
+  const DirectoryLock lock(out, "another driveby study is writing to this directory (it holds the lock, an exclusive "
+                                "flock on the directory); wait for it to end or choose another --out (nothing was "
+                                "changed)");
+  const std::vector<fs::path> leftovers = leftover_temporaries(out);
+  const bool empty = fs::is_empty(out, ec) || !leftovers.empty();
   if (a.resume && empty) throw InputError(nothing_to_resume);
+  // Only the temporaries of a run killed before its first study.json: no
+  // study yet. This process holds the lock, so none of them is being written.
+  for (const fs::path& p : leftovers) fs::remove(p, ec);
 
   nlohmann::json previous = nlohmann::json::object();
   mc::ResumeScan scan;
@@ -244,6 +329,7 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     } catch (const std::exception& e) {
       throw InputError(study_json.string() + ": --resume: not a driveby study.json (" + e.what() + "); nothing was changed");
     }
+    check_resume_fields(previous, study_json);
     const std::string theirs = previous.value("study_hash", "");
     if (theirs != cfg.hash)
       throw InputError(out.string() + ": --resume: the directory holds another study (study_hash " + theirs + " from " +
@@ -291,7 +377,16 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                        ", this run asks for " + samples_file.filename().string() + " (output.format = \"" +
                        mc::to_string(output.format) + "\" or --format); resume it in its own format (nothing was "
                        "changed)");
-    if (fs::exists(samples_file)) {
+    if (!fs::exists(samples_file)) {
+      std::uint64_t recorded = 0;  // samples earlier runs say they wrote
+      for (const auto& run : previous.value("runs", nlohmann::json::array()))
+        for (const char* k : {"next_sample", "resumed_at_sample"})
+          if (run.contains(k) && run[k].is_number_unsigned()) recorded = std::max(recorded, run[k].get<std::uint64_t>());
+      if (recorded > 0)
+        throw InputError(out.string() + ": --resume: study.json records " + std::to_string(recorded) +
+                         " samples written, but " + samples_file.filename().string() + " is missing; restore it, or " +
+                         "run the study anew in an empty directory (nothing was changed)");
+    } else {
       try {
         scan = mc::scan_samples(samples_file, st, output);
       } catch (const std::exception& e) {
@@ -429,13 +524,31 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                    rate, isa.c_str(), duration_text(p.elapsed).c_str(), duration_text(eta).c_str(), tty ? "   " : "\n");
     };
 
+  std::string first_failure;  // why the first failed sample failed, for a study whose samples all fail
+  // A failed write (disk full) stops the study like a signal rather than
+  // unwinding through the engine while its threads still run crossings; the
+  // files end at the last whole commit (or a partial row, which resume drops).
+  std::optional<mc::ResultsError> write_error;
   const mc::SampleSink sink = [&](std::span<const mc::SampleResult> rs) {
-    writer->append(rs);
-    crossings->append(rs);
+    if (write_error) return;
+    for (const auto& r : rs)
+      if (first_failure.empty()) first_failure = failure_of(r);
+    try {
+      writer->append(rs);
+      crossings->append(rs);
+    } catch (const mc::ResultsError& e) {
+      write_error.emplace(e);
+      g_stop.store(true);
+    }
   };
   const mc::EngineSummary sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
-  writer->close();
-  crossings->close();
+  try {
+    if (!write_error) writer->close();
+    if (!write_error) crossings->close();
+  } catch (const mc::ResultsError& e) {
+    write_error.emplace(e);
+  }
+  if (write_error) fail_on_write_error(*write_error, this_run, write_meta, resume_command(a));
   if (tty && !a.quiet) std::fputc('\n', stderr);
 
   this_run["wall_seconds"] = sum.wall_seconds;
@@ -458,8 +571,14 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
+  // Every sample of a whole study failed: nothing to analyse, not a result.
+  const bool all_failed = complete && scan.samples_done == 0 && sum.committed > 0 && sum.failures == sum.committed;
   g_mark_at_first_signal = 0;  // the final study.json follows
-  write_meta(complete ? "complete" : "interrupted", this_run);
+  write_meta(all_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
+  if (all_failed)
+    throw InputError(a.config + ": every one of the " + std::to_string(sum.committed) +
+                     " samples failed (ok = 0 in " + samples_file.string() + "; study.json says status 'failed'); the " +
+                     "first: " + first_failure);
   for (const std::string& w : sum.training_failures)
     std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
                          "runs[].training_failures): %s\n", w.c_str());
@@ -468,9 +587,8 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   if (!complete) {
     std::fprintf(stderr,
                  "driveby study: interrupted after %ju of %ju samples (all written in order to %s); continue with "
-                 "`driveby study %s --out %s --resume%s`\n",
-                 sum.next, total, samples_file.c_str(), a.config.c_str(), out.c_str(),
-                 a.format.empty() ? "" : (" --format " + a.format).c_str());
+                 "`%s`\n",
+                 sum.next, total, samples_file.c_str(), resume_command(a).c_str());
     const int sig = g_signal.load();
     return {sig != 0 ? 128 + sig : 130, false, sum};
   }

@@ -1,6 +1,7 @@
 #include "montecarlo/results.hpp"
 
 #include "kernels/common/csv_cells.hpp"
+#include "kernels/common/format.hpp"
 #include "montecarlo/results_hdf5.hpp"
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 #include <fstream>
+#include <sstream>
 #include <string_view>
 
 namespace driveby::montecarlo {
@@ -45,21 +47,11 @@ void put(std::string& out, const std::optional<std::uint64_t>& v) {
 void put(std::string& out, bool v) { out += v ? '1' : '0'; }
 void put(std::string& out, const std::string& v) { out += v; }
 
-/// Writes `path` afresh: a temporary file filled by `fill`, renamed over it,
-/// so a reader never sees it half written.
-void replace_file(const std::filesystem::path& path, const std::function<void(std::ofstream&)>& fill) {
-  std::filesystem::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw ResultsError(tmp.string() + ": cannot be written");
-    fill(f);
-    f.flush();
-    if (!f) throw ResultsError(tmp.string() + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw ResultsError(path.string() + ": cannot be written: " + ec.message());
+/// Writes `path` afresh with what `fill` writes (write_file_atomically).
+void replace_file(const std::filesystem::path& path, const std::function<void(std::ostream&)>& fill) {
+  std::ostringstream f;
+  fill(f);
+  write_file_atomically(path, f.view());
 }
 
 // ---------------------------------------------------------------- cells in
@@ -417,7 +409,7 @@ void append_crossing_rows(std::string& out, const Study& study, std::uint64_t in
 }
 
 void write_crossings_head(const std::filesystem::path& path, const Study& study, std::uint64_t samples_done) {
-  replace_file(path, [&](std::ofstream& f) {
+  replace_file(path, [&](std::ostream& f) {
     std::string out = crossings_header(study);
     const bool damage = random_damage(study);
     // Crossings of a (speed, track class) group, shared by its samples.
@@ -564,19 +556,21 @@ void SampleBlocks::take(SampleRow&& r, std::size_t at, std::uintmax_t end) {
   const std::string where = this->where(at);
   if (r.ok) {
     if (!std::isfinite(r.position)) throw ResultsError(where + "column 'position' is empty or not finite");
-    auto good = [&](double v) { return v >= 0.0 && (!options_.finite_di || std::isfinite(v)); };
+    auto good = [&](double v) { return v >= 0.0 && (!options_.finite_di || v <= kMaxResultValue); };
+    const std::string bound = " and <= " + readable_number(kMaxResultValue);
     if (!good(r.di))
-      throw ResultsError(where + "column 'di': the DI must be finite and >= 0" +
-                         (std::isnan(r.di) ? std::string(" (the cell is empty)") : ""));
+      throw ResultsError(where + "column 'di': the DI must be finite, >= 0" + bound + " (got " +
+                         (std::isnan(r.di) ? std::string("an empty cell") : readable_number(r.di)) + ")");
     if (!std::isnan(r.di_max) && !good(r.di_max))
-      throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0");
+      throw ResultsError(where + "column 'di_max': the DI must be finite, >= 0" + bound + " (got " +
+                         readable_number(r.di_max) + ")");
     for (ScoreKind k : kScoreKinds) {
       const std::string name = to_string(k);
       if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
       const double v = score_cell(r, k);
-      if (!(v >= 0.0 && std::isfinite(v)))
-        throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" +
-                           (std::isnan(v) ? std::string(" (the cell is empty)") : ""));
+      if (!(v >= 0.0 && v <= kMaxResultValue))
+        throw ResultsError(where + "column '" + name + "': a score must be finite, >= 0" + bound + " (got " +
+                           (std::isnan(v) ? std::string("an empty cell") : readable_number(v)) + ")");
     }
   }
   const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
@@ -795,6 +789,39 @@ namespace driveby::montecarlo {
 const char* to_string(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "hdf5" : "csv"; }
 const char* samples_file_name(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "samples.h5" : "samples.csv"; }
 
+void write_file_atomically(const std::filesystem::path& path, std::string_view text) {
+  const std::string tmp = path.string() + ".tmp." + std::to_string(::getpid());
+  auto fail = [&](const std::string& what, int err) {
+    ::unlink(tmp.c_str());
+    throw ResultsError(path.string() + ": " + what + " (" + tmp + "): " + std::strerror(err) + " (errno " +
+                       std::to_string(err) + ")");
+  };
+  // A leftover of this name (an earlier process of this pid, or a planted
+  // link) goes first; unlink removes a symlink itself, never its target.
+  if (::unlink(tmp.c_str()) != 0 && errno != ENOENT) fail("cannot remove the leftover temporary file", errno);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int err = errno;
+    throw ResultsError(path.string() + ": cannot create its temporary file " + tmp + ": " + std::strerror(err) +
+                       " (errno " + std::to_string(err) + ")");
+  }
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      ::close(fd);
+      fail("write failed", err);
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) fail("write failed", errno);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) fail("cannot rename the finished temporary file into place", errno);
+}
+
 AppendedFile::AppendedFile(const std::filesystem::path& path) : path_(path) {
   fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd_ < 0) throw ResultsError(path.string() + ": cannot open for appending: " + std::strerror(errno));
@@ -810,8 +837,10 @@ void AppendedFile::write(std::string_view bytes) {
   while (left > 0) {
     const ssize_t n = ::write(fd_, p, left);
     if (n < 0) {
-      if (errno == EINTR) continue;
-      throw ResultsError(path_.string() + ": write failed: " + std::strerror(errno));
+      const int err = errno;
+      if (err == EINTR) continue;
+      throw ResultsError(path_.string() + ": write failed: " + std::strerror(err) + " (errno " + std::to_string(err) +
+                         ")");
     }
     p += n;
     left -= static_cast<std::size_t>(n);
@@ -853,7 +882,7 @@ class CsvSamplesWriter final : public SamplesWriter {
     if (scan.valid_bytes > 0) {
       if (scan.valid_bytes != scan.file_bytes) std::filesystem::resize_file(path, scan.valid_bytes);
     } else {
-      replace_file(path, [&](std::ofstream& f) { f << samples_header(study); });
+      replace_file(path, [&](std::ostream& f) { f << samples_header(study); });
     }
     return path;
   }

@@ -167,6 +167,13 @@ class ResultsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Writes `text` to `path` through `<path>.tmp.<pid>` in the same directory,
+/// renamed over `path` (a reader sees the old file or the new one). The
+/// temporary is created O_EXCL | O_NOFOLLOW after a leftover of its name is
+/// unlinked, so a symlink planted there is never followed. Throws
+/// ResultsError naming the file and the system's reason (errno).
+void write_file_atomically(const std::filesystem::path& path, std::string_view text);
+
 /// Header line of samples.csv (with '\n'), without the assessment and damage columns.
 std::string samples_header();
 /// Header line of the study's samples.csv (assessment columns when
@@ -238,6 +245,12 @@ struct SampleView {
   std::size_t line = 0;           ///< 1-based line of its first row
   std::uintmax_t end_byte = 0;    ///< file offset just past its last row
 };
+
+/// The largest DI or score a reader accepts (analyze: SamplesReadOptions::
+/// finite_di): the statistics sum squares of these values, and below 1e100
+/// the squares of 10^9 samples sum far below DBL_MAX (1.8e308); a study's own
+/// DI values are below 1e3.
+inline constexpr double kMaxResultValue = 1e100;
 
 struct SamplesReadOptions {
   /// A last line that does not parse or is out of order is dropped like a

@@ -668,6 +668,35 @@ SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const Sa
   return sum;
 }
 
+/// Reads the rows of dataset `d` (any type and trailing shape) in the chunk
+/// holding row `rows` - 1, the last committed: appending reads that chunk
+/// back, so its checksum and compression are checked here, before a resume
+/// changes anything.
+void check_last_chunk(hid_t d, hsize_t rows, const std::string& file, const std::string& name) {
+  if (rows == 0) return;
+  Handle plist(ok(H5Dget_create_plist(d), file, name), H5Pclose);
+  Handle space(ok(H5Dget_space(d), file, name), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 1 || rank > 3) throw ResultsError(file + ": " + name + " is not a table (damaged file?)");
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank)), chunk(dims.size(), 1), start(dims.size(), 0);
+  H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+  if (H5Pget_layout(plist.get()) != H5D_CHUNKED || H5Pget_chunk(plist.get(), rank, chunk.data()) < 0 || chunk[0] == 0)
+    throw ResultsError(file + ": " + name + " is not chunked as driveby writes it (damaged file?)");
+  std::vector<hsize_t> count = dims;
+  start[0] = (rows - 1) / chunk[0] * chunk[0];
+  count[0] = rows - start[0];
+  ok(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr), file, name, 0);
+  Handle mem(ok(H5Screate_simple(rank, count.data(), nullptr), file, name), H5Sclose);
+  Handle type(ok(H5Dget_type(d), file, name), H5Tclose);
+  std::size_t bytes = H5Tget_size(type.get());
+  for (hsize_t c : count) bytes *= static_cast<std::size_t>(c);
+  std::vector<unsigned char> buf(bytes);
+  if (H5Dread(d, type.get(), mem.get(), space.get(), H5P_DEFAULT, buf.data()) < 0)
+    throw ResultsError(file + ": " + name + ": rows " + std::to_string(start[0]) + " to " + std::to_string(rows - 1) +
+                       ", the chunk a resume appends to, cannot be read (" + hdf5_error() +
+                       "): the file is damaged; run the study anew in another directory");
+}
+
 std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Study& study,
                                     const SamplesOutput& output) {
   quiet();
@@ -680,6 +709,19 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
   if (!output.study_hash.empty() && hash != output.study_hash)
     throw ResultsError(file + ": study_hash " + hash + " is not this study's (" + output.study_hash + ")");
   const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file);
+  // What a kill left past rows_committed counts too: the rows a resume drops.
+  std::uint64_t extent = rows;
+  if (H5Lexists(h5.get(), kSamplesGroup, H5P_DEFAULT) > 0) {
+    Handle g(ok(H5Gopen2(h5.get(), kSamplesGroup, H5P_DEFAULT), file, "open /samples"), H5Gclose);
+    for (const std::string& name : columns) {
+      if (H5Lexists(g.get(), name.c_str(), H5P_DEFAULT) <= 0) continue;
+      Handle d(ok(H5Dopen2(g.get(), name.c_str(), H5P_DEFAULT), file, name), H5Dclose);
+      Handle space(ok(H5Dget_space(d.get()), file, name), H5Sclose);
+      hsize_t n = 0;
+      if (H5Sget_simple_extent_ndims(space.get()) == 1) H5Sget_simple_extent_dims(space.get(), &n, nullptr);
+      extent = std::max<std::uint64_t>(extent, n);
+    }
+  }
   const bool has = H5Lexists(h5.get(), kFeaturesGroup, H5P_DEFAULT) > 0;
   if (rows > 0 && has != output.features)
     throw ResultsError(file + (has ? ": holds /features, but this run does not ask for them (output.features = "
@@ -700,9 +742,16 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
         throw ResultsError(file + ": /features/" + name + " has " + std::to_string(dims[0]) +
                            " rows, samples_committed needs " + std::to_string(samples * test_crossings(study)) +
                            " (damaged file?)");
+      check_last_chunk(d.get(), samples * test_crossings(study), file, std::string("/features/") + name);
     }
   }
-  return rows;
+  return extent;
+}
+
+std::string hdf5_study_hash(const std::filesystem::path& path) {
+  quiet();
+  const Handle h5 = open_file(path, H5F_ACC_RDONLY);
+  return read_string_attribute(h5.get(), "study_hash", path.string());
 }
 
 std::unique_ptr<SamplesWriter> open_hdf5_writer(const std::filesystem::path& path, const Study& study,

@@ -29,11 +29,15 @@ SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const Sa
 
 /// The resume checks of samples.h5 before its rows are read: a driveby
 /// samples.h5 with this study's columns (root attribute `columns`) and
-/// study_hash, with /features exactly when output.features; returns
-/// rows_committed. Throws ResultsError.
+/// study_hash, with /features exactly when output.features, the /features
+/// chunk a resume appends to readable; returns the rows in /samples (at
+/// least rows_committed: a kill may leave more). Throws ResultsError.
 std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Study& study,
                                     const SamplesOutput& output);
 
+/// The root attribute study_hash of samples.h5 (the study that wrote it).
+/// Throws ResultsError.
+std::string hdf5_study_hash(const std::filesystem::path& path);
 /// The HDF5 SamplesWriter (open_samples_writer with SamplesFormat::hdf5).
 std::unique_ptr<SamplesWriter> open_hdf5_writer(const std::filesystem::path& path, const Study& study,
                                                 const SamplesOutput& output, const ResumeScan& scan);
