@@ -58,7 +58,15 @@ def _count(func: str, name: str, value: Any, lo: int = 0) -> int:
         raise TypeError(f"{func}(): {name} must be an integer (got {type(value).__name__})")
     if value < lo:
         raise ValueError(f"{func}(): {name}={value}: must be at least {lo}")
+    _below_2_64(func, name, value, lo)
     return int(value)
+
+
+def _below_2_64(func: str, name: str, value: int, lo: int) -> None:
+    # The compiled module takes counts as 64-bit integers; beyond them pybind11
+    # would only say "Unable to cast Python instance to C++ type".
+    if value >= 2**64:
+        raise ValueError(f"{func}(): {name}={value}: must be in [{lo}, 2**64 - 1]")
 
 
 def _text(func: str, name: str, value: Any) -> str:

@@ -3,12 +3,14 @@
 // argument checks that are Python's business (types, shapes, NaN) live in
 // python/driveby/__init__.py, which is the public face.
 #include "apps/csv_table.hpp"
+#include "apps/directory_lock.hpp"
 #include "apps/input_error.hpp"
 #include "apps/signal_features.hpp"
 #include "apps/simulation_config.hpp"
 #include "apps/simulation_run.hpp"
 #include "apps/study_analysis.hpp"
 #include "apps/study_run.hpp"
+#include "apps/toml_reader.hpp"
 #include "kernels/simd/instruction_set.hpp"
 
 #include <pybind11/functional.h>
@@ -43,7 +45,32 @@ std::string type_name(const py::handle& v) { return py::str(py::type::handle_of(
 
 toml::value to_toml(const py::handle& v, const std::string& key);
 
+/// The dicts and lists being converted, outermost first: a container that
+/// holds itself, or one nested past what a TOML file may nest, would recurse
+/// until the stack overflows.
+class ContainerPath {
+ public:
+  ContainerPath(const py::handle& v, const std::string& key) {
+    for (PyObject* p : open_)
+      if (p == v.ptr()) throw py::value_error("config key '" + app::shown_key(key) + "': the " + type_name(v) +
+                                              " contains itself (a configuration is a tree of dicts and lists)");
+    if (open_.size() >= app::kMaxConfigNesting)
+      throw py::value_error("config key '" + app::shown_key(key) + "': dicts and lists nest deeper than " +
+                            std::to_string(app::kMaxConfigNesting) + " levels, the most a configuration may nest " +
+                            "(docs/limits.md)");
+    open_.push_back(v.ptr());
+  }
+  ContainerPath(const ContainerPath&) = delete;
+  ContainerPath& operator=(const ContainerPath&) = delete;
+  ~ContainerPath() { open_.pop_back(); }
+
+ private:
+  static thread_local std::vector<PyObject*> open_;
+};
+thread_local std::vector<PyObject*> ContainerPath::open_;
+
 toml::table to_table(const py::handle& mapping, const std::string& key) {
+  const ContainerPath guard(mapping, key.empty() ? "<dict>" : key);
   toml::table t;
   for (const auto& item : py::reinterpret_borrow<py::dict>(mapping)) {
     if (!py::isinstance<py::str>(item.first))
@@ -74,6 +101,7 @@ toml::value to_toml(const py::handle& v, const std::string& key) {
   if (py::isinstance<py::str>(v)) return toml::value(py::cast<std::string>(v));
   if (py::isinstance<py::dict>(v)) return toml::value(to_table(v, key));
   if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+    const ContainerPath guard(v, key);
     toml::array a;
     std::size_t i = 0;
     for (const auto& e : v) a.push_back(to_toml(e, key + "[" + std::to_string(++i) + "]"));
@@ -314,6 +342,7 @@ py::tuple analyze(const py::dict& options) {
       std::error_code ec;
       std::filesystem::create_directories(a.out, ec);
       if (ec) throw app::InputError(a.out + ": cannot create the output directory: " + ec.message());
+      const app::DirectoryLock lock(a.out, app::kAnalysisOutputBusy);
       app::write_files_atomically(a.out, o->files);
     }
   }
