@@ -57,7 +57,8 @@ struct FeaturesConfig {
 /// resolved values stored in `resolved`; the options' own checks
 /// (FeatureOptions::IsValid) fail naming `<path>.<key>` (a study's variant: `features[2]`).
 void read_features(const toml::value* table, const std::string& file, nlohmann::json& resolved,
-                   FeaturesConfig& features, const std::string& path = "features");
+                   FeaturesConfig& features, const std::string& path = "features",
+                   const std::vector<std::string>& hint_add = {}, const std::vector<std::string>& hint_remove = {});
 
 /// features.car / .channel of `table` (at `path`) against the train:
 /// a car it has, a vehicle channel, no car spelt into the channel name.
