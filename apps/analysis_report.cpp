@@ -2,6 +2,7 @@
 
 #include "apps/csv_table.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -45,6 +46,11 @@ const char* gpd_status(st::GpdStatus g) {
 }
 
 const char* interval_name(st::AucInterval i) { return i == st::AucInterval::logit ? "logit" : "clamp"; }
+
+/// One status per POD fit: the fit's own when it has no estimate, else what it supports about a90.
+const char* pod_status_name(const st::PodFit& f) {
+  return f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+}
 
 // ---------------------------------------------------------------- rows of each table
 /// The variant a row belongs to (its feature name and n).
@@ -99,7 +105,9 @@ struct PodRow {
   const st::PodResult& p;
   const st::AnalysisOptions& o;
   double est(double v) const { return p.has_estimates ? v : kNaN; }
-  double ap(double v) const { return p.has_a_p ? v : kNaN; }
+  st::PodReported rep() const { return st::pod_reported(p.fit); }
+  const st::PodBin* largest() const { return p.bins.empty() ? nullptr : &p.bins.back(); }
+  double at_largest(double st::Proportion::*m) const { return largest() ? largest()->rate.*m : kNaN; }
   Label lab;
 };
 struct PodCurveRow {
@@ -164,6 +172,13 @@ const Fields<ThresholdRow> kThresholds = condition_fields<ThresholdRow>({
     {"threshold", [](const ThresholdRow& x) { return CsvCell(x.t.report.recommended); }},
     {"source", [](const ThresholdRow& x) { return CsvCell(x.t.report.recommended_source); }},
     {"resolved", [](const ThresholdRow& x) { return CsvCell(x.t.resolved); }},
+    {"far_status", [](const ThresholdRow& x) { return CsvCell(x.t.report.far_status); }},
+    {"rank", [](const ThresholdRow& x) { return x.t.report.rank ? CsvCell(x.t.report.rank) : CsvCell(std::string()); }},
+    {"in_sample_far", [](const ThresholdRow& x) { return CsvCell(x.t.report.far.in_sample_far); }},
+    {"expected_far", [](const ThresholdRow& x) { return CsvCell(x.t.report.far.expected_far); }},
+    {"far_upper_bound", [](const ThresholdRow& x) { return CsvCell(x.t.report.far.far_upper_bound); }},
+    {"n_for_expected_far", [](const ThresholdRow& x) { return CsvCell(x.t.report.n_for_expected); }},
+    {"n_for_far_bound", [](const ThresholdRow& x) { return CsvCell(x.t.report.n_for_bound); }},
     {"empirical_quantile", [](const ThresholdRow& x) { return CsvCell(x.t.report.empirical.quantile); }},
     {"bound_available", [](const ThresholdRow& x) { return CsvCell(x.t.report.empirical.bound_available); }},
     {"bound_rank", [](const ThresholdRow& x) { return CsvCell(x.t.report.empirical.bound_rank); }},
@@ -287,11 +302,24 @@ const Fields<PodRow> kPod = condition_fields<PodRow>({
     {"cov_beta1", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.cov[3])); }},
     {"log_likelihood", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.log_likelihood)); }},
     {"iterations", [](const PodRow& x) { return CsvCell(x.p.fit.iterations); }},
-    {"a90", [](const PodRow& x) { return CsvCell(x.ap(x.p.fit.a_p)); }},
-    {"se_log_a90", [](const PodRow& x) { return CsvCell(x.ap(x.p.fit.se_log_a_p)); }},
-    {"a90_95", [](const PodRow& x) { return CsvCell(x.ap(x.p.fit.a_p_conf)); }},
-    {"a90_95_band", [](const PodRow& x) { return CsvCell(x.ap(x.p.fit.a_p_conf_band)); }},
-    {"separation_severity", [](const PodRow& x) { return CsvCell(x.p.fit.separation_severity); }},
+    {"log_likelihood_null", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.log_likelihood_null)); }},
+    {"slope_p_value", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.slope_p_value)); }},
+    {"severity_min_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_min); }},
+    {"severity_max_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_max); }},
+    {"a90_status", [](const PodRow& x) { return CsvCell(pod_status_name(x.p.fit)); }},
+    {"a90_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p); }},
+    {"se_log_a90", [](const PodRow& x) { return CsvCell(std::isfinite(x.rep().a_p) ? x.p.fit.se_log_a_p : kNaN); }},
+    {"a90_95_method", [](const PodRow&) { return CsvCell("likelihood_ratio"); }},
+    {"a90_95_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p_conf_lr); }},
+    {"a90_95_wald_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p_conf_wald); }},
+    {"a90_95_band_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p_conf_band); }},
+    {"separation_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.separation_severity); }},
+    {"largest_severity_fraction", [](const PodRow& x) { return CsvCell(x.largest() ? x.largest()->severity : kNaN); }},
+    {"n_at_largest", [](const PodRow& x) { return CsvCell(x.largest() ? x.largest()->n : std::size_t{0}); }},
+    {"hits_at_largest", [](const PodRow& x) { return CsvCell(x.largest() ? x.largest()->hits : std::size_t{0}); }},
+    {"hit_rate_at_largest", [](const PodRow& x) { return CsvCell(x.at_largest(&st::Proportion::estimate)); }},
+    {"hit_rate_at_largest_lower", [](const PodRow& x) { return CsvCell(x.at_largest(&st::Proportion::exact_lower)); }},
+    {"hit_rate_at_largest_upper", [](const PodRow& x) { return CsvCell(x.at_largest(&st::Proportion::exact_upper)); }},
     {"warnings", [](const PodRow& x) { return CsvCell(join(x.p.warnings)); }},
 });
 
@@ -518,7 +546,8 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     if (!cr.pod) continue;
-    if (!cr.pod->has_a_p) w.push_back(group_text(c, r, k) + ": POD: " + st::to_string(cr.pod->fit.status));
+    if (std::string_view(pod_status_name(cr.pod->fit)) != "ok")
+      w.push_back(group_text(c, r, k) + ": POD: " + pod_status_name(cr.pod->fit));
     for (const auto& x : cr.pod->warnings) w.push_back(group_text(c, r, k) + ": POD: " + x);
   }
   for (const auto& x : c.extra_warnings) w.push_back(x);
@@ -596,6 +625,15 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"threshold", t.report.recommended},
                     {"source", t.report.recommended_source},
                     {"resolved_by_sample", t.resolved},
+                    {"far_status", t.report.far_status},
+                    {"rank", t.report.rank ? json(t.report.rank) : json(nullptr)},
+                    {"false_alarm_rate", {{"asked", o.far},
+                                          {"in_sample", t.report.far.in_sample_far},
+                                          {"expected", t.report.far.expected_far},
+                                          {"upper_bound", t.report.far.far_upper_bound},
+                                          {"confidence", o.confidence},
+                                          {"n_for_expected", t.report.n_for_expected},
+                                          {"n_for_bound", t.report.n_for_bound}}},
                     {"empirical", {{"quantile", e.quantile},
                                    {"bound_available", e.bound_available},
                                    {"bound_rank", e.bound_rank},
@@ -708,7 +746,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     const st::PodResult& p = *cr.pod;
     const st::PodFit& f = p.fit;
     auto est = [&](double v) { return jnum(p.has_estimates ? v : kNaN); };
-    auto ap = [&](double v) { return jnum(p.has_a_p ? v : kNaN); };
+    const st::PodReported rp = st::pod_reported(f);
     jpod.push_back(tag({{"speed_kmh", cd.speed},
                     {"track_class", cd.track},
                     {"threshold", cr.threshold_value()},
@@ -721,10 +759,25 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"beta1", est(f.beta1)},
                     {"mu", est(f.mu)},
                     {"sigma", est(f.sigma)},
-                    {"a90", ap(f.a_p)},
-                    {"a90_95", ap(f.a_p_conf)},
-                    {"a90_95_band", ap(f.a_p_conf_band)},
+                    {"severity_unit", "stiffness-loss fraction f_sr"},
+                    {"severity_min", jnum(f.severity_min)},
+                    {"severity_max", jnum(f.severity_max)},
+                    {"slope_p_value", est(f.slope_p_value)},
+                    {"a90_status", pod_status_name(f)},
+                    {"a90", jnum(rp.a_p)},
+                    {"a90_95", jnum(rp.a_p_conf_lr)},
+                    {"a90_95_method", "likelihood_ratio"},
+                    {"a90_95_wald", jnum(rp.a_p_conf_wald)},
+                    {"a90_95_band", jnum(rp.a_p_conf_band)},
                     {"separation_severity", jnum(f.separation_severity)},
+                    {"largest_severity",
+                     p.bins.empty() ? json(nullptr)
+                                    : json{{"severity", p.bins.back().severity},
+                                           {"n", p.bins.back().n},
+                                           {"hits", p.bins.back().hits},
+                                           {"hit_rate", p.bins.back().rate.estimate},
+                                           {"clopper_pearson", {p.bins.back().rate.exact_lower,
+                                                                p.bins.back().rate.exact_upper}}}},
                     {"warnings", p.warnings}},
                        r.group_variant(k)));
   }
@@ -756,8 +809,138 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
   return report;
 }
 
+namespace {
+
+/// The score a threshold applies to, as the summary names it.
+std::string score_name(const AnalysisContext& c) {
+  if (c.summary == "zmax") return c.score == "di" ? "zmax" : c.score + " zmax";
+  return c.score == "di" ? "DI" : c.score;
+}
+
+/// One threshold and what the healthy values certify about its false-alarm rate.
+std::string threshold_text(const st::ThresholdResult& t, const st::AnalysisOptions& o, const std::string& score) {
+  const auto& rep = t.report;
+  const std::size_t n = rep.empirical.n;
+  std::string s = "healthy n = " + std::to_string(n) + ", threshold " + num(rep.recommended, 6) + " (alarm iff " +
+                  score + " > threshold";
+  if (rep.recommended_source == "order_statistic")
+    s += "; order statistic " + std::to_string(rep.rank) + " of " + std::to_string(n) + "): FAR " + num(o.far) +
+         " certified: expected FAR " + num(rep.far.expected_far) + ", " + num(o.confidence) + " upper bound " +
+         num(rep.far.far_upper_bound) + "\n";
+  else if (rep.recommended_source == "gpd")
+    s += "; GPD tail model, extrapolated): FAR " + num(o.far) + " is model-based, NOT certified by the data: " +
+         "distribution-free expected FAR <= " + num(rep.far.expected_far) + ", " + num(o.confidence) +
+         " upper bound " + num(rep.far.far_upper_bound) + "\n";
+  else
+    s += "; the healthy maximum): FAR " + num(o.far) + " NOT certified: expected FAR 1/" + std::to_string(n + 1) +
+         " = " + num(rep.far.expected_far) + ", " + num(o.confidence) + " upper bound " +
+         num(rep.far.far_upper_bound) + "\n";
+  if (!rep.certified)
+    s += "    (certifying FAR " + num(o.far) + " needs n >= " + std::to_string(rep.n_for_expected) +
+         " healthy values in expectation, n >= " + std::to_string(rep.n_for_bound) + " for a distribution-free " +
+         num(o.confidence) + " bound)\n";
+  else if (!rep.empirical.bound_available)
+    s += "    (FAR <= " + num(o.far) + " at confidence " + num(o.confidence) + " needs n >= " +
+         std::to_string(rep.n_for_bound) + " healthy values)\n";
+  else
+    s += "    (FAR <= " + num(o.far) + " at confidence " + num(o.confidence) + ": threshold " +
+         num(rep.empirical.upper_bound, 6) + ", order statistic " + std::to_string(rep.empirical.bound_rank) + ")\n";
+  return s;
+}
+
+}  // namespace
+
+/// One line per kind of warning with the groups (or scenarios) it concerns;
+/// report.json keeps the full list.
+std::string collapsed_warnings(const AnalysisContext& c, const st::AnalysisResult& r,
+                               const std::vector<std::string>& warnings) {
+  std::vector<std::string> known;
+  for (std::size_t k = 0; k < r.conditions.size(); ++k) known.push_back(group_text(c, r, k));
+  const bool show = show_labels(c, r);
+  for (std::size_t s = 0; s < r.scenarios.size(); ++s) {
+    std::string t = "scenario " + std::to_string(c.study.scenarios[r.cell_scenario(s)].scenario);
+    if (show) {
+      const Label l = label_of(c, r.cell_variant(s));
+      t += " (feature " + std::string(l.feature) + ", n = " + std::to_string(l.crossings) + ")";
+    }
+    known.push_back(t);
+  }
+  std::vector<std::pair<std::string, std::vector<std::string>>> kinds;  // message -> groups, first-seen order
+  for (const auto& w : warnings) {
+    std::string where, what = w;
+    for (const auto& g : known)
+      if (w.size() > g.size() + 2 && w.compare(0, g.size() + 2, g + ": ") == 0 && g.size() > where.size()) {
+        where = g;
+        what = w.substr(g.size() + 2);
+      }
+    auto it = std::find_if(kinds.begin(), kinds.end(), [&](const auto& k) { return k.first == what; });
+    if (it == kinds.end()) it = kinds.insert(kinds.end(), {what, {}});
+    if (!where.empty()) it->second.push_back(where);
+  }
+  std::string t;
+  for (const auto& [what, where] : kinds) {
+    if (where.size() == 1) t += "warning: " + where[0] + ": " + what + "\n";
+    else if (where.empty()) t += "warning: " + what + "\n";
+    else t += "warning: " + what + " [" + std::to_string(where.size()) + " groups: " + join(where) + "]\n";
+  }
+  if (kinds.size() < warnings.size())
+    t += "(" + std::to_string(warnings.size()) + " warnings in all, each listed in report.json)\n";
+  return t;
+}
+
+/// The POD lines of a group: a90 and a90/95 only where the data support
+/// them, else the status and the observed hit rate at the largest severity.
+std::string pod_text(const st::PodResult& p, const st::AnalysisOptions& o) {
+  const st::PodFit& f = p.fit;
+  const std::string lvl = num(o.pod_level), conf = num(o.confidence);
+  std::string t = "  POD (" + std::to_string(f.n) + " damaged crossings, " + std::to_string(f.n_hits) +
+                  " detected; severity = stiffness-loss fraction, studied " + num(f.severity_min) + "-" +
+                  num(f.severity_max) + "; " + st::to_string(o.pod_link) + " link): ";
+  const st::PodReported rp = st::pod_reported(f);
+  bool show_rate = true;
+  if (f.status != st::PodStatus::ok) {
+    t += "no a90: " + std::string(st::to_string(f.status));
+    if (f.status == st::PodStatus::single_severity) t += " (one damaged severity: a POD curve needs >= 2)";
+    else if (f.status == st::PodStatus::no_variation)
+      t += std::string(" (") + (f.n_hits == f.n ? "every" : "no") + " damaged crossing detected)";
+    else if (f.status == st::PodStatus::complete_separation || f.status == st::PodStatus::quasi_separation)
+      t += " (hits and misses split by severity near " + num(f.separation_severity) + ": the MLE does not exist)";
+  } else {
+    switch (f.a_p_status) {
+      case st::PodApStatus::ok:
+        t += "a" + num(100 * o.pod_level) + " = " + num(rp.a_p) + ", a90/95 = " + num(rp.a_p_conf_lr) +
+             " (likelihood ratio" + (std::isfinite(rp.a_p_conf_wald) ? "; Wald " + num(rp.a_p_conf_wald) : "") + ")";
+        show_rate = false;
+        break;
+      case st::PodApStatus::bound_above_data:
+        t += "a90 = " + num(rp.a_p) + "; its " + conf + " upper bound lies above the largest severity studied (" +
+             num(f.severity_max) + ")";
+        break;
+      case st::PodApStatus::a_p_above_data:
+        t += "POD " + lvl + " not reached within the studied severities " + num(f.severity_min) + "-" +
+             num(f.severity_max);
+        break;
+      case st::PodApStatus::a_p_below_data:
+        t += "POD above " + lvl + " already at the smallest severity studied (" + num(f.severity_min) + ")";
+        break;
+      case st::PodApStatus::slope_not_significant:
+        t += "no a90: the POD does not rise significantly with severity (likelihood-ratio p = " +
+             num(f.slope_p_value, 2) + ")";
+        break;
+      case st::PodApStatus::no_fit: t += "no a90"; break;
+    }
+  }
+  if (show_rate && !p.bins.empty()) {
+    const st::PodBin& b = p.bins.back();
+    t += "; observed hit rate at " + num(b.severity) + ": " + std::to_string(b.hits) + "/" + std::to_string(b.n) +
+         " = " + num(b.rate.estimate) + " [" + num(b.rate.exact_lower) + ", " + num(b.rate.exact_upper) + "] (" +
+         conf + " Clopper-Pearson)";
+  }
+  return t + "\n";
+}
+
 std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult& r,
-                             const std::vector<std::string>& warnings, const std::string& out_dir) {
+                             const std::vector<std::string>& warnings) {
   const auto& scen = c.study.scenarios;
   const auto& o = c.options;
   std::map<std::size_t, std::vector<std::string>> lines_by_condition;
@@ -799,24 +982,10 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     if (!cr.threshold)
       t += "no healthy samples\n";
     else
-      t += "null n = " + std::to_string(cr.n_null) + ", threshold " + num(cr.threshold_value()) + " (" +
-           cr.threshold->report.recommended_source + ", alarm iff DI > threshold)\n";
+      t += threshold_text(*cr.threshold, o, score_name(c));
     for (const auto& l : lines_by_condition[k]) t += l + "\n";
     if (!cr.pod) continue;
-    const st::PodFit& f = cr.pod->fit;
-    if (cr.pod->has_a_p) {
-      t += "  POD (" + std::to_string(f.n) + " damaged crossings, " + std::to_string(f.n_hits) +
-           " detected): a90 = " + num(f.a_p) + ", a90/95 = " + num(f.a_p_conf) + " (severity f_sr)\n";
-      continue;
-    }
-    t += "  POD: no a90: " + std::string(st::to_string(f.status));
-    if (f.status == st::PodStatus::single_severity) t += " (one damaged severity: a POD curve needs >= 2)";
-    else if (f.status == st::PodStatus::no_variation)
-      t += std::string(" (") + (f.n_hits == f.n ? "every" : "no") + " damaged crossing detected)";
-    else if (f.status == st::PodStatus::complete_separation || f.status == st::PodStatus::quasi_separation)
-      t += " (hits and misses split by severity near " + num(f.separation_severity) +
-           ": the logistic MLE does not exist)";
-    t += "\n";
+    t += pod_text(*cr.pod, o);
   }
   if (show_labels(c, r)) {
     t += "frontier (crossings needed for a detection rate whose " + num(o.confidence) + " lower bound reaches " +
@@ -829,10 +998,18 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
            (fs.crossings_needed ? std::to_string(*fs.crossings_needed) : std::string("none of the n tested")) + "\n";
     }
   }
-  for (const auto& w : warnings) t += "warning: " + w + "\n";
-  t += "wrote " + out_dir + "/{roc,auc,thresholds,pod,pod_curve,pod_data,localisation,crossings,"
-                            "distributions,span,frontier}.csv and report.json\n";
+  t += collapsed_warnings(c, r, warnings);
   return t;
+}
+
+std::string written_line(const std::string& out_dir, const std::vector<std::string>& outputs) {
+  std::string csv, other;
+  for (const auto& f : outputs) {
+    const bool is_csv = f.size() > 4 && f.compare(f.size() - 4, 4, ".csv") == 0;
+    if (is_csv) csv += (csv.empty() ? "" : ",") + f.substr(0, f.size() - 4);
+    else other += (other.empty() ? "" : " and ") + f;
+  }
+  return "wrote " + out_dir + "/{" + csv + "}.csv" + (other.empty() ? "" : " and " + other) + "\n";
 }
 
 // ---------------------------------------------------------------- damage drawn per sample
@@ -888,8 +1065,13 @@ const Fields<RandomGroupRow> kPodSeverity = condition_fields<RandomGroupRow>({
     {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->sigma : kNaN)); }},
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
-    {"a90", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->a_p : kNaN)); }},
-    {"a90_95", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->a_p_conf : kNaN)); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? pod_status_name(*x.g.pod) : "no_fit"); }},
+    {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::pod_reported(*x.g.pod).a_p : kNaN); }},
+    {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("likelihood_ratio"); }},
+    {"a90_95_fraction",
+     [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::pod_reported(*x.g.pod).a_p_conf_lr : kNaN); }},
+    {"a90_95_wald_fraction",
+     [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::pod_reported(*x.g.pod).a_p_conf_wald : kNaN); }},
     {"warnings", [](const RandomGroupRow& x) { return CsvCell(join(x.g.warnings)); }},
 });
 
@@ -1033,8 +1215,11 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
     }
     if (g.pod) {
       const bool ok = g.pod->estimable();
-      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"n_hits", g.pod->n_hits},
-                       {"a90", jnum(ok ? g.pod->a_p : kNaN)}, {"a90_95", jnum(ok ? g.pod->a_p_conf : kNaN)}};
+      const st::PodReported rp = st::pod_reported(*g.pod);
+      (void)ok;
+      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", pod_status_name(*g.pod)},
+                       {"n_hits", g.pod->n_hits}, {"a90", jnum(rp.a_p)}, {"a90_95", jnum(rp.a_p_conf_lr)},
+                       {"a90_95_method", "likelihood_ratio"}, {"a90_95_wald", jnum(rp.a_p_conf_wald)}};
     }
     if (g.ahat) {
       const bool ok = g.ahat->estimable();
@@ -1055,10 +1240,16 @@ std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisRe
   std::string t;
   for (const auto& g : d.groups) {
     t += "random damage, " + group_text(c, r, g.group) + ": " + std::to_string(g.records.size()) + " assessments";
-    if (g.pod && g.pod->estimable())
-      t += "; hit/miss a90 " + num(g.pod->a_p) + ", a90/95 " + num(g.pod->a_p_conf);
-    else if (g.pod)
-      t += std::string("; hit/miss POD: ") + st::to_string(g.pod->status);
+    if (g.pod) {
+      const st::PodReported rp = st::pod_reported(*g.pod);
+      if (std::string_view(pod_status_name(*g.pod)) == "ok")
+        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95 " + num(rp.a_p_conf_lr) + " (likelihood ratio" +
+             (std::isfinite(rp.a_p_conf_wald) ? "; Wald " + num(rp.a_p_conf_wald) : std::string()) + ")";
+      else if (std::isfinite(rp.a_p))
+        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95: " + pod_status_name(*g.pod);
+      else
+        t += std::string("; hit/miss POD: ") + pod_status_name(*g.pod);
+    }
     if (g.ahat && g.ahat->estimable())
       t += "; a-hat a90 " + num(g.ahat->a_p) + ", a90/95 " + num(g.ahat->a_p_conf);
     if (g.localisation)

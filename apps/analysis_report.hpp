@@ -43,9 +43,11 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const stats
 nlohmann::json analysis_report(const AnalysisContext& c, const stats::AnalysisResult& r,
                                const std::vector<std::string>& outputs, const std::vector<std::string>& warnings);
 
-/// The printed summary, up to and including the "wrote ..." line.
+/// The printed summary, up to the warnings.
 std::string analysis_summary(const AnalysisContext& c, const stats::AnalysisResult& r,
-                             const std::vector<std::string>& warnings, const std::string& out_dir);
+                             const std::vector<std::string>& warnings);
+/// The closing line: exactly the files written (`outputs`, as report.json lists them) in out_dir.
+std::string written_line(const std::string& out_dir, const std::vector<std::string>& outputs);
 
 /// Damage drawn per sample (a random damage case): the drawn severity and
 /// position of each input record (NaN for records of other cases) and the

@@ -1,5 +1,5 @@
 // `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed] [--tolerance M]
-// [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--out DIR2] [--no-figures]`: detection
+// [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--pod-link logit|probit|cloglog] [--out DIR2] [--no-figures]`: detection
 // statistics of a finished (or interrupted) study (docs/analysis.md). Reads
 // the study (apps/study_results), maps its samples to stats records, runs
 // stats::analyze and writes roc.csv, auc.csv, thresholds.csv, pod.csv
@@ -244,6 +244,8 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   if (a.tolerance) opt.tolerance = *a.tolerance;
   opt.bootstrap_replicates = a.bootstrap;
   opt.frontier_pod = a.pod;
+  if (!st::parse_pod_link(a.pod_link, &opt.pod_link))
+    throw InputError("--pod-link " + a.pod_link + ": unknown link; allowed: logit, probit, cloglog");
   if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
   const SummaryParsed summary = parse_summary(a.summary);
   const fs::path dir = a.dir;
@@ -306,8 +308,9 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   nlohmann::json report = analysis_report(ctx, result, outputs, warnings);
   if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
   files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
-  std::string printed = analysis_summary(ctx, result, warnings, out.string());
+  std::string printed = analysis_summary(ctx, result, warnings);
   if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
+  printed += written_line(out.string(), outputs);
   return {std::move(files), std::move(report), std::move(printed)};
 }
 
@@ -333,6 +336,8 @@ void register_analyze_command(CLI::App& app) {
   cmd->add_option("--pod", a->pod,
                   "Detection rate whose lower confidence bound sets crossings_needed in frontier.csv, in (0, 1) "
                   "(default 0.9)");
+  cmd->add_option("--pod-link", a->pod_link,
+                  "Link of the hit/miss POD model on log severity: logit (default), probit or cloglog");
   cmd->add_option("--out", a->out, "Write the results here instead of DIR");
   cmd->add_flag("--no-figures", a->no_figures, "Skip the PNG figures (no Python needed)");
   cmd->callback([args] { run_guarded("analyze", [&] { return run_analyze(*args); }); });

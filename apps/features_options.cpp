@@ -66,8 +66,8 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
   f.noise_seed = static_cast<std::uint64_t>(r.integer("noise_seed", static_cast<long>(f.noise_seed), 0, kLongMax));
   f.noise_substream = static_cast<std::uint32_t>(r.integer("noise_substream", f.noise_substream, 0, 4294967295L));
   // Recorded only when given, so that a file without them resolves as before.
-  if (r.has("noise_scenario")) f.noise_scenario = static_cast<std::uint64_t>(r.integer("noise_scenario", 0, 0, kLongMax));
-  if (r.has("noise_sample")) f.noise_sample = static_cast<std::uint64_t>(r.integer("noise_sample", 0, 0, kLongMax));
+  if (r.has("noise_scenario")) f.noise_scenario = r.id64("noise_scenario");
+  if (r.has("noise_sample")) f.noise_sample = r.id64("noise_sample");
   if (r.has("noise_crossing"))
     f.noise_crossing = static_cast<std::uint32_t>(r.integer("noise_crossing", 0, 0, 4294967295L));
   const bool explicit_keys = r.has("window") || r.has("hop") || r.has("start");

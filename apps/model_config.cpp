@@ -57,8 +57,8 @@ void read_track(TableReader r, vtbi::TrackParams& t, IrregularityConfig& irr) {
   const auto id = [&r](const char* key, long hi) {
     return r.has(key) ? r.integer(key, 0, 0, hi) : 0L;
   };
-  irr.profile_scenario = static_cast<std::uint64_t>(id("profile_scenario", std::numeric_limits<long>::max()));
-  irr.profile_sample = static_cast<std::uint64_t>(id("profile_sample", std::numeric_limits<long>::max()));
+  if (r.has("profile_scenario")) irr.profile_scenario = r.id64("profile_scenario");
+  if (r.has("profile_sample")) irr.profile_sample = r.id64("profile_sample");
   irr.profile_substream = static_cast<std::uint32_t>(id("profile_substream", 4294967295L));
   irr.profile_crossing = static_cast<std::uint32_t>(id("profile_crossing", 4294967295L));
   if (irr.kind == "csv" || r.has("profile")) irr.profile = r.string("profile", "");

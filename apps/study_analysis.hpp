@@ -18,6 +18,7 @@ struct AnalyzeRequest {
   std::string dir;                 ///< the study's output directory
   std::string out;                 ///< where the tables go (empty: dir); named in the summary
   std::string summary = "max", score = "di";
+  std::string pod_link = "logit";  ///< logit, probit or cloglog
   double far = 0.01, confidence = 0.95, pod = 0.9;
   std::optional<double> tolerance;  ///< unset: the frame spacing
   std::size_t bootstrap = 2000;

@@ -2,6 +2,7 @@
 
 #include "kernels/common/format.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -100,6 +101,31 @@ long TableReader::integer(const std::string& key, long fallback, long lo, long h
   if (x < lo || x > hi)
     fail(key, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] (got " +
                   std::to_string(x) + ")");
+  (*resolved_)[key] = x;
+  return x;
+}
+
+std::uint64_t TableReader::id64(const std::string& key) {
+  read_.insert(key);
+  std::uint64_t x = 0;
+  const std::string allowed =
+      "must be an integer in [0, 9223372036854775807] or a string of digits up to \"18446744073709551615\" "
+      "(2^64 - 1, the baseline's id)";
+  if (const toml::value* v = find(key)) {
+    if (v->is_integer()) {
+      if (saturated(*v) || v->as_integer() < 0)
+        fail(key, allowed + " (got " + (saturated(*v) ? std::string("a number beyond the 64-bit integer range")
+                                                      : std::to_string(v->as_integer())) + ")");
+      x = static_cast<std::uint64_t>(v->as_integer());
+    } else if (v->is_string()) {
+      const std::string& t = v->as_string();
+      const auto r = std::from_chars(t.data(), t.data() + t.size(), x);
+      if (t.empty() || t[0] == '-' || t[0] == '+' || r.ec != std::errc() || r.ptr != t.data() + t.size())
+        fail(key, allowed + " (got \"" + t + "\")");
+    } else {
+      fail(key, allowed + " (got " + type_name(*v) + ")");
+    }
+  }
   (*resolved_)[key] = x;
   return x;
 }

@@ -33,6 +33,10 @@ class TableReader {
   std::string string(const std::string& key, const std::string& fallback);
   std::vector<long> integers(const std::string& key, const std::vector<long>& fallback, std::size_t count, long lo,
                              long hi);
+  /// A 64-bit stream id (absent: 0): an integer in [0, 2^63 - 1], or, since a
+  /// TOML integer stops at 2^63 - 1, a string of decimal digits up to
+  /// 2^64 - 1 (the baseline's sample id, as crossings.csv writes it).
+  std::uint64_t id64(const std::string& key);
   bool has(const std::string& key) const;
   /// The raw value of `key` (null when absent), marked as read, for a
   /// caller that reads it itself; its resolved entry is resolved_entry(key).

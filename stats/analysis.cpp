@@ -32,8 +32,6 @@ std::string text(double v) {
 
 }  // namespace
 
-const char* to_string(PodLink link) { return link == PodLink::logit ? "logit" : "probit"; }
-
 bool AnalysisOptions::IsValid(std::string* error) const {
   auto fail = [&](std::string m) {
     if (error) *error = std::move(m);
@@ -171,10 +169,10 @@ AnalysisResult analyze(const AnalysisInput& input, const AnalysisOptions& o) {
     ThresholdResult t;
     t.report = null_threshold(null[c], o.far, to);
     t.null = moments(null[c]);
-    t.resolved = o.far * static_cast<double>(t.report.empirical.n) >= 1.0;
+    t.resolved = t.report.certified;
     t.warnings = t.report.warnings;
     const auto& g = t.report.tail_fit;
-    if (g.status == GpdStatus::ok && g.poor_fit)
+    if (t.report.recommended_source == "gpd" && g.poor_fit)
       t.warnings.push_back("GPD fit is poor (Anderson-Darling A2 = " + num(g.anderson_darling) + ")");
     cr.threshold = std::move(t);
   }
@@ -258,19 +256,14 @@ AnalysisResult analyze(const AnalysisInput& input, const AnalysisOptions& o) {
     po.link = o.pod_link;
     po.confidence = o.confidence;
     po.pod_level = o.pod_level;
-    // Curve from half the smallest to four times the largest severity tested (at most 0.99).
-    po.curve_min = *smin / 2;
-    po.curve_max = std::min(0.99, 4 * *smax);
-    if (!(po.curve_max > po.curve_min)) po.curve_max = po.curve_min = 0.0;
+    // The curve over the severities studied only: beyond them it is the model's guess, not the data's.
+    po.curve_min = po.curve_max = 0.0;
     p.fit = fit_pod(sev, di, thr, po);
     p.has_estimates = p.fit.status == PodStatus::ok || p.fit.status == PodStatus::nonpositive_slope;
     p.has_a_p = p.fit.status == PodStatus::ok;
-    p.warnings = p.fit.warnings;
-    if (p.has_a_p && p.fit.a_p_conf >= 1.0)
-      p.warnings.push_back("a90" + std::string(p.fit.a_p >= 1.0 ? "" : "/95") +
-                           " >= 1: beyond any stiffness loss (f_sr < 1); the fit extrapolates far outside the data");
-    else if (p.has_a_p && p.fit.a_p_conf > *smax)
-      p.warnings.push_back("a90/95 lies above the largest severity tested (" + num(*smax) + "): extrapolated");
+    // The band's own warning repeats what a_p_status says when a90 is not reported.
+    for (const auto& w : p.fit.warnings)
+      if (p.fit.a_p_status == PodApStatus::ok || w.rfind("slope not significant", 0) != 0) p.warnings.push_back(w);
     res.conditions[c].pod = std::move(p);
   }
 

@@ -49,8 +49,6 @@ struct AnalysisOptions {
   bool IsValid(std::string* error) const;
 };
 
-const char* to_string(PodLink link);
-
 struct AnalysisInput {
   std::vector<ScenarioLabel> scenarios;    ///< by index
   std::vector<std::string> features{"default"};  ///< names of AssessmentRecord::feature
@@ -79,7 +77,7 @@ struct ScenarioResult {
 
 struct ThresholdResult {
   ThresholdReport report;
-  bool resolved = false;   ///< far * n >= 1
+  bool resolved = false;   ///< an order statistic certifies far: n >= min_n_for_far(far)
   Moments null;
   std::vector<std::string> warnings;  ///< the report's, and a poor GPD fit
 };

@@ -147,6 +147,9 @@ double gpd_log_pdf(double y, double xi, double sigma) {
   if (!(sigma > 0.0)) throw std::invalid_argument("gpd_log_pdf: sigma must be positive");
   if (y < 0.0) return -kInf;
   const double t = xi * y / sigma;
+  // xi = -1 is the uniform law on [0, sigma]: its end point y = sigma has the
+  // density 1/sigma (the exponent -1/xi - 1 is 0), which the constrained MLE uses.
+  if (xi == -1.0 && y <= sigma) return -std::log(sigma);
   if (t <= -1.0) return -kInf;
   return -std::log(sigma) - std::log1p(t) - (y / sigma) * log1p_over(t);
 }
@@ -241,6 +244,32 @@ GpdFit fit_gpd_exceedances(std::span<const double> y_in, const GpdOptions& o) {
     f.xi = nxi; f.sigma = ns; f.log_likelihood = nl;
     if (std::fabs(dxi) < 1e-12 && std::fabs(ds) < 1e-12 * ns) break;
   }
+  // The profile over theta maximises over sigma at fixed xi/sigma, so its
+  // lower end is not the constrained maximum on the edge xi = xi_min: maximise
+  // there over sigma (> |xi_min| ymax, the support) and keep the larger. At
+  // xi_min = -1 (uniform on [0, sigma]) the likelihood -k log sigma is largest
+  // at sigma = ymax.
+  {
+    const double kd = static_cast<double>(f.n_exceed);
+    double sb = ymax, lb = -kd * std::log(ymax);
+    if (o.xi_min > -1.0) {
+      auto ll = [&](double ls) { return gpd_log_likelihood(y_in, o.xi_min, std::exp(ls)); };
+      double a = std::log(-o.xi_min * ymax) + 1e-12, b = a + std::log(1e6);
+      const double r = 0.5 * (std::sqrt(5.0) - 1.0);
+      double c = b - r * (b - a), d = a + r * (b - a), fc = ll(c), fd = ll(d);
+      for (int i = 0; i < 300 && b - a > 1e-14 * std::fabs(a) + 1e-300; ++i) {
+        if (fc >= fd) { b = d; d = c; fd = fc; c = b - r * (b - a); fc = ll(c); }
+        else { a = c; c = d; fc = fd; d = a + r * (b - a); fd = ll(d); }
+      }
+      sb = std::exp(fc >= fd ? c : d);
+      lb = ll(std::log(sb));
+    }
+    if (lb > f.log_likelihood) {
+      f.xi = o.xi_min;
+      f.sigma = sb;
+      f.log_likelihood = lb;
+    }
+  }
   const double xi_tol = 1e-6 * (o.xi_max - o.xi_min);
   f.shape_at_bound = f.xi <= o.xi_min + xi_tol || f.xi >= o.xi_max - xi_tol;
   if (f.shape_at_bound) f.warnings.push_back("GPD shape estimate at the search bound: fit unreliable");
@@ -257,6 +286,9 @@ GpdFit fit_gpd_exceedances(std::span<const double> y_in, const GpdOptions& o) {
     f.warnings.push_back("observed information not positive definite: no standard errors");
   }
   if (f.xi <= -0.5) f.warnings.push_back("shape <= -0.5: maximum-likelihood asymptotics do not hold");
+  // At xi = -1 the fitted law ends at the largest exceedance (G = 1 there):
+  // A2's log(1 - G) is clamped, so such a fit always reads as poor, as a fit
+  // on the shape's bound should.
   goodness_of_fit(f, std::vector<double>(y_in.begin(), y_in.end()));
   f.poor_fit = f.anderson_darling > o.ad_critical;
   if (f.poor_fit)

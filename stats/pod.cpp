@@ -13,15 +13,24 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double link_cdf(PodLink l, double eta) {
-  return l == PodLink::logit ? 1.0 / (1.0 + std::exp(-eta)) : normal_cdf(eta);
+  if (l == PodLink::logit) return 1.0 / (1.0 + std::exp(-eta));
+  if (l == PodLink::probit) return normal_cdf(eta);
+  return -std::expm1(-std::exp(eta));
 }
 double link_quantile(PodLink l, double p) {
-  return l == PodLink::logit ? std::log(p / (1.0 - p)) : normal_quantile(p);
+  if (l == PodLink::logit) return std::log(p / (1.0 - p));
+  if (l == PodLink::probit) return normal_quantile(p);
+  return std::log(-std::log1p(-p));
 }
-// log F(eta) and log(1 - F(eta)).
-double log_f(PodLink l, double eta) {
-  if (l == PodLink::probit) return log_normal_cdf(eta);
-  return eta >= 0.0 ? -std::log1p(std::exp(-eta)) : eta - std::log1p(std::exp(eta));
+// log F(eta) (hit) or log(1 - F(eta)) (miss), stable in both tails.
+double log_obs(PodLink l, double eta, bool hit) {
+  if (l == PodLink::cloglog) {
+    const double u = std::exp(eta);
+    return hit ? std::log(-std::expm1(-u)) : -u;
+  }
+  const double e = hit ? eta : -eta;  // logit and probit are symmetric
+  if (l == PodLink::probit) return log_normal_cdf(e);
+  return e >= 0.0 ? -std::log1p(std::exp(-e)) : e - std::log1p(std::exp(e));
 }
 // First and second derivative of the log-likelihood of one observation in eta.
 void eta_derivs(PodLink l, double eta, bool hit, double& d1, double& d2) {
@@ -29,6 +38,22 @@ void eta_derivs(PodLink l, double eta, bool hit, double& d1, double& d2) {
     const double f = link_cdf(l, eta);
     d1 = (hit ? 1.0 : 0.0) - f;
     d2 = -f * (1.0 - f);
+    return;
+  }
+  if (l == PodLink::cloglog) {
+    const double u = std::exp(eta);
+    if (!hit) {
+      d1 = d2 = -u;
+    } else if (u < 1e-5) {  // u/expm1(u) = 1 - u/2 + ..., its eta-derivative -u/2 + ...
+      d1 = 1.0 - 0.5 * u;
+      d2 = -0.5 * u;
+    } else if (u > 700.0) {  // u e^-u: below any double's resolution of the sum
+      d1 = d2 = 0.0;
+    } else {
+      const double em = std::expm1(u);
+      d1 = u / em;
+      d2 = u * (em - u * std::exp(u)) / (em * em);
+    }
     return;
   }
   if (hit) {
@@ -43,13 +68,89 @@ void eta_derivs(PodLink l, double eta, bool hit, double& d1, double& d2) {
 }
 double loglik(PodLink l, std::span<const double> x, std::span<const HitMiss> d, double b0, double b1) {
   double s = 0.0;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const double eta = b0 + b1 * x[i];
-    s += d[i].hit ? log_f(l, eta) : log_f(l, -eta);
-  }
+  for (std::size_t i = 0; i < x.size(); ++i) s += log_obs(l, b0 + b1 * x[i], d[i].hit);
   return s;
 }
+
+/// max over b1 >= 0 of the log-likelihood with eta_i = zp + b1 (x_i - t): concave
+/// in b1 (every link here is log-concave), so Newton with step halving from b1_start.
+double profile_at(PodLink l, std::span<const double> x, std::span<const HitMiss> d, double zp, double t,
+                  double b1_start) {
+  auto ll_of = [&](double b1) { return loglik(l, x, d, zp - b1 * t, b1); };
+  double b1 = std::max(b1_start, 0.0), ll = ll_of(b1);
+  for (int it = 0; it < 100; ++it) {
+    double g = 0.0, h = 0.0;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      double d1, d2;
+      eta_derivs(l, zp + b1 * (x[i] - t), d[i].hit, d1, d2);
+      g += d1 * (x[i] - t);
+      h += d2 * (x[i] - t) * (x[i] - t);
+    }
+    if (!(h < 0.0)) break;
+    double step = -g / h, nb = std::max(0.0, b1 + step), nl = ll_of(nb);
+    for (int k = 0; k < 60 && !(nl >= ll); ++k) {
+      step *= 0.5;
+      nb = std::max(0.0, b1 + step);
+      nl = ll_of(nb);
+    }
+    if (!(nl >= ll)) break;
+    const bool done = std::fabs(nb - b1) <= 1e-12 * (1.0 + b1);
+    b1 = nb;
+    ll = nl;
+    if (done) break;
+  }
+  return ll;
+}
 }  // namespace
+
+const char* to_string(PodLink l) {
+  switch (l) {
+    case PodLink::logit: return "logit";
+    case PodLink::probit: return "probit";
+    case PodLink::cloglog: return "cloglog";
+  }
+  return "logit";
+}
+
+bool parse_pod_link(const std::string& name, PodLink* link) {
+  for (PodLink l : {PodLink::logit, PodLink::probit, PodLink::cloglog})
+    if (name == to_string(l)) {
+      *link = l;
+      return true;
+    }
+  return false;
+}
+
+const char* to_string(PodApStatus s) {
+  switch (s) {
+    case PodApStatus::ok: return "ok";
+    case PodApStatus::bound_above_data: return "a90_95_above_data";
+    case PodApStatus::a_p_above_data: return "a90_above_data";
+    case PodApStatus::a_p_below_data: return "a90_below_data";
+    case PodApStatus::slope_not_significant: return "slope_not_significant";
+    case PodApStatus::no_fit: return "no_fit";
+  }
+  return "no_fit";
+}
+
+PodReported pod_reported(const PodFit& f) {
+  PodReported r{kNaN, kNaN, kNaN, kNaN};
+  if (f.status != PodStatus::ok) return r;
+  const bool ap = f.a_p_status == PodApStatus::ok || f.a_p_status == PodApStatus::bound_above_data;
+  if (!ap) return r;
+  auto inside = [&](double v) { return std::isfinite(v) && v <= f.severity_max ? v : kNaN; };
+  r.a_p = f.a_p;
+  r.a_p_conf_lr = f.a_p_status == PodApStatus::ok ? f.a_p_conf_lr : kNaN;
+  r.a_p_conf_wald = inside(f.a_p_conf);
+  r.a_p_conf_band = inside(f.a_p_conf_band);
+  return r;
+}
+
+double pod_profile_log_likelihood(std::span<const HitMiss> d, const PodFit& f, double t) {
+  std::vector<double> x(d.size());
+  for (std::size_t i = 0; i < d.size(); ++i) x[i] = std::log(d[i].severity);
+  return profile_at(f.link, x, d, link_quantile(f.link, f.pod_level), t, f.beta1);
+}
 
 const char* to_string(PodStatus s) {
   switch (s) {
@@ -100,6 +201,9 @@ PodFit fit_pod(std::span<const HitMiss> d, const PodOptions& o) {
     }
   }
   const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
+  f.severity_min = std::exp(*xmin_it);
+  f.severity_max = std::exp(*xmax_it);
+  f.a_p_conf_lr = f.slope_p_value = f.log_likelihood_null = kNaN;
   if (*xmin_it == *xmax_it) {
     f.status = PodStatus::single_severity;
     f.warnings.push_back("all severities equal: POD slope not identifiable");
@@ -194,6 +298,38 @@ PodFit fit_pod(std::span<const HitMiss> d, const PodOptions& o) {
   f.se_log_a_p = std::sqrt(std::max(0.0, vxp));
   f.a_p = std::exp(xp);
   f.a_p_conf = std::exp(xp + zc * f.se_log_a_p);
+  // Likelihood ratio: the intercept-only model is the profile's limit as
+  // log a_p -> inf, so the bound is finite iff the slope is significant.
+  {
+    const double pbar0 = static_cast<double>(f.n_hits) / static_cast<double>(f.n);
+    f.log_likelihood_null = static_cast<double>(f.n_hits) * std::log(pbar0) +
+                            static_cast<double>(f.n - f.n_hits) * std::log1p(-pbar0);
+    const double dev = 2.0 * (f.log_likelihood - f.log_likelihood_null);
+    f.slope_p_value = 1.0 - normal_cdf(std::sqrt(std::max(0.0, dev)));
+    const double crit = zc * zc;
+    auto excess = [&](double t) { return 2.0 * (f.log_likelihood - profile_at(o.link, x, d, zp, t, b1)) - crit; };
+    if (dev > crit) {
+      const double scale = std::max({f.se_log_a_p, *xmax_it - *xmin_it, 1e-3});
+      double lo = xp, hi = xp + scale;
+      for (int k = 0; k < 200 && !(excess(hi) > 0.0); ++k) {
+        lo = hi;
+        hi = xp + scale * std::ldexp(1.0, k + 1);
+      }
+      if (excess(hi) > 0.0) {
+        for (int k = 0; k < 200 && hi - lo > 1e-12 * (1.0 + std::fabs(hi)); ++k) {
+          const double mid = 0.5 * (lo + hi);
+          (excess(mid) > 0.0 ? hi : lo) = mid;
+        }
+        f.a_p_conf_lr = std::exp(0.5 * (lo + hi));
+      }
+    }
+  }
+  // What the data support: a number only inside the severities studied.
+  if (!(f.slope_p_value < 1.0 - o.confidence) || !std::isfinite(f.a_p_conf_lr)) f.a_p_status = PodApStatus::slope_not_significant;
+  else if (f.a_p > f.severity_max) f.a_p_status = PodApStatus::a_p_above_data;
+  else if (f.a_p < f.severity_min) f.a_p_status = PodApStatus::a_p_below_data;
+  else if (f.a_p_conf_lr > f.severity_max) f.a_p_status = PodApStatus::bound_above_data;
+  else f.a_p_status = PodApStatus::ok;
   // Fieller-type: beta0 + beta1 x - zc sqrt(v(x)) = zp, larger root of the squared equation.
   const double A = b1 * b1 - zc * zc * f.cov[3];
   const double B = b1 * (b0 - zp) - zc * zc * f.cov[1];

@@ -170,7 +170,9 @@ OperatingPoint tpr_at_fpr(const Roc& roc, double f) {
   const auto& p = roc.points;
   std::size_t best = 0;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (p[i].fpr <= f && p[i].tpr >= p[best].tpr) best = i;
+    // Among vertices of equal best TPR the one of lowest FPR: the same
+    // detections for fewer false alarms.
+    if (p[i].fpr <= f && (p[i].tpr > p[best].tpr || (p[i].tpr == p[best].tpr && p[i].fpr < p[best].fpr))) best = i;
   op.threshold = p[best].threshold;
   op.fpr = p[best].fpr;
   op.tpr = p[best].tpr;

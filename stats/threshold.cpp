@@ -2,6 +2,7 @@
 
 #include "stats/special.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -77,9 +78,38 @@ EmpiricalThreshold empirical_threshold(std::span<const double> x, double alpha, 
                          " upper bound at alpha = " + short_number(alpha) + ": need n >= " +
                          std::to_string(t.min_n_for_bound) + ", have " + std::to_string(t.n));
   }
-  if (alpha * static_cast<double>(t.n) < 1.0)
-    t.warnings.push_back("alpha < 1/n: the empirical quantile is the sample maximum; use the GPD tail");
   return t;
+}
+
+std::size_t far_rank(std::size_t n, double alpha) {
+  if (!(alpha > 0.0 && alpha < 1.0)) throw std::invalid_argument("far_rank: alpha must lie in (0, 1)");
+  // m = floor(alpha (n+1)) null values may lie above the threshold in
+  // expectation. alpha is typed in decimal (0.01 is not exact in binary): a
+  // product within 1e-9 of an integer counts as that integer, so 0.01 x 100
+  // gives m = 1, not 0.
+  const double a = alpha * (static_cast<double>(n) + 1.0);
+  const double m = std::floor(a * (1.0 + 1e-9));
+  return n + 1 - static_cast<std::size_t>(std::min(m, static_cast<double>(n)));
+}
+
+std::size_t min_n_for_far(double alpha) {
+  if (!(alpha > 0.0 && alpha < 1.0)) throw std::invalid_argument("min_n_for_far: alpha must lie in (0, 1)");
+  auto n = static_cast<std::size_t>(std::max(0.0, std::floor(1.0 / alpha - 1.0) - 1.0));
+  while (far_rank(n, alpha) > n) ++n;
+  return n;
+}
+
+FarCertificate far_certificate(std::span<const double> x, double threshold, double confidence) {
+  if (x.empty()) throw std::invalid_argument("far_certificate: empty null sample");
+  if (!(confidence > 0.0 && confidence < 1.0)) throw std::invalid_argument("far_certificate: confidence must lie in (0, 1)");
+  FarCertificate c;
+  c.confidence = confidence;
+  for (double v : x) c.below += v <= threshold ? 1 : 0;
+  const double n = static_cast<double>(x.size()), j = static_cast<double>(c.below);
+  c.in_sample_far = (n - j) / n;
+  c.expected_far = (n + 1.0 - j) / (n + 1.0);
+  c.far_upper_bound = c.below == 0 ? 1.0 : incomplete_beta_inverse(confidence, n + 1.0 - j, j);
+  return c;
 }
 
 ThresholdReport null_threshold(std::span<const double> x, double alpha, const ThresholdOptions& o,
@@ -94,16 +124,44 @@ ThresholdReport null_threshold(std::span<const double> x, double alpha, const Th
   } else if (r.tail_fit.status != GpdStatus::ok) {
     r.warnings.push_back("GPD tail fit unavailable");
   }
-  const bool resolved = alpha * static_cast<double>(r.empirical.n) >= 1.0;
-  if (resolved) {
-    r.recommended = r.empirical.quantile;
-    r.recommended_source = "empirical";
+  const std::size_t n = r.empirical.n;
+  const std::size_t k = far_rank(n, alpha);
+  r.n_for_expected = min_n_for_far(alpha);
+  r.n_for_bound = r.empirical.min_n_for_bound;
+  const auto s = sorted_copy(x, "threshold: null sample");
+  if (k <= n) {
+    r.recommended = s[k - 1];
+    r.recommended_source = "order_statistic";
+    r.rank = k;
+    r.certified = true;
+    r.far_status = "certified";
   } else if (r.tail) {
     r.recommended = r.tail->threshold;
     r.recommended_source = "gpd";
+    r.far_status = "model_based";
   } else {
-    r.recommended = r.empirical.quantile;  // = sample maximum here
+    r.recommended = s.back();
     r.recommended_source = "sample_max";
+    r.rank = n;
+    r.far_status = "not_certified";
+  }
+  r.far = far_certificate(x, r.recommended, o.confidence);
+  // The GPD matters only where it sets the threshold.
+  if (r.certified) r.warnings = r.empirical.warnings;
+  if (!r.certified) {
+    // One warning says it all: the order-statistic bound's own "sample too
+    // small" is part of it.
+    r.warnings.clear();
+    char e[32];
+    std::snprintf(e, sizeof e, "%.3g", 1.0 / static_cast<double>(n + 1));
+    r.warnings.push_back(std::to_string(n) + " healthy values cannot certify FAR " + short_number(alpha) +
+                         " (the sample maximum's expected FAR is 1/" + std::to_string(n + 1) + " = " + e + "); " +
+                         (r.tail ? "the threshold is the GPD tail model's" : "the threshold is the sample maximum") +
+                         "; certifying " + short_number(alpha) + " needs n >= " + std::to_string(r.n_for_expected) +
+                         " (in expectation) or " + std::to_string(r.n_for_bound) + " (at confidence " +
+                         short_number(o.confidence) + ")");
+    if (r.tail)
+      for (const auto& w : r.tail_fit.warnings) r.warnings.push_back("GPD: " + w);
   }
   return r;
 }

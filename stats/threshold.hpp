@@ -40,14 +40,43 @@ std::size_t min_n_for_upper_bound(double p, double confidence);
 EmpiricalThreshold empirical_threshold(std::span<const double> null_sample, double alpha,
                                        const ThresholdOptions& options = {});
 
+/// The rank of the order statistic whose threshold (alarm iff x > x_(k)) has
+/// expected false-alarm rate at most alpha: k = ceil((n+1)(1-alpha)), i.e.
+/// the largest k with (n+1-k)/(n+1) <= alpha; n + 1 when even the sample
+/// maximum's expected rate 1/(n+1) exceeds alpha (no order statistic certifies it).
+std::size_t far_rank(std::size_t n, double alpha);
+/// Smallest n for which far_rank(n, alpha) <= n: the sample maximum then has
+/// expected FAR 1/(n+1) <= alpha (n >= 1/alpha - 1).
+std::size_t min_n_for_far(double alpha);
+
+/// What n null values certify about the false-alarm rate of a threshold t,
+/// without assuming a distribution (continuous null F): with j = #{x_i <= t},
+/// t >= x_(j), and 1 - F(x_(j)) ~ Beta(n + 1 - j, j).
+struct FarCertificate {
+  std::size_t below = 0;           ///< j = #{x_i <= t}
+  double in_sample_far = 0.0;      ///< (n - j)/n: the null values above t
+  double expected_far = 0.0;       ///< (n + 1 - j)/(n + 1) >= E FAR(t)
+  double far_upper_bound = 0.0;    ///< the confidence-quantile of Beta(n+1-j, j) (1 when j = 0)
+  double confidence = 0.0;
+};
+FarCertificate far_certificate(std::span<const double> null_sample, double threshold, double confidence);
+
 struct ThresholdReport {
   EmpiricalThreshold empirical;
   GpdFit tail_fit;                  ///< generalised Pareto fit of the upper tail
   std::optional<GpdQuantile> tail;  ///< GPD threshold at alpha (when the fit succeeded)
-  /// Recommended threshold: the empirical quantile when alpha >= 1/n (resolved by the
-  /// sample), else the GPD extrapolation when available, else the sample maximum.
+  /// Recommended threshold: the order statistic x_(k), k = far_rank(n, alpha), when
+  /// k <= n (expected FAR <= alpha for any continuous null); else the GPD
+  /// extrapolation when available (model-based); else the sample maximum, which
+  /// does NOT certify alpha (its expected FAR is 1/(n+1) > alpha).
   double recommended = 0.0;
-  std::string recommended_source;   ///< "empirical", "gpd" or "sample_max"
+  std::string recommended_source;   ///< "order_statistic", "gpd" or "sample_max"
+  std::size_t rank = 0;             ///< k of the order statistic (order_statistic, sample_max); 0 for gpd
+  bool certified = false;           ///< expected FAR <= alpha without a model (source order_statistic)
+  std::string far_status;           ///< "certified", "model_based" or "not_certified"
+  FarCertificate far;               ///< of `recommended`, from the null sample
+  std::size_t n_for_expected = 0;   ///< min_n_for_far(alpha)
+  std::size_t n_for_bound = 0;      ///< = empirical.min_n_for_bound: the sample maximum's FAR bound reaches alpha
   std::vector<std::string> warnings;
 };
 

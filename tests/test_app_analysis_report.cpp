@@ -86,8 +86,8 @@ TEST(AppAnalysisReport, VariantColumnsBlocksAndText) {
   EXPECT_EQ(rows(files, "auc.csv"), 3u);
   EXPECT_EQ(rows(files, "assessments.csv"), 48u);
   EXPECT_EQ(rows(files, "frontier.csv"), 3u);
-  const std::string summary = app::analysis_summary(c, r, app::analysis_warnings(c, r), "out");
-  EXPECT_NE(summary.find("144 km/h, track low, feature paper, n = 4: null n = 8"), std::string::npos) << summary;
+  const std::string summary = app::analysis_summary(c, r, app::analysis_warnings(c, r));
+  EXPECT_NE(summary.find("144 km/h, track low, feature paper, n = 4: healthy n = 8"), std::string::npos) << summary;
   EXPECT_NE(summary.find("frontier"), std::string::npos) << summary;
   const auto rep = app::analysis_report(c, r, {}, {});
   ASSERT_EQ(rep["thresholds"].size(), 3u);

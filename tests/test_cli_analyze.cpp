@@ -11,11 +11,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -108,13 +110,17 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
        "bootstrap_upper,far,tpr_at_far,fpr_at_far,roc_threshold_at_far,tpr_at_far_interpolated,null_threshold,"
        "detection_rate,detection_lower,detection_upper,di_mean,di_sd,null_mean,warnings"},
       {"thresholds.csv",
-       "speed_kmh,track_class,n_null,far,confidence,threshold,source,resolved,empirical_quantile,bound_available,"
+       "speed_kmh,track_class,n_null,far,confidence,threshold,source,resolved,far_status,rank,in_sample_far,"
+       "expected_far,far_upper_bound,n_for_expected_far,n_for_far_bound,empirical_quantile,bound_available,"
        "bound_rank,upper_bound,bound_coverage,min_n_for_bound,gpd_status,gpd_u,gpd_exceedances,gpd_xi,gpd_se_xi,"
        "gpd_sigma,gpd_se_sigma,gpd_anderson_darling,gpd_ks_p_value,gpd_poor_fit,gpd_few_exceedances,"
        "gpd_shape_at_bound,gpd_threshold,gpd_se,gpd_upper_bound,gpd_extrapolated,null_mean,null_sd,null_max,warnings"},
       {"pod.csv",
        "speed_kmh,track_class,threshold,n,n_hits,severities,status,link,beta0,beta1,mu,sigma,cov_beta0,cov_beta01,"
-       "cov_beta1,log_likelihood,iterations,a90,se_log_a90,a90_95,a90_95_band,separation_severity,warnings"},
+       "cov_beta1,log_likelihood,iterations,log_likelihood_null,slope_p_value,severity_min_fraction,"
+       "severity_max_fraction,a90_status,a90_fraction,se_log_a90,a90_95_method,a90_95_fraction,a90_95_wald_fraction,"
+       "a90_95_band_fraction,separation_fraction,largest_severity_fraction,n_at_largest,hits_at_largest,"
+       "hit_rate_at_largest,hit_rate_at_largest_lower,hit_rate_at_largest_upper,warnings"},
       {"pod_curve.csv", "speed_kmh,track_class,severity,pod,lower,upper"},
       {"pod_data.csv", "speed_kmh,track_class,severity,n,hits,hit_rate,wilson_lower,wilson_upper"},
       {"localisation.csv",
@@ -148,6 +154,16 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
   ASSERT_EQ(thr.size(), 1u);
   EXPECT_EQ(thr[0].at("n_null"), "12");
   EXPECT_EQ(thr[0].at("source"), "sample_max");  // FAR 0.01 < 1/12 and too few exceedances for a GPD
+  // The sample maximum itself (not a quantile interpolated below it), flagged as not certifying 0.01:
+  // its expected FAR is 1/13, its 0.95 upper bound 1 - 0.05^(1/12).
+  EXPECT_EQ(thr[0].at("threshold"), thr[0].at("null_max"));
+  EXPECT_EQ(thr[0].at("far_status"), "not_certified");
+  EXPECT_EQ(std::stod(thr[0].at("in_sample_far")), 0.0);
+  EXPECT_NEAR(std::stod(thr[0].at("expected_far")), 1.0 / 13.0, 1e-12);
+  EXPECT_NEAR(std::stod(thr[0].at("far_upper_bound")), 1.0 - std::pow(0.05, 1.0 / 12.0), 1e-12);
+  EXPECT_EQ(thr[0].at("n_for_expected_far"), "99");
+  EXPECT_EQ(thr[0].at("n_for_far_bound"), "299");
+  EXPECT_NE(r.out.find("FAR 0.01 NOT certified: expected FAR 1/13"), std::string::npos) << r.out;
   const auto loc = read_rows(out / "localisation.csv");
   ASSERT_EQ(loc.size(), 2u);
   const double p = std::stod(loc[1].at("p_within"));
@@ -156,7 +172,11 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
   const auto pod = read_rows(out / "pod.csv");
   ASSERT_EQ(pod.size(), 1u);
   EXPECT_EQ(pod[0].at("status"), "complete_separation");  // d10 never detected, d30 always
-  EXPECT_EQ(pod[0].at("a90"), "");
+  EXPECT_EQ(pod[0].at("a90_fraction"), "");
+  // The bound the data do support instead: the observed hit rate at the largest severity (d30: 12 of 12).
+  EXPECT_EQ(pod[0].at("a90_status"), "complete_separation");
+  EXPECT_EQ(pod[0].at("hits_at_largest"), pod[0].at("n_at_largest"));
+  EXPECT_NE(r.out.find("observed hit rate at 0.3: 12/12 = 1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("POD: no a90: complete_separation"), std::string::npos) << r.out;
   // report.json: the inputs and the same numbers.
   const auto rep = nlohmann::json::parse(slurp(out / "report.json"));
@@ -166,6 +186,15 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
   EXPECT_EQ(rep["inputs"]["summary"], "max");
   EXPECT_EQ(rep["auc"].size(), 2u);
   EXPECT_EQ(rep["figures"]["status"], "skipped");
+  // The closing line names exactly the files written (report.json's outputs), each of which exists.
+  std::string csv;
+  for (const auto& f : rep["outputs"]) {
+    const std::string name = f.get<std::string>();
+    EXPECT_TRUE(fs::exists(out / name)) << name;
+    if (name != "report.json") csv += (csv.empty() ? "" : ",") + name.substr(0, name.size() - 4);
+  }
+  EXPECT_NE(r.out.find("wrote " + out.string() + "/{" + csv + "}.csv and report.json\n"), std::string::npos) << r.out;
+  EXPECT_NE(csv.find("assessments"), std::string::npos);
   // Printed summary.
   EXPECT_NE(r.out.find("AUC"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("TPR at FAR 0.01"), std::string::npos) << r.out;
@@ -284,6 +313,7 @@ TEST_F(Analyze, RefusesBadInput) {
   expect_refused(s + " --far 1", "must lie in (0, 1)");
   expect_refused(s + " --far 1.5", "must lie in (0, 1)");
   expect_refused(s + " --confidence 1", "--confidence 1: must lie in (0, 1)");
+  expect_refused(s + " --pod-link loglog", "--pod-link loglog: unknown link; allowed: logit, probit, cloglog");
 }
 
 namespace {

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -61,6 +62,14 @@ std::vector<Row> rows(const fs::path& csv) {
   return out;
 }
 
+/// A crossings.csv id as a TOML value: ids above 2^63 - 1 (the baseline's
+/// 2^64 - 1) do not fit a TOML integer and go as a string of digits.
+std::string toml_id(const std::string& v) {
+  std::uint64_t x = 0;
+  std::from_chars(v.data(), v.data() + v.size(), x);
+  return x > 9223372036854775807ull ? "\"" + v + "\"" : v;
+}
+
 /// The simulate configuration of one crossing of kStudy from its row; with
 /// `ids` false the stream ids are left at their defaults (0).
 std::string simulate_config(const Row& r, bool ids, const std::string& reference) {
@@ -69,14 +78,14 @@ std::string simulate_config(const Row& r, bool ids, const std::string& reference
                   "\n[track]\nmodel = \"none\"\nirregularity = \"low\"\nseed = 11\n";
   if (ids)
     for (const char* k : {"profile_scenario", "profile_sample", "profile_substream", "profile_crossing"})
-      s += std::string(k) + " = " + r.at(k) + "\n";
+      s += std::string(k) + " = " + toml_id(r.at(k)) + "\n";
   s += "[bridge]\nspan = 15\nei_factor = " + r.at("ei_factor") + "\n";
   if (r.at("damage") == "1") s += "[[bridge.damage]]\nposition = 7.5\nseverity = 0.25\n";
   s += "[features]\nenabled = true\nframes = 4\nnoise = 0.05\nnoise_seed = 11\nnoise_substream = " +
        r.at("noise_substream") + "\n";
   if (ids)
     for (const char* k : {"noise_scenario", "noise_sample", "noise_crossing"})
-      s += std::string(k) + " = " + r.at(k) + "\n";
+      s += std::string(k) + " = " + toml_id(r.at(k)) + "\n";
   if (!reference.empty()) s += "reference = \"" + reference + "\"\n";
   return s;
 }
@@ -133,6 +142,33 @@ TEST_F(StudyRerun, EveryCrossingOfAStudyReRunsAloneWithItsDi) {
   // The stream ids are what makes it the study's crossing: without them the
   // profile and the noise are those of scenario 0, sample 0.
   EXPECT_NE(simulate_di(ref, test, /*ids=*/false, "zero"), expected);
+}
+
+TEST_F(StudyRerun, BaselineRowsReRunToo) {
+  // reference = "baseline" with the default shared profile: the baseline
+  // crossing's row carries sample id 2^64 - 1, and so does every test
+  // crossing's profile stream (it rides on the baseline's track). Both re-run
+  // from their rows (the big ids as strings), giving the study's DI bit for bit.
+  std::string text = kStudy;
+  text.replace(text.find("reference = \"fresh\""), 19, "reference = \"baseline\"");
+  const fs::path study = write("study_baseline.toml", text);
+  const auto s = driveby::test::run_driveby("study '" + study.string() + "' --out '" + (dir_ / "b").string() + "'", dir_);
+  ASSERT_EQ(s.code, 0) << s.err;
+  const auto crossings = rows(dir_ / "b" / "crossings.csv");
+  const auto samples = rows(dir_ / "b" / "samples.csv");
+  const auto base = std::find_if(crossings.begin(), crossings.end(), [](const Row& r) { return r.at("role") == "baseline"; });
+  ASSERT_NE(base, crossings.end());
+  const auto test = std::find_if(crossings.begin(), crossings.end(), [](const Row& r) {
+    return r.at("role") == "test" && r.at("scenario") == "1" && r.at("sample") == "1";
+  });
+  ASSERT_NE(test, crossings.end());
+  EXPECT_EQ(base->at("noise_sample"), "18446744073709551615");
+  EXPECT_EQ(test->at("profile_sample"), "18446744073709551615");
+  std::vector<std::string> expected;
+  for (const Row& r : samples)
+    if (r.at("scenario") == "1" && r.at("sample") == "1") expected.push_back(r.at("di"));
+  ASSERT_EQ(expected.size(), 4u);
+  EXPECT_EQ(simulate_di(*base, *test, /*ids=*/true, "baseline"), expected);
 }
 
 TEST_F(StudyRerun, StoredFeaturesAreTheCrossingsMfccBitForBit) {

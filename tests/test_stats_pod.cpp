@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <stdexcept>
 #include <vector>
@@ -127,3 +129,148 @@ TEST(StatsPod, BadInputThrows) {
   EXPECT_THROW(fit_pod(sev, di, 0.1), std::invalid_argument);
 }
 
+
+// ---------------------------------------------------------------- what a fit supports
+namespace {
+/// Severity groups (severity, trials, hits) as hit/miss data.
+std::vector<HitMiss> groups(const std::vector<std::array<double, 3>>& g) {
+  std::vector<HitMiss> d;
+  for (const auto& [a, n, h] : g)
+    for (int i = 0; i < static_cast<int>(n); ++i) d.push_back({a, i < static_cast<int>(h)});
+  return d;
+}
+/// Written in the test: F of each link, and the log-likelihood.
+double cdf_by_hand(PodLink l, double eta) {
+  if (l == PodLink::logit) return 1.0 / (1.0 + std::exp(-eta));
+  if (l == PodLink::probit) return 0.5 * std::erfc(-eta / std::sqrt(2.0));
+  return 1.0 - std::exp(-std::exp(eta));
+}
+double quantile_by_hand(PodLink l, double p) {
+  if (l == PodLink::logit) return std::log(p / (1 - p));
+  if (l == PodLink::probit) {  // bisection on the erfc form
+    double lo = -10, hi = 10;
+    for (int i = 0; i < 200; ++i) ((cdf_by_hand(l, 0.5 * (lo + hi)) < p) ? lo : hi) = 0.5 * (lo + hi);
+    return 0.5 * (lo + hi);
+  }
+  return std::log(-std::log(1 - p));
+}
+double ll_by_hand(PodLink l, const std::vector<HitMiss>& d, double b0, double b1) {
+  double s = 0;
+  for (const auto& h : d) {
+    const double p = cdf_by_hand(l, b0 + b1 * std::log(h.severity));
+    s += h.hit ? std::log(p) : std::log1p(-p);
+  }
+  return s;
+}
+double golden(const std::function<double(double)>& f, double a, double b) {
+  const double r = 0.5 * (std::sqrt(5.0) - 1.0);
+  double c = b - r * (b - a), e = a + r * (b - a), fc = f(c), fe = f(e);
+  for (int i = 0; i < 90; ++i) {
+    if (fc >= fe) {
+      b = e; e = c; fe = fc; c = b - r * (b - a); fc = f(c);
+    } else {
+      a = c; c = e; fc = fe; e = a + r * (b - a); fe = f(e);
+    }
+  }
+  return 0.5 * (a + b);
+}
+/// The profile over log a90 = t (beta0 = F^-1(0.9) - beta1 t, best beta1 by golden section), its
+/// maximum, and the likelihood-ratio bound: the t > argmax where the deviance reaches z_0.95^2.
+double lr_bound_by_hand(PodLink l, const std::vector<HitMiss>& d, double b1_scale, double t_guess) {
+  const double zp = quantile_by_hand(l, 0.9);
+  auto prof = [&](double t) {
+    auto f = [&](double b1) { return ll_by_hand(l, d, zp - b1 * t, b1); };
+    return f(golden(f, 0.0, 20.0 * b1_scale));
+  };
+  const double that = golden(prof, t_guess - 2.0, t_guess + 2.0), lmax = prof(that);
+  const double crit = 1.6448536269514722 * 1.6448536269514722;
+  double lo = that, hi = that + 0.5;
+  while (2 * (lmax - prof(hi)) < crit) hi += 0.5;
+  for (int i = 0; i < 100; ++i) ((2 * (lmax - prof(0.5 * (lo + hi))) < crit) ? lo : hi) = 0.5 * (lo + hi);
+  return std::exp(0.5 * (lo + hi));
+}
+}  // namespace
+
+TEST(StatsPod, LikelihoodRatioBoundMatchesAProfileComputedHere) {
+  // Eight severities 0.05..0.5, 30 trials each, rising hit counts; for every link the
+  // library's LR a90/95 equals the bound from the test's own profile likelihood
+  // (to the golden sections' resolution, 1e-6 on log a), lies above the Wald-free
+  // point estimate, and differs from the Wald bound (they are different constructions).
+  const auto d = groups({{0.05, 30, 1}, {0.1, 30, 5}, {0.15, 30, 12}, {0.2, 30, 19}, {0.25, 30, 25}, {0.3, 30, 27},
+                         {0.4, 30, 29}, {0.5, 30, 29}});
+  for (PodLink l : {PodLink::logit, PodLink::probit, PodLink::cloglog}) {
+    const auto f = fit_pod(d, {.link = l});
+    ASSERT_EQ(f.status, PodStatus::ok) << to_string(l);
+    // The MLE: the test's likelihood does not rise along either coordinate.
+    for (double e : {-1e-4, 1e-4}) {
+      EXPECT_LE(ll_by_hand(l, d, f.beta0 + e, f.beta1), f.log_likelihood + 1e-9) << to_string(l);
+      EXPECT_LE(ll_by_hand(l, d, f.beta0, f.beta1 + e), f.log_likelihood + 1e-9) << to_string(l);
+    }
+    EXPECT_NEAR(ll_by_hand(l, d, f.beta0, f.beta1), f.log_likelihood, 1e-9);
+    const double lr = lr_bound_by_hand(l, d, f.beta1, std::log(f.a_p));
+    std::printf("%s: a90 %.5f, a90/95 LR %.5f (by hand %.5f), Wald %.5f\n", to_string(l), f.a_p, f.a_p_conf_lr, lr,
+                f.a_p_conf);
+    EXPECT_NEAR(std::log(f.a_p_conf_lr), std::log(lr), 1e-6) << to_string(l);
+    EXPECT_GT(f.a_p_conf_lr, f.a_p);
+    EXPECT_NEAR(cdf_by_hand(l, f.beta0 + f.beta1 * std::log(f.a_p)), 0.9, 1e-12);
+    EXPECT_EQ(f.a_p_status, PodApStatus::ok) << to_string(f.a_p_status);
+    const auto rep = pod_reported(f);
+    EXPECT_EQ(rep.a_p, f.a_p);
+    EXPECT_EQ(rep.a_p_conf_lr, f.a_p_conf_lr);
+  }
+}
+
+TEST(StatsPod, StatusesSayWhatTheDataSupport) {
+  // Two severities: the two-parameter model fits both hit rates exactly, so the
+  // MLE, its log-likelihood and the intercept-only one are closed forms.
+  auto closed = [](double n1, double h1, double n2, double h2) {
+    auto term = [](double n, double h) { return h * std::log(h / n) + (n - h) * std::log1p(-h / n); };
+    return std::pair{term(n1, h1) + term(n2, h2), term(n1 + n2, h1 + h2)};
+  };
+  {  // Hit rates 0.2 and 0.6 at 0.1 and 0.2: logit(0.9) is reached at 0.4 (twice the largest severity).
+    const auto f = fit_pod(groups({{0.1, 40, 8}, {0.2, 40, 24}}));
+    ASSERT_EQ(f.status, PodStatus::ok);
+    const auto [lhat, l0] = closed(40, 8, 40, 24);
+    EXPECT_NEAR(f.log_likelihood, lhat, 1e-9);
+    EXPECT_NEAR(f.log_likelihood_null, l0, 1e-9);
+    EXPECT_NEAR(f.slope_p_value, 0.5 * std::erfc(std::sqrt(2 * (lhat - l0)) / std::sqrt(2.0)), 1e-12);
+    EXPECT_NEAR(f.a_p, 0.4, 1e-8);
+    EXPECT_EQ(f.a_p_status, PodApStatus::a_p_above_data);
+    EXPECT_STREQ(to_string(f.a_p_status), "a90_above_data");
+    const auto rep = pod_reported(f);
+    EXPECT_TRUE(std::isnan(rep.a_p) && std::isnan(rep.a_p_conf_lr) && std::isnan(rep.a_p_conf_wald));
+  }
+  {  // 5/20 and 6/20: the slope is far from significant (deviance 0.13 < 1.645^2).
+    const auto f = fit_pod(groups({{0.1, 20, 5}, {0.25, 20, 6}}));
+    ASSERT_EQ(f.status, PodStatus::ok);
+    const auto [lhat, l0] = closed(20, 5, 20, 6);
+    EXPECT_LT(2 * (lhat - l0), 1.645 * 1.645);
+    EXPECT_EQ(f.a_p_status, PodApStatus::slope_not_significant);
+    EXPECT_TRUE(std::isnan(f.a_p_conf_lr));  // the profile never reaches the critical deviance
+    EXPECT_TRUE(std::isnan(pod_reported(f).a_p));
+  }
+  {  // 0.5 and 0.95: a90 = exp(log 0.1 + logit(0.9)/((logit(0.95) - 0)/log 2)) inside, its bound beyond 0.2.
+    const auto f = fit_pod(groups({{0.1, 40, 20}, {0.2, 40, 38}}));
+    ASSERT_EQ(f.status, PodStatus::ok);
+    const double a90 = std::exp(std::log(0.1) + std::log(9.0) * std::log(2.0) / std::log(19.0));
+    EXPECT_NEAR(f.a_p, a90, 1e-8);
+    EXPECT_GT(f.a_p_conf_lr, 0.2);
+    EXPECT_EQ(f.a_p_status, PodApStatus::bound_above_data);
+    const auto rep = pod_reported(f);
+    EXPECT_NEAR(rep.a_p, a90, 1e-8);
+    EXPECT_TRUE(std::isnan(rep.a_p_conf_lr));
+  }
+  {  // No variation and separation: no estimate at all.
+    const auto none = fit_pod(groups({{0.1, 10, 0}, {0.2, 10, 0}}));
+    EXPECT_EQ(none.status, PodStatus::no_variation);
+    EXPECT_TRUE(std::isnan(pod_reported(none).a_p));
+    const auto sep = fit_pod(groups({{0.1, 10, 0}, {0.2, 10, 10}}));
+    EXPECT_EQ(sep.status, PodStatus::complete_separation);
+    EXPECT_TRUE(std::isnan(pod_reported(sep).a_p));
+    EXPECT_NEAR(sep.separation_severity, std::sqrt(0.02), 1e-15);
+  }
+  PodLink l = PodLink::logit;
+  EXPECT_TRUE(parse_pod_link("cloglog", &l));
+  EXPECT_EQ(l, PodLink::cloglog);
+  EXPECT_FALSE(parse_pod_link("loglog", &l));
+}

@@ -159,3 +159,16 @@ TEST(StatsRoc, SeparatedSamplesAndBadInput) {
   EXPECT_THROW(tpr_at_fpr(roc_curve(pos, neg), 1.5), std::invalid_argument);
 }
 
+
+TEST(StatsRoc, OperatingPointTakesTheLowestFprAmongEqualBestTpr) {
+  // Healthy {1, 2, 3, 4, 10}, damaged {5, 5.5}, FPR target 0.5. By hand, the
+  // vertices (alarm iff score >= t): t = 10: (0.2, 0); 5.5: (0.2, 0.5);
+  // 5: (0.2, 1); 4: (0.4, 1); 3: (0.6, 1) ... The best TPR within FPR <= 0.5
+  // is 1, reached at t = 5 with FPR 0.2 and at t = 4 with FPR 0.4: the rule
+  // of FPR 0.2 gives the same detections for half the false alarms.
+  const std::vector<double> healthy{1, 2, 3, 4, 10}, damaged{5, 5.5};
+  const auto op = tpr_at_fpr(roc_curve(damaged, healthy), 0.5);
+  EXPECT_DOUBLE_EQ(op.tpr, 1.0);
+  EXPECT_DOUBLE_EQ(op.fpr, 0.2);
+  EXPECT_DOUBLE_EQ(op.threshold, 5.0);
+}

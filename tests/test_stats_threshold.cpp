@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -157,7 +158,7 @@ TEST(StatsGpd, ExtrapolatedThresholdOfParetoTail) {
   EXPECT_NEAR(r.tail_fit.xi, 0.25, 3.0 * r.tail_fit.se_xi);
   // Within the sample, the empirical threshold is recommended.
   const auto r2 = null_threshold(x, 0.01);
-  EXPECT_EQ(r2.recommended_source, "empirical");
+  EXPECT_EQ(r2.recommended_source, "order_statistic");
   EXPECT_NEAR(r2.tail->threshold, r2.empirical.quantile, 0.05 * r2.empirical.quantile);
 }
 
@@ -181,4 +182,159 @@ TEST(StatsGpd, PoorFitAndFewExceedancesAreFlagged) {
   const auto h = fit_gpd_exceedances(std::vector<double>(few.begin(), few.begin() + 5));
   EXPECT_EQ(h.status, GpdStatus::too_few_exceedances);
   EXPECT_THROW(gpd_threshold(h, 1e-4), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------- the FAR of the recommended threshold
+namespace {
+/// Independent of the code under test: the smallest integer k in 1..n with
+/// E FAR(x_(k)) = (n + 1 - k)/(n + 1) <= alpha, by exact integer arithmetic on
+/// alpha = num/den (n + 1 when none exists).
+std::size_t rank_by_hand(std::size_t n, long long num, long long den) {
+  for (std::size_t k = 1; k <= n; ++k)
+    if (static_cast<long long>(n + 1 - k) * den <= num * static_cast<long long>(n + 1)) return k;
+  return n + 1;
+}
+}  // namespace
+
+TEST(StatsThreshold, FarRankIsTheSmallestCertifyingOrderStatistic) {
+  for (std::size_t n : {1u, 10u, 40u, 98u, 99u, 100u, 120u, 199u, 200u, 299u, 1000u, 4999u}) {
+    EXPECT_EQ(far_rank(n, 0.01), rank_by_hand(n, 1, 100)) << n;
+    EXPECT_EQ(far_rank(n, 0.05), rank_by_hand(n, 5, 100)) << n;
+    EXPECT_EQ(far_rank(n, 0.1), rank_by_hand(n, 1, 10)) << n;
+  }
+  EXPECT_EQ(min_n_for_far(0.01), 99u);  // 1/alpha - 1
+  EXPECT_EQ(min_n_for_far(0.05), 19u);
+  EXPECT_EQ(min_n_for_far(0.1), 9u);
+}
+
+TEST(StatsThreshold, RecommendedThresholdHasFarAtMostAlpha) {
+  // For a continuous null, F(x_(k)) ~ Beta(k, n + 1 - k), so the expected FAR of
+  // "alarm iff x > x_(k)" is (n + 1 - k)/(n + 1). Checked by a seeded Monte Carlo
+  // over R = 4000 U(0,1) samples, where FAR(t) = 1 - t exactly: the mean FAR
+  // must not exceed alpha by more than 4 of its standard errors (FAR's sd is at
+  // most sqrt(alpha(1-alpha)/(n+2)), so se <= that / sqrt(R)), and must match
+  // the Beta mean of the order statistic counted by hand. On the old code (the
+  // type-7 quantile, interpolated below the maximum when alpha < 1/n) the mean
+  // FAR at n = 40, alpha = 0.01 is 1 - 39.61/41 = 0.034: far outside.
+  const std::size_t reps = 4000;
+  struct Case { std::size_t n; long long num, den; };
+  for (const Case cs : {Case{40, 1, 100}, Case{120, 1, 100}, Case{200, 1, 100}, Case{30, 5, 100}}) {
+    const double alpha = static_cast<double>(cs.num) / static_cast<double>(cs.den);
+    double sum = 0.0, in_sample = 0.0;
+    for (std::size_t r = 0; r < reps; ++r) {
+      const auto x = uniforms(r, cs.n, 100 + cs.n);
+      const auto t = null_threshold(x, alpha);
+      sum += 1.0 - t.recommended;
+      std::size_t above = 0;
+      for (double v : x) above += v > t.recommended ? 1 : 0;
+      in_sample += static_cast<double>(above) / static_cast<double>(cs.n);
+      if (r == 0) {
+        const std::size_t k = rank_by_hand(cs.n, cs.num, cs.den);
+        if (k <= cs.n) {
+          EXPECT_EQ(t.recommended_source, "order_statistic");
+          EXPECT_TRUE(t.certified);
+          EXPECT_EQ(t.rank, k);
+          EXPECT_LE(static_cast<double>(above), alpha * static_cast<double>(cs.n) + 1e-12);  // in-sample
+        } else {
+          // n < 1/alpha - 1 and no GPD (too few exceedances): the true maximum, flagged.
+          EXPECT_EQ(t.recommended_source, "sample_max");
+          EXPECT_FALSE(t.certified);
+          EXPECT_EQ(t.far_status, "not_certified");
+          EXPECT_EQ(t.recommended, *std::max_element(x.begin(), x.end()));
+          EXPECT_EQ(above, 0u);
+          // Beta(1, n): E = 1/(n+1), c-quantile 1 - (1-c)^(1/n).
+          EXPECT_DOUBLE_EQ(t.far.expected_far, 1.0 / static_cast<double>(cs.n + 1));
+          EXPECT_NEAR(t.far.far_upper_bound, 1.0 - std::pow(0.05, 1.0 / static_cast<double>(cs.n)), 1e-12);
+          EXPECT_EQ(t.n_for_expected, 99u);
+          EXPECT_EQ(t.n_for_bound, 299u);
+        }
+      }
+    }
+    const double mean = sum / reps;
+    const std::size_t k = std::min(rank_by_hand(cs.n, cs.num, cs.den), cs.n);
+    const double beta_mean = static_cast<double>(cs.n + 1 - k) / static_cast<double>(cs.n + 1);
+    const double se = std::sqrt(beta_mean * (1.0 - beta_mean) / static_cast<double>(cs.n + 2) / reps);
+    std::printf("n %zu alpha %g: mean FAR %.5f (Beta mean %.5f, se %.5f), in-sample %.5f\n", cs.n, alpha, mean,
+                beta_mean, se, in_sample / reps);
+    EXPECT_NEAR(mean, beta_mean, 4.0 * se) << cs.n;
+    if (rank_by_hand(cs.n, cs.num, cs.den) <= cs.n) {
+      EXPECT_LE(mean, alpha + 4.0 * se) << cs.n;
+      EXPECT_LE(in_sample / reps, alpha) << cs.n;
+    }
+  }
+}
+
+TEST(StatsThreshold, FarCertificateOfAnyThresholdByHand) {
+  // Ten values 1..10; t = 7.5 leaves j = 7 at or below: in-sample 3/10, expected
+  // 4/11, upper bound the 0.95 quantile of Beta(4, 7) = I^-1(0.95; 4, 7), checked
+  // through the binomial identity P(Beta(a, b) <= p) = P(Bin(a+b-1, p) >= a).
+  std::vector<double> x(10);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<double>(10 - i);
+  const auto c = far_certificate(x, 7.5, 0.95);
+  EXPECT_EQ(c.below, 7u);
+  EXPECT_DOUBLE_EQ(c.in_sample_far, 0.3);
+  EXPECT_DOUBLE_EQ(c.expected_far, 4.0 / 11.0);
+  EXPECT_NEAR(1.0 - binomial_cdf(3, 10, c.far_upper_bound), 0.95, 1e-9);
+  EXPECT_EQ(far_certificate(x, 0.5, 0.95).far_upper_bound, 1.0);
+}
+
+namespace {
+/// GPD log-likelihood written out in the test (not the library's): the sum
+/// of log[(1/s)(1 + xi y/s)^(-1/xi - 1)] over the support, -inf outside.
+double ll_by_hand(const std::vector<double>& y, double xi, double s) {
+  double l = 0.0;
+  for (double v : y) {
+    if (xi == 0.0) {  // the exponential limit
+      l += -std::log(s) - v / s;
+      continue;
+    }
+    const double z = 1.0 + xi * v / s;
+    if (z < 0.0 || (z == 0.0 && xi != -1.0)) return -INFINITY;
+    l += -std::log(s) + (xi == -1.0 ? 0.0 : (-1.0 / xi - 1.0) * std::log(z));
+  }
+  return l;
+}
+/// Profile of the likelihood over xi in [-1, 0.5]: for each xi on a grid the
+/// best sigma by golden section on log sigma above the support's edge.
+double profile_max_by_hand(const std::vector<double>& y, double* xi_at) {
+  const double ymax = *std::max_element(y.begin(), y.end());
+  double best = -INFINITY;
+  for (int i = 0; i <= 300; ++i) {
+    const double xi = -1.0 + 1.5 * i / 300.0;
+    double a = std::log(xi < 0 ? -xi * ymax : 1e-3 * ymax) + (xi == -1.0 ? 0.0 : 1e-12), b = a + std::log(1e4);
+    const double r = 0.5 * (std::sqrt(5.0) - 1.0);
+    for (int it = 0; it < 200; ++it) {
+      const double c = b - r * (b - a), d = a + r * (b - a);
+      if (ll_by_hand(y, xi, std::exp(c)) >= ll_by_hand(y, xi, std::exp(d))) b = d; else a = c;
+    }
+    const double l = ll_by_hand(y, xi, std::exp(0.5 * (a + b)));
+    if (l > best) { best = l; *xi_at = xi; }
+  }
+  return best;
+}
+}  // namespace
+
+TEST(StatsGpd, ShapeBoundMinusOneIsTheConstrainedMaximum) {
+  // Exceedances from a law whose shape lies below -1 (GPD xi = -1.3, sigma 1:
+  // density rising to its end point): the likelihood over xi >= -1 is largest
+  // on the edge xi = -1, where it is -k log sigma with sigma >= ymax, so the
+  // constrained MLE is sigma = ymax exactly. The fit must reach the maximum of
+  // an independent profile computed here (within the grid's resolution) and
+  // -k log ymax; the old fit, on the theta profile's end, lay 0.05-0.42 below it.
+  for (std::uint64_t rep : {0u, 1u, 2u, 3u, 4u}) {
+    const auto u = uniforms(rep, 60, 40);
+    std::vector<double> y(u.size());
+    for (std::size_t i = 0; i < y.size(); ++i) y[i] = gpd_quantile(u[i], -1.3, 1.0);
+    const double ymax = *std::max_element(y.begin(), y.end());
+    const auto f = fit_gpd_exceedances(y);
+    ASSERT_EQ(f.status, GpdStatus::ok);
+    double xi_hand = 0.0;
+    const double best = profile_max_by_hand(y, &xi_hand);
+    EXPECT_EQ(xi_hand, -1.0) << rep;
+    EXPECT_NEAR(best, -60.0 * std::log(ymax), 1e-9) << rep;
+    EXPECT_GE(f.log_likelihood, best - 1e-9) << rep;
+    EXPECT_DOUBLE_EQ(f.xi, -1.0) << rep;
+    EXPECT_DOUBLE_EQ(f.sigma, ymax) << rep;
+    EXPECT_TRUE(f.shape_at_bound);
+  }
 }

@@ -200,7 +200,7 @@ def plot_random_damage(d, inputs, axis, out, written):
         for r, c, name in ((pod, DAMAGED[0], "hit/miss"), (ahat, DAMAGED[2], "a-hat")):
             if r is None:
                 continue
-            for v, ls, what in ((fnum(r["a90"]), "--", "a90"), (fnum(r["a90_95"]), ":", "a90/95")):
+            for v, ls, what in ((fnum(r["a90_fraction"]), "--", "a90"), (fnum(r["a90_95_fraction"]), ":", "a90/95")):
                 if math.isnan(v):
                     continue
                 text = "%s %s = %s" % (name, what, fmt(v))
@@ -447,7 +447,7 @@ def plot_variant(tables, scenarios, inputs, axis, suffix, out, written):
             xs_all = [100 * float(r["severity"]) for r in data] + [100 * float(r["severity"]) for r in curve]
             hi_lim = min(100.0, max(xs_all) * 1.3) if xs_all else 100.0
             lo_lim = min(xs_all) / 1.3 if xs_all else 1.0
-            a90, a9095 = fnum(p["a90"]), fnum(p["a90_95"])
+            a90, a9095 = fnum(p["a90_fraction"]), fnum(p["a90_95_fraction"])
             for v, name, col in ((a90, "a90", "g"), (a9095, "a90/95", "r")):
                 if math.isnan(v):
                     continue
