@@ -1,6 +1,7 @@
 #include "montecarlo/results_hdf5.hpp"
 
 #include <hdf5.h>
+#include <hdf5_hl.h>  // H5DS: dimension scales
 
 #include <algorithm>
 #include <cmath>
@@ -294,6 +295,14 @@ class Hdf5SamplesWriter final : public SamplesWriter {
       c.dset = resume ? open_dataset(g.get(), name) : create_column(g.get(), c);
       columns_.push_back(std::move(c));
     });
+    // The columns' common dimension lives in the root group, so /samples
+    // keeps one dataset per samples.csv column.
+    if (!resume) {
+      row_ = create_row_scale(h5_.get());
+      for (const Column& c : columns_) attach(c.dset.get(), row_.get(), 0, c.name);
+    } else if (H5Lexists(h5_.get(), "row", H5P_DEFAULT) > 0) {
+      row_ = open_dataset(h5_.get(), "row");
+    }
     if (features_) {
       Handle fg(ok(H5Gopen2(h5_.get(), kFeaturesGroup, H5P_DEFAULT), file_, "open /features"), H5Gclose);
       if (resume) {
@@ -311,6 +320,10 @@ class Hdf5SamplesWriter final : public SamplesWriter {
       for (auto& c : columns_) {
         const hsize_t n = rows_;
         ok(H5Dset_extent(c.dset.get(), &n), file_, "truncate " + c.name, 0);
+      }
+      if (row_.get() >= 0) {
+        const hsize_t n = rows_;
+        ok(H5Dset_extent(row_.get(), &n), file_, "truncate row", 0);
       }
       if (features_) {
         const hsize_t n3[3] = {features_rows_, frames_, coefficients_};
@@ -405,6 +418,46 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     sample_ = Handle(ok(H5Dcreate2(group, "sample", H5T_STD_U64LE, s1.get(), H5P_DEFAULT, p1.get(), H5P_DEFAULT),
                         file_, "create sample"),
                      H5Dclose);
+    // netCDF-4 dimensions (HDF5 dimension scales): mfcc[crossing, frame,
+    // coefficient], sample[crossing], so xarray / netCDF readers name them;
+    // `crossing` (the crossing ids) is the first one's coordinate.
+    const Handle frame = index_scale(group, "frame", frames_);
+    const Handle coefficient = index_scale(group, "coefficient", coefficients_);
+    ok(H5DSset_scale(crossing_.get(), "crossing"), file_, "dimension scale crossing", 0);
+    attach(mfcc_.get(), crossing_.get(), 0, "mfcc");
+    attach(mfcc_.get(), frame.get(), 1, "mfcc");
+    attach(mfcc_.get(), coefficient.get(), 2, "mfcc");
+    attach(sample_.get(), crossing_.get(), 0, "sample");
+  }
+
+  void attach(hid_t dset, hid_t scale, unsigned dim, const std::string& name) {
+    ok(H5DSattach_scale(dset, scale, dim), file_, "attach a dimension scale to " + name, 0);
+  }
+
+  /// A fixed dimension of n entries whose coordinate is the index 0..n-1.
+  Handle index_scale(hid_t group, const char* name, std::size_t n) {
+    const hsize_t dims = n;
+    Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
+    Handle d(ok(H5Dcreate2(group, name, H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_,
+                std::string("create ") + name),
+             H5Dclose);
+    std::vector<std::uint64_t> index(n);
+    for (std::size_t i = 0; i < n; ++i) index[i] = i;
+    if (n) ok(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, index.data()), file_, name, 0);
+    ok(H5DSset_scale(d.get(), name), file_, std::string("dimension scale ") + name, 0);
+    return d;
+  }
+
+  /// /row, growing with the columns: their common dimension.
+  Handle create_row_scale(hid_t group) {
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
+    Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+    Handle dcpl = chunked_plist(1, &chunk, file_);
+    Handle d(ok(H5Dcreate2(group, "row", H5T_STD_U64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file_,
+                "create row"),
+             H5Dclose);
+    ok(H5DSset_scale(d.get(), "row"), file_, "dimension scale row", 0);
+    return d;
   }
 
   void push(const SampleRow& row) {
@@ -465,6 +518,11 @@ class Hdf5SamplesWriter final : public SamplesWriter {
           },
           c.values);
     }
+    if (row_.get() >= 0 && rows > 0) {
+      std::vector<std::uint64_t> index(rows);
+      for (std::size_t i = 0; i < rows; ++i) index[i] = rows_ + i;
+      append_rows(row_.get(), H5T_NATIVE_UINT64, index.data(), 1, rows_, rows, nullptr, file_, "row");
+    }
     rows_ += rows;
     buffered_rows_ -= rows;
     if (features_ && crossings > 0) {
@@ -509,6 +567,9 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   Handle h5_;
   std::vector<Column> columns_;
   Handle mfcc_, crossing_, sample_;
+  /// /row: the dimension scale of every /samples column (row index;
+  /// absent in files written before it, which then go on without).
+  Handle row_;
   std::vector<double> mfcc_buffer_;
   std::vector<std::uint64_t> crossing_buffer_, sample_buffer_;
   std::uint64_t rows_ = 0, features_rows_ = 0;  // in the file

@@ -150,8 +150,8 @@ def roc(healthy, damaged, *, far: float = 0.01, confidence: float = 0.95, bootst
     for name, v in (("bootstrap", bootstrap), ("seed", seed), ("stream", stream)):
         if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not (0 <= v < 2**64):
             raise ValueError(f"roc(): {name}={v!r}: must be an integer in [0, 2**64)")
-    if bootstrap > 10**6:
-        raise ValueError(f"roc(): bootstrap={bootstrap}: must be in [0, 1000000]")
+    if bootstrap > 100000:
+        raise ValueError(f"roc(): bootstrap={bootstrap}: must be in [0, 100000] (analyze's --bootstrap range)")
     r = _driveby.stats_roc(h, d, far, confidence, int(bootstrap), int(seed), int(stream))
     a = r["auc"]
     return Roc(auc=a["auc"], auc_lower=a["delong_lower"], auc_upper=a["delong_upper"],

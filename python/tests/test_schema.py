@@ -117,3 +117,29 @@ def test_a_foreign_file_is_refused_like_analyze(pair, tmp_path):
         driveby.load_study(d)
     with pytest.raises(driveby.InputError, match="samples.h5"):
         driveby.load_study(pair / "csv", source="h5")
+
+
+def test_xarray_opens_samples_h5_with_named_dimensions(tmp_path):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    h5py = pytest.importorskip("h5py")
+    from test_progress import TINY
+
+    study = dict(TINY, output={"format": "hdf5", "features": True})
+    driveby.run_study(study, tmp_path / "s", threads=2)
+    path = tmp_path / "s" / "samples.h5"
+    # Without phony_dims: every dataset has its dimensions named.
+    samples = xr.open_dataset(path, engine="h5netcdf", group="samples")
+    feats = xr.open_dataset(path, engine="h5netcdf", group="features")
+    assert samples["di"].dims == ("row",) and samples.sizes["row"] == len(driveby.load_study(tmp_path / "s"))
+    assert feats["mfcc"].dims == ("crossing", "frame", "coefficient")
+    assert feats["sample"].dims == ("crossing",)
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(feats["crossing"].to_numpy(), f["features/crossing"][:])
+        np.testing.assert_array_equal(feats["mfcc"].to_numpy(), f["features/mfcc"][:])
+        assert list(f["samples"]) == list(f.attrs["columns"])  # /samples: still one dataset per column
+    np.testing.assert_array_equal(feats["frame"].to_numpy(), np.arange(feats.sizes["frame"]))
+    # DI per (scenario, sample, frame) from the long table.
+    di = driveby.load_study(tmp_path / "s").set_index(["scenario", "sample", "frame"])["di"].to_xarray()
+    assert di.dims == ("scenario", "sample", "frame")
+    np.testing.assert_array_equal(di.sel(scenario=0).to_numpy().ravel(), samples["di"].to_numpy()[:di[0].size])
