@@ -36,7 +36,8 @@ except ImportError as _e:  # pragma: no cover
         sys.exit(3)
     raise
 
-__all__ = ["response", "mfcc", "di_span", "di_distributions", "roc", "pod", "frontier", "save", "analysis_figures"]
+__all__ = ["response", "mfcc", "di_span", "di_distributions", "roc", "pod", "frontier", "condition_tail", "save",
+           "analysis_figures"]
 
 HEALTHY = "#1f77b4"
 DAMAGED = ["#d62728", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
@@ -360,6 +361,47 @@ def frontier(table, *, metric="auc", ax=None, target=None, confidence=0.95, far=
     return ax
 
 
+def condition_tail(table, axis="speed_offset_kmh", *, ax=None, score="score"):
+    """The healthy score's tail against a measured condition (analyze's
+    condition_tail.csv, one group): bars of healthy assessments per bin of
+    ``axis`` (``speed_offset_kmh`` or ``payload_offset``) with those above
+    the threshold in red, and each bin's maximum score (markers, log scale
+    on the right axis) against the threshold line."""
+    ax = _axes(ax)
+    rows = table.to_dict("records") if hasattr(table, "to_dict") else list(table)
+    rows = [r for r in rows if r["axis"] == axis]
+    if not rows:
+        raise ValueError("condition_tail(): no rows for axis %r" % axis)
+    lo = np.array([fnum(r["bin_lo"]) for r in rows])
+    hi = np.array([fnum(r["bin_hi"]) for r in rows])
+    # Open ends: as wide as the neighbouring closed bin.
+    width = np.nanmedian(hi - lo) if np.isfinite(hi - lo).any() else 1.0
+    lo = np.where(np.isnan(lo), hi - width, lo)
+    hi = np.where(np.isnan(hi), lo + width, hi)
+    mid, w = (lo + hi) / 2, (hi - lo) * 0.9
+    healthy = np.array([fnum(r["healthy"]) for r in rows])
+    above = np.array([fnum(r["above_threshold"]) for r in rows])
+    ax.bar(mid, healthy, width=w, color=HEALTHY, alpha=0.45, label="healthy assessments (n = %d)" % healthy.sum())
+    ax.bar(mid, above, width=w, color=DAMAGED[0], alpha=0.8, label="above the threshold (%d)" % above.sum())
+    ax.set_xlabel({"speed_offset_kmh": "speed offset from the grid speed [km/h]",
+                   "payload_offset": "payload offset (factor - 1) [-]"}.get(axis, axis))
+    ax.set_ylabel("assessments per bin")
+    tw = ax.twinx()
+    mx = np.array([fnum(r["max"]) for r in rows])
+    thr = fnum(rows[0]["threshold"])
+    tw.plot(mid, mx, "o", color="k", ms=4, label="max %s in the bin" % score)
+    if np.isfinite(thr):
+        tw.axhline(thr, color="k", ls="--", lw=1, label="threshold %s" % fmt(thr))
+    if np.all(mx[np.isfinite(mx)] > 0) and np.isfinite(mx).any():
+        tw.set_yscale("log")
+    tw.set_ylabel("%s (log)" % score)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = tw.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=7.5, loc="upper left")
+    ax.grid(alpha=0.3)
+    return ax
+
+
 # ------------------------------------------------------------------ analyze's figures
 
 def read_csv(path):
@@ -466,7 +508,36 @@ def analysis_figures(d, out=None, *, format="png", verbose=False):
         r["random"] = r["damage"] in random_names
     _frontier_figures(frontier_rows, inputs, w)
     _random_damage_figures(d, inputs, axis, w)
+    path = os.path.join(d, "condition_tail.csv")
+    if os.path.exists(path):
+        _condition_tail_figures(read_csv(path), axis, w)
     return w.written
+
+
+def _condition_tail_figures(rows, axis, w):
+    """condition_tail.csv: per (feature, n, speed, track class) the healthy
+    tail against the speed and the payload offsets."""
+    def key(r):
+        return (r.get("feature"), r.get("crossings"), r["speed_kmh"], r["track_class"])
+
+    keys = []
+    for r in rows:
+        if key(r) not in keys:
+            keys.append(key(r))
+    for k in keys:
+        mine = [r for r in rows if key(r) == k]
+        axes_present = [a for a in ("speed_offset_kmh", "payload_offset") if any(r["axis"] == a for r in mine)]
+        if not axes_present:
+            continue
+        fig, axes = _plt().subplots(1, len(axes_present), figsize=(6.2 * len(axes_present), 4.4), squeeze=False)
+        for ax, a in zip(axes[0], axes_present):
+            condition_tail(mine, a, ax=ax, score=_short(axis))
+        feature, n, speed, track = k
+        fig.suptitle("Healthy %s tail vs measured conditions, %s km/h, track %s; feature %s, n = %s crossings" % (
+            _short(axis), fmt(float(speed)), track, feature or "default", n or 1), fontsize=10)
+        fig.tight_layout()
+        w(fig, "condition_tail_%skmh_%s%s" % (fmt(float(speed), 12), track,
+                                              "" if feature in (None, "") else "_%s_n%s" % (feature, n)))
 
 
 def _frontier_figures(rows, inputs, w):

@@ -120,3 +120,28 @@ def test_densities_stay_within_the_support():
     ax = dp.di_distributions(z, densities={"healthy": (x, np.exp(-x * x))})
     dens = [ln for ln in ax.get_lines() if "kernel density" in (ln.get_label() or "")]
     assert min(dens[0].get_xdata()) < 0
+
+
+def test_condition_tail_from_its_csv(tmp_path):
+    # score27's condition_tail.csv, written here by hand: the figure's bars
+    # are its counts, its markers the bins' maxima, open ends drawn.
+    rows = []
+    edges = [None, -1.0, 0.0, 1.0, None]
+    for i, (lo, hi) in enumerate(zip(edges, edges[1:])):
+        rows.append({"feature": "default", "crossings": "1", "speed_kmh": "144", "track_class": "low",
+                     "axis": "speed_offset_kmh", "bin_lo": "" if lo is None else str(lo),
+                     "bin_hi": "" if hi is None else str(hi), "healthy": str(10 + i), "above_threshold": str(i % 2),
+                     "threshold": "0.5", "median": "0.2", "max": str(0.3 + 0.2 * i)})
+    ax = dp.condition_tail(rows)
+    bars = [p.get_height() for p in ax.patches]
+    assert bars == [10, 11, 12, 13, 0, 1, 0, 1]
+    widths = {round(p.get_width(), 9) for p in ax.patches}
+    assert widths == {0.9}  # open ends as wide as the closed bins
+    with pytest.raises(ValueError, match="payload_offset"):
+        dp.condition_tail(rows, "payload_offset")
+    import csv
+    (tmp_path / "condition_tail.csv").write_text(",".join(rows[0]) + "\n" + "".join(
+        ",".join(r.values()) + "\n" for r in rows))
+    w = dp._Writer(str(tmp_path), "png", False)
+    dp._condition_tail_figures(dp.read_csv(str(tmp_path / "condition_tail.csv")), "DI, max over frames [-]", w)
+    assert [os.path.basename(p) for p in w.written] == ["condition_tail_144kmh_low_default_n1.png"]
