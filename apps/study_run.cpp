@@ -572,7 +572,10 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
   // Every sample of a whole study failed: nothing to analyse, not a result.
-  const bool all_failed = complete && scan.samples_done == 0 && sum.committed > 0 && sum.failures == sum.committed;
+  // (Detectors that could not be learned fail their assessments with their
+  // own warning, below: the crossings and DI are still there.)
+  const bool all_failed = complete && scan.samples_done == 0 && sum.committed > 0 && sum.failures == sum.committed &&
+                          sum.training_failures.empty();
   g_mark_at_first_signal = 0;  // the final study.json follows
   write_meta(all_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
   if (all_failed)

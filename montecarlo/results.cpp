@@ -557,20 +557,20 @@ void SampleBlocks::take(SampleRow&& r, std::size_t at, std::uintmax_t end) {
   if (r.ok) {
     if (!std::isfinite(r.position)) throw ResultsError(where + "column 'position' is empty or not finite");
     auto good = [&](double v) { return v >= 0.0 && (!options_.finite_di || v <= kMaxResultValue); };
-    const std::string bound = " and <= " + readable_number(kMaxResultValue);
+    const std::string bound = ", at most " + readable_number(kMaxResultValue);
     if (!good(r.di))
-      throw ResultsError(where + "column 'di': the DI must be finite, >= 0" + bound + " (got " +
-                         (std::isnan(r.di) ? std::string("an empty cell") : readable_number(r.di)) + ")");
+      throw ResultsError(where + "column 'di': the DI must be finite and >= 0" + bound +
+                         (std::isnan(r.di) ? std::string(" (the cell is empty)") : " (got " + readable_number(r.di) + ")"));
     if (!std::isnan(r.di_max) && !good(r.di_max))
-      throw ResultsError(where + "column 'di_max': the DI must be finite, >= 0" + bound + " (got " +
+      throw ResultsError(where + "column 'di_max': the DI must be finite and >= 0" + bound + " (got " +
                          readable_number(r.di_max) + ")");
     for (ScoreKind k : kScoreKinds) {
       const std::string name = to_string(k);
       if (std::find(layout.scores.begin(), layout.scores.end(), name) == layout.scores.end()) continue;
       const double v = score_cell(r, k);
       if (!(v >= 0.0 && v <= kMaxResultValue))
-        throw ResultsError(where + "column '" + name + "': a score must be finite, >= 0" + bound + " (got " +
-                           (std::isnan(v) ? std::string("an empty cell") : readable_number(v)) + ")");
+        throw ResultsError(where + "column '" + name + "': a score must be finite and >= 0" + bound +
+                           (std::isnan(v) ? std::string(" (the cell is empty)") : " (got " + readable_number(v) + ")"));
     }
   }
   const auto vit = std::find(layout.variants.begin(), layout.variants.end(), r.feature);
