@@ -1,5 +1,5 @@
 # Monte Carlo engine: sampling, scheduling (TBB), results I/O. No TOML, no
-# command line: apps/study_config.cpp turns a study file into a Study.
+# command line: apps/config/study_config.cpp turns a study file into a Study.
 file(GLOB DRIVEBY_MC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 driveby_add_layer(montecarlo SOURCES ${DRIVEBY_MC_SOURCES})
 # TBB and HDF5 stay out of the public headers.

@@ -75,7 +75,7 @@ endforeach()
 # does not link fails to compile. (Passes on the compiler's "No such file".)
 set(DRIVEBY_LAYER_HEADER_stats stats/roc.hpp)
 set(DRIVEBY_LAYER_HEADER_montecarlo montecarlo/engine.hpp)
-set(DRIVEBY_LAYER_HEADER_apps apps/commands.hpp)
+set(DRIVEBY_LAYER_HEADER_apps apps/cli/commands.hpp)
 foreach(pair kernels:stats kernels:montecarlo kernels:apps stats:montecarlo stats:apps montecarlo:stats
              montecarlo:apps)
   string(REPLACE ":" ";" pair ${pair})
@@ -93,6 +93,17 @@ foreach(pair kernels:stats kernels:montecarlo kernels:apps stats:montecarlo stat
                        PASS_REGULAR_EXPRESSION "${header}: No such file or directory"
                        RESOURCE_LOCK driveby_build_tree TIMEOUT 120)
 endforeach()
+
+# Inside apps/, the rooms include one another in one direction only
+# (tests/layering/CheckRooms.cmake holds the allowed pairs); the fixture with
+# a config file reaching up into the command line shows the check can fail.
+add_test(NAME Layering.AppsRoomsIncludeOnlyTheRoomsBelow
+         COMMAND ${CMAKE_COMMAND} -DAPPS=${PROJECT_SOURCE_DIR}/apps -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+add_test(NAME Layering.AppsRoomsCheckRefusesAnUpwardInclude
+         COMMAND ${CMAKE_COMMAND} -DAPPS=${CMAKE_CURRENT_SOURCE_DIR}/layering/rooms_violation/apps
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+set_tests_properties(Layering.AppsRoomsCheckRefusesAnUpwardInclude PROPERTIES
+                     PASS_REGULAR_EXPRESSION "reaches_up.hpp: #include \"apps/cli/commands.hpp\" \\(config may include: common\\)")
 
 # The installed package works for another project: install into a scratch
 # prefix, then configure and build a consumer that links driveby::kernels.

@@ -2,7 +2,7 @@
 // study and records built here (no samples.csv): every table leads with the
 // variant's columns, one block per variant; warnings and the summary name
 // the variant; frontier.csv has one row per (feature, damage case, n).
-#include "apps/analysis_report.hpp"
+#include "apps/analyze/analysis_report.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // apps/csv_table: the numeric CSV reader of mfcc/di input and the field-list
 // writer of analyze's tables.
-#include "apps/csv_table.hpp"
+#include "apps/common/csv_table.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,8 +6,8 @@
 // gate, the per-crossing covariates, the regression (least squares on raw
 // monomials), Ledoit-Wolf on standardised residuals by its definition, the
 // N / (N - rank) and the / n, and must give the engine's score.
-#include "apps/novelty_scores.hpp"
-#include "apps/study_config.hpp"
+#include "apps/study/novelty_scores.hpp"
+#include "apps/config/study_config.hpp"
 #include "montecarlo/engine.hpp"
 
 #include <Eigen/LU>

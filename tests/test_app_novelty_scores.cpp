@@ -1,7 +1,7 @@
 // The engine's score learner is stats/novelty's detectors, and the study's
 // minimum training-vector counts are the detectors' own (the montecarlo
 // layer cannot include stats, so they are written twice and checked here).
-#include "apps/novelty_scores.hpp"
+#include "apps/study/novelty_scores.hpp"
 #include "stats/novelty.hpp"
 
 #include <gtest/gtest.h>

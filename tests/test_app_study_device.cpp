@@ -1,7 +1,7 @@
-// study_device (apps/study_config.hpp): which device and how many lanes a
+// study_device (apps/config/study_config.hpp): which device and how many lanes a
 // study run uses, and what it refuses before anything is written.
-#include "apps/input_error.hpp"
-#include "apps/study_config.hpp"
+#include "apps/common/input_error.hpp"
+#include "apps/config/study_config.hpp"
 #include "kernels/cuda/crossing_batch.hpp"
 
 #include <gtest/gtest.h>

@@ -4,9 +4,9 @@
 // thousand cases. Each must parse or be refused with an InputError naming
 // the file - never crash, hang or leak another exception - and a parsed
 // document must go through the strict readers the same way.
-#include "apps/input_error.hpp"
-#include "apps/simulation_config.hpp"
-#include "apps/toml_reader.hpp"
+#include "apps/common/input_error.hpp"
+#include "apps/config/simulation_config.hpp"
+#include "apps/config/toml_reader.hpp"
 
 #include <gtest/gtest.h>
 

@@ -3,7 +3,7 @@
 // columns, AUC in [0, 1] and well above 0.5 for the clearly damaged case, the
 // AUC equal to stats::auc_mann_whitney recomputed from samples.csv, figures
 // (PNG) made by /usr/bin/python3, and bad input refused with exit code 2.
-#include "apps/csv_table.hpp"
+#include "apps/common/csv_table.hpp"
 #include "stats/roc.hpp"
 
 #include "analysis_by_hand.hpp"

@@ -1,5 +1,5 @@
 // `driveby mfcc` / `driveby di` through the built binary, and the CSV reader.
-#include "apps/csv_table.hpp"
+#include "apps/common/csv_table.hpp"
 #include "kernels/signal/signal.hpp"
 
 #include "cli_harness.hpp"

@@ -19,7 +19,7 @@
 // finite and non-negative, and the files, columns and run.json that go with it.
 // Plus the [features] bad-input cases: exit code 2, a message naming the file
 // and the key, no run.json left behind.
-#include "apps/csv_table.hpp"
+#include "apps/common/csv_table.hpp"
 
 #include "cli_harness.hpp"
 

@@ -50,7 +50,7 @@ TEST(HugePageAllocator, LargeArraysStartOnA2MiBBoundarySmallOnesOnACacheLine) {
 
 #if defined(__linux__)
 TEST(HugePageAllocator, LargeArraysGoBackToTheSystemWhenFreed) {
-  // With the heap settings of apps/main.cpp (freed memory up to 256 MiB kept
+  // With the heap settings of apps/cli/main.cpp (freed memory up to 256 MiB kept
   // for the next crossing), a 16 MiB array from the heap would stay resident
   // after it is freed; mapped on its own, it goes back at once. A study that
   // frees and takes such arrays batch after batch must not grow.

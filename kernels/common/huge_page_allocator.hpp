@@ -12,7 +12,7 @@
 //
 // On Linux a large array is mapped on its own (mmap) and unmapped when freed,
 // not taken from the heap: driveby keeps freed heap memory for the next
-// crossing (mallopt in apps/main.cpp), and 2 MiB-aligned blocks freed there
+// crossing (mallopt in apps/cli/main.cpp), and 2 MiB-aligned blocks freed there
 // could not always serve the next aligned request, so a study's memory grew
 // with its batches (the per-rank peak memory test saw +3 MB from 500 to 5,000
 // samples).

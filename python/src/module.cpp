@@ -2,15 +2,15 @@
 // Every function here calls the code the command line runs (apps/); the
 // argument checks that are Python's business (types, shapes, NaN) live in
 // python/driveby/__init__.py, which is the public face.
-#include "apps/csv_table.hpp"
-#include "apps/directory_lock.hpp"
-#include "apps/input_error.hpp"
-#include "apps/signal_features.hpp"
-#include "apps/simulation_config.hpp"
-#include "apps/simulation_run.hpp"
-#include "apps/study_analysis.hpp"
-#include "apps/study_run.hpp"
-#include "apps/toml_reader.hpp"
+#include "apps/common/csv_table.hpp"
+#include "apps/common/directory_lock.hpp"
+#include "apps/common/input_error.hpp"
+#include "apps/signal/signal_features.hpp"
+#include "apps/config/simulation_config.hpp"
+#include "apps/simulate/simulation_run.hpp"
+#include "apps/analyze/study_analysis.hpp"
+#include "apps/study/study_run.hpp"
+#include "apps/config/toml_reader.hpp"
 #include "kernels/simd/instruction_set.hpp"
 
 #include <pybind11/functional.h>

@@ -5,8 +5,8 @@
 // do not apply (empty cells, samples.h5's fill value) as a mask, not as a
 // number. What the reader leaves out (a cut last row, rows past
 // rows_committed, an incomplete last sample) is said in `warnings`.
-#include "apps/input_error.hpp"
-#include "apps/study_results.hpp"
+#include "apps/common/input_error.hpp"
+#include "apps/analyze/study_results.hpp"
 #include "montecarlo/results.hpp"
 
 #include <pybind11/numpy.h>

@@ -1,0 +1,3 @@
+#pragma once
+// A config file that reaches up into the command line: Rooms test fixture.
+#include "apps/cli/commands.hpp"
