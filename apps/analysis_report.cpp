@@ -546,7 +546,8 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     if (!cr.pod) continue;
-    if (std::string_view(pod_status_name(cr.pod->fit)) != "ok")
+    // A fit without an estimate says why in its own warnings.
+    if (cr.pod->fit.status == st::PodStatus::ok && cr.pod->fit.a_p_status != st::PodApStatus::ok)
       w.push_back(group_text(c, r, k) + ": POD: " + pod_status_name(cr.pod->fit));
     for (const auto& x : cr.pod->warnings) w.push_back(group_text(c, r, k) + ": POD: " + x);
   }
@@ -893,9 +894,7 @@ std::string collapsed_warnings(const AnalysisContext& c, const st::AnalysisResul
 std::string pod_text(const st::PodResult& p, const st::AnalysisOptions& o) {
   const st::PodFit& f = p.fit;
   const std::string lvl = num(o.pod_level), conf = num(o.confidence);
-  std::string t = "  POD (" + std::to_string(f.n) + " damaged crossings, " + std::to_string(f.n_hits) +
-                  " detected; severity = stiffness-loss fraction, studied " + num(f.severity_min) + "-" +
-                  num(f.severity_max) + "; " + st::to_string(o.pod_link) + " link): ";
+  std::string t = "  POD: ";
   const st::PodReported rp = st::pod_reported(f);
   bool show_rate = true;
   if (f.status != st::PodStatus::ok) {
@@ -936,7 +935,9 @@ std::string pod_text(const st::PodResult& p, const st::AnalysisOptions& o) {
          " = " + num(b.rate.estimate) + " [" + num(b.rate.exact_lower) + ", " + num(b.rate.exact_upper) + "] (" +
          conf + " Clopper-Pearson)";
   }
-  return t + "\n";
+  return t + "\n    (" + std::to_string(f.n) + " damaged crossings, " + std::to_string(f.n_hits) +
+         " detected; severity = stiffness-loss fraction, studied " + num(f.severity_min) + "-" +
+         num(f.severity_max) + "; hit/miss model, " + st::to_string(o.pod_link) + " link)\n";
 }
 
 std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult& r,
