@@ -251,7 +251,7 @@ void MfccExtractor::compute(std::span<const double> record, const Framing& frami
   const auto F = static_cast<Eigen::Index>(framing.count);
   const auto K = static_cast<Eigen::Index>(coefficients());
   if (out.rows() != F || out.cols() != K) out.resize(F, K);
-  std::span<double> row(ws.coef_.data(), ws.coef_.size());
+  std::span<double> row(ws.coef_.data(), coefficients());  // coef_ holds one per filter, K <= that
   for (std::size_t j = 0; j < framing.count; ++j) {
     compute(record.subspan(framing.first_sample(j), window_), ws, row);
     for (Eigen::Index k = 0; k < K; ++k) out(static_cast<Eigen::Index>(j), k) = row[static_cast<std::size_t>(k)];
