@@ -602,12 +602,11 @@ SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, co
           used.push_back(&t);
         }
       }
-      if (failed.empty() && used.empty())
-        failed = "gates: none of the " + std::to_string(n) + " test crossings is within assessment.speed_window_kmh / "
-                 "payload_window";
-      if (!failed.empty()) {
+      if (!failed.empty() || used.empty()) {  // none kept so far: a larger n may keep some
         a.ok = false;
-        a.message = failed;
+        a.message = !failed.empty() ? failed
+                                    : "gates: none of the " + std::to_string(n) +
+                                          " test crossings is within assessment.speed_window_kmh / payload_window";
       } else {
         try {
           Eigen::MatrixXd test;

@@ -4,7 +4,7 @@
 // crossing's MFCC (EngineOptions::keep_features, what samples.h5 /features
 // holds) and the crossings' drawn conditions. The reference rebuilds the
 // gate, the per-crossing covariates, the regression (least squares on raw
-// monomials), Ledoit-Wolf on standardised residuals by its definition, the
+// monomials), Ledoit-Wolf on the residuals by its definition, the
 // N / (N - rank) and the / n, and must give the engine's score.
 #include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
@@ -61,7 +61,7 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
                         "[features]\nframes = 3\nfilters = 12\nfmax = 15\nnoise = 0.05\n"
                         "[assessment]\ncrossings = [1, 3]\nspeed_window_kmh = 1.2\n"
                         "[scores]\ntraining_crossings = 80\nkinds = [\"di\", \"joint\"]\npayload_error_sd = 0.01\n"
-                        "shrinkage = \"diagonal\"\njoint_order = 2\n";
+                        "shrinkage = \"identity\"\njoint_order = 2\n";
   const mc::Study st = driveby::app::load_study_config(cfg).study;
   fs::remove_all(dir);
 
@@ -104,9 +104,9 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
   const Eigen::MatrixXd res = train_x - design * beta;
   const Eigen::VectorXd r0 = res.colwise().mean().transpose();
   const Eigen::MatrixXd y = res.rowwise() - r0.transpose();
-  const Eigen::VectorXd sd = (y.colwise().squaredNorm().transpose() / static_cast<double>(N)).cwiseSqrt();
-  const Eigen::MatrixXd sigma = sd.asDiagonal() * lw_by_definition(y * sd.cwiseInverse().asDiagonal()) *
-                                sd.asDiagonal() * (static_cast<double>(N) / static_cast<double>(N - 6));
+  // (identity shrinkage: the paper DCT's last coefficient is ~1e-16 here,
+  // which `diagonal` refuses; stats tests check `diagonal` itself)
+  const Eigen::MatrixXd sigma = lw_by_definition(y) * (static_cast<double>(N) / static_cast<double>(N - 6));
   const Eigen::MatrixXd inv = sigma.fullPivLu().inverse();
 
   std::size_t scored = 0, gated_out = 0;
@@ -125,7 +125,7 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
         ++gated_out;
         continue;
       }
-      ASSERT_TRUE(a.ok) << a.message;
+      ASSERT_TRUE(a.ok) << a.message << " (sample " << r.index << ", n = " << a.crossings << ")";
       Eigen::VectorXd xbar = Eigen::VectorXd::Zero(p), pred = Eigen::VectorXd::Zero(p);
       for (std::uint32_t k : kept) {
         const Eigen::MatrixXd& f = r.features[k];  // F x K, flattened frame by frame

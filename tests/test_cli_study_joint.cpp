@@ -101,8 +101,7 @@ TEST_F(StudyJoint, GatesAndJointScores) {
   EXPECT_EQ(g["training_crossings"], 60);
   EXPECT_LT(g["training_kept"].get<int>(), 60);
   EXPECT_FALSE(meta["runs"][0].contains("training_failures"));
-  // n = 1 assessments whose crossing is outside the gate fail (4 frame rows each).
-  EXPECT_EQ(failed_rows % 4, 0u);
+  // n = 1 assessments whose crossing is outside the gate fail (one row each).
   EXPECT_GT(failed_rows, 0u);
   // Fewer crossings are simulated than without the gate.
   const std::string plain = samples(study(kJoint, ""), "plain");
