@@ -1,5 +1,5 @@
 // `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed|joint] [--tolerance M]
-// [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--out DIR2] [--no-figures]`: detection
+// [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--pod-link logit|probit|cloglog] [--out DIR2] [--no-figures]`: detection
 // statistics of a finished (or interrupted) study (docs/analysis.md). Reads
 // the study (apps/study_results), maps its samples to stats records, runs
 // stats::analyze and writes roc.csv, auc.csv, thresholds.csv, pod.csv
@@ -11,9 +11,10 @@
 #include "apps/analysis_report.hpp"
 #include "apps/commands.hpp"
 #include "apps/csv_table.hpp"
+#include "apps/directory_lock.hpp"
 #include "apps/input_error.hpp"
 #include "apps/study_analysis.hpp"
-#include "apps/plot_script.hpp"  // generated from tools/plot_analysis.py
+#include "apps/plot_script.hpp"  // generated from python/driveby/plot.py
 #include "apps/study_results.hpp"
 #include "stats/analysis.hpp"
 #include "stats/zscore.hpp"
@@ -170,7 +171,10 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
         throw InputError("--summary " + a.summary + ": position " + format_number(summary.rule.position) +
                          " m lies outside the frames [" + format_number(x.front()) + ", " + format_number(x.back()) +
                          "] m");
-      throw InputError(std::string("samples.csv: ") + e.what());
+      // The statistics' message without the name of the function that said it.
+      const std::string why = e.what();
+      throw InputError(dir.string() + ": sample " + std::to_string(s.sample_id[i]) + " of scenario " +
+                       std::to_string(s.sample_scenario[i]) + ": " + why.substr(why.find(": ") + 2));
     }
     st::AssessmentRecord rec{s.sample_scenario[i], s.sample_id[i], c.value, c.peak_position};
     rec.feature = s.sample_feature[i];
@@ -213,6 +217,8 @@ int run_analyze(const Args& args) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
+  // Two analyses writing one folder at once would leave a mix of their files.
+  const DirectoryLock lock(out, kAnalysisOutputBusy);
   write_files_atomically(out, outcome.files);
 
   FigureResult fr;
@@ -245,6 +251,8 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   if (a.tolerance) opt.tolerance = *a.tolerance;
   opt.bootstrap_replicates = a.bootstrap;
   opt.frontier_pod = a.pod;
+  if (!st::parse_pod_link(a.pod_link, &opt.pod_link))
+    throw InputError("--pod-link " + a.pod_link + ": unknown link; allowed: logit, probit, cloglog");
   if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
   const SummaryParsed summary = parse_summary(a.summary);
   const fs::path dir = a.dir;
@@ -310,9 +318,10 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
   report["condition_tail"] = tail.report;
   files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
-  std::string printed = analysis_summary(ctx, result, warnings, out.string());
+  std::string printed = analysis_summary(ctx, result, warnings);
   if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
   printed += tail.printed;
+  printed += written_line(out.string(), outputs);
   return {std::move(files), std::move(report), std::move(printed)};
 }
 
@@ -339,6 +348,8 @@ void register_analyze_command(CLI::App& app) {
   cmd->add_option("--pod", a->pod,
                   "Detection rate whose lower confidence bound sets crossings_needed in frontier.csv, in (0, 1) "
                   "(default 0.9)");
+  cmd->add_option("--pod-link", a->pod_link,
+                  "Link of the hit/miss POD model on log severity: logit (default), probit or cloglog");
   cmd->add_option("--out", a->out, "Write the results here instead of DIR");
   cmd->add_flag("--no-figures", a->no_figures, "Skip the PNG figures (no Python needed)");
   cmd->callback([args] { run_guarded("analyze", [&] { return run_analyze(*args); }); });

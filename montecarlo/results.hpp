@@ -168,6 +168,13 @@ class ResultsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Writes `text` to `path` through `<path>.tmp.<pid>` in the same directory,
+/// renamed over `path` (a reader sees the old file or the new one). The
+/// temporary is created O_EXCL | O_NOFOLLOW after a leftover of its name is
+/// unlinked, so a symlink planted there is never followed. Throws
+/// ResultsError naming the file and the system's reason (errno).
+void write_file_atomically(const std::filesystem::path& path, std::string_view text);
+
 /// Header line of samples.csv (with '\n'), without the assessment and damage columns.
 std::string samples_header();
 /// Header line of the study's samples.csv (assessment columns when
@@ -240,6 +247,12 @@ struct SampleView {
   std::uintmax_t end_byte = 0;    ///< file offset just past its last row
 };
 
+/// The largest DI or score a reader accepts (analyze: SamplesReadOptions::
+/// finite_di): the statistics sum squares of these values, and below 1e100
+/// the squares of 10^9 samples sum far below DBL_MAX (1.8e308); a study's own
+/// DI values are below 1e3.
+inline constexpr double kMaxResultValue = 1e100;
+
 struct SamplesReadOptions {
   /// A last line that does not parse or is out of order is dropped like a
   /// partial one (resume: the study may have died mid-write) instead of refused.
@@ -254,6 +267,9 @@ struct SamplesReadSummary {
   bool partial_line = false;          ///< the file ends in a line without '\n' (ignored)
   bool dropped_last_line = false;     ///< drop_bad_last_line applied
   bool incomplete_last_sample = false;  ///< the last sample lacks frame rows (ignored)
+  /// samples.h5: rows written past rows_committed (a study killed, or still
+  /// running, mid-write): not read.
+  std::uint64_t rows_past_commit = 0;
   std::uintmax_t valid_bytes = 0;     ///< end of the last complete sample (or of the header)
   std::uintmax_t file_bytes = 0;
 };
