@@ -4,11 +4,12 @@
 // crossing's MFCC (EngineOptions::keep_features, what samples.h5 /features
 // holds) and the crossings' drawn conditions. The reference rebuilds the
 // gate, the per-crossing covariates, the regression (least squares on raw
-// monomials), Ledoit-Wolf on the residuals by its definition, the
+// monomials), Ledoit-Wolf on standardised residuals by its definition, the
 // N / (N - rank) and the / n, and must give the engine's score.
 #include "apps/novelty_scores.hpp"
 #include "apps/study_config.hpp"
 #include "montecarlo/engine.hpp"
+#include "novelty_reference.hpp"
 
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -25,24 +26,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using driveby::test::lw_by_definition;
+
 /// Raw monomials of (v, w) up to total degree 2, in any order (the fitted
 /// values do not depend on the basis of the same space).
 Eigen::VectorXd raw_design(double v, double w) {
   Eigen::VectorXd d(6);
   d << 1.0, v, w, v * v, v * w, w * w;
   return d;
-}
-
-Eigen::MatrixXd lw_by_definition(const Eigen::MatrixXd& y) {
-  const double m = static_cast<double>(y.rows()), p = static_cast<double>(y.cols());
-  const Eigen::MatrixXd s = y.transpose() * y / m;
-  const double mu = s.trace() / p;
-  const Eigen::MatrixXd t = mu * Eigen::MatrixXd::Identity(y.cols(), y.cols());
-  const double d2 = (s - t).squaredNorm() / p;
-  double b2 = 0.0;
-  for (Eigen::Index k = 0; k < y.rows(); ++k) b2 += (y.row(k).transpose() * y.row(k) - s).squaredNorm() / p;
-  b2 = std::min(b2 / (m * m), d2);
-  return (b2 / d2) * t + (1.0 - b2 / d2) * s;
 }
 
 }  // namespace
@@ -58,10 +49,10 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
                         "[vehicle]\nmodel = \"car10\"\ncars = 1\n[track]\nmodel = \"none\"\n[bridge]\nspan = 15\n"
                         "[variability]\nspeed_jitter_kmh = { distribution = \"normal\", sd = 1.0 }\n"
                         "payload = { distribution = \"uniform\", min = 0.95, max = 1.05 }\n"
-                        "[features]\nframes = 3\nfilters = 12\nfmax = 15\nnoise = 0.05\n"
+                        "[features]\nframes = 3\nfilters = 12\nfmax = 15\nnoise = 0.05\ndct = \"ortho\"\n"
                         "[assessment]\ncrossings = [1, 3]\nspeed_window_kmh = 1.2\n"
                         "[scores]\ntraining_crossings = 80\nkinds = [\"di\", \"joint\"]\npayload_error_sd = 0.01\n"
-                        "shrinkage = \"identity\"\njoint_order = 2\n";
+                        "shrinkage = \"diagonal\"\njoint_order = 2\n";
   const mc::Study st = driveby::app::load_study_config(cfg).study;
   fs::remove_all(dir);
 
@@ -104,9 +95,12 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
   const Eigen::MatrixXd res = train_x - design * beta;
   const Eigen::VectorXd r0 = res.colwise().mean().transpose();
   const Eigen::MatrixXd y = res.rowwise() - r0.transpose();
-  // (identity shrinkage: the paper DCT's last coefficient is ~1e-16 here,
-  // which `diagonal` refuses; stats tests check `diagonal` itself)
-  const Eigen::MatrixXd sigma = lw_by_definition(y) * (static_cast<double>(N) / static_cast<double>(N - 6));
+  // `diagonal`: Ledoit-Wolf on standardised residuals, mapped back (the
+  // orthonormal DCT: the paper's has a zero coefficient, which `diagonal`
+  // refuses).
+  const Eigen::VectorXd sd = (y.colwise().squaredNorm().transpose() / static_cast<double>(N)).cwiseSqrt();
+  const Eigen::MatrixXd sigma = sd.asDiagonal() * lw_by_definition(y * sd.cwiseInverse().asDiagonal()) *
+                                sd.asDiagonal() * (static_cast<double>(N) / static_cast<double>(N - 6));
   const Eigen::MatrixXd inv = sigma.fullPivLu().inverse();
 
   std::size_t scored = 0, gated_out = 0;

@@ -3,6 +3,7 @@
 // computations (explicit sums, raw-monomial least squares, LU inverses),
 // and the property the / n scaling exists for.
 #include "kernels/random/streams.hpp"
+#include "novelty_reference.hpp"
 #include "stats/novelty.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -17,6 +18,8 @@ namespace rnd = driveby::random;
 
 namespace {
 
+using driveby::test::lw_by_definition;
+
 Eigen::MatrixXd normals(Eigen::Index rows, Eigen::Index cols, std::uint64_t purpose) {
   const rnd::Stream s(rnd::StreamId{7, rnd::Purpose::bootstrap, purpose, 0, 0});
   Eigen::MatrixXd m(rows, cols);
@@ -25,20 +28,6 @@ Eigen::MatrixXd normals(Eigen::Index rows, Eigen::Index cols, std::uint64_t purp
   return m;
 }
 
-/// Ledoit-Wolf towards mu I by its definition (no shortcut in b2_bar).
-Eigen::MatrixXd lw_by_definition(const Eigen::MatrixXd& y) {
-  const double m = static_cast<double>(y.rows()), p = static_cast<double>(y.cols());
-  const Eigen::MatrixXd s = y.transpose() * y / m;
-  const double mu = s.trace() / p;
-  const Eigen::MatrixXd t = mu * Eigen::MatrixXd::Identity(y.cols(), y.cols());
-  const double d2 = (s - t).squaredNorm() / p;
-  double b2 = 0.0;
-  for (Eigen::Index k = 0; k < y.rows(); ++k)
-    b2 += (y.row(k).transpose() * y.row(k) - s).squaredNorm() / p;
-  b2 = std::min(b2 / (m * m), d2);
-  const double rho = b2 / d2;
-  return rho * t + (1.0 - rho) * s;
-}
 
 }  // namespace
 
