@@ -88,7 +88,7 @@ py::dict load_samples(const std::string& dir, const std::string& source) {
   auto written = [&](const std::string& n) {
     if (n == "feature" || n == "crossings") return s->labelled;
     if (n.rfind("damage_", 0) == 0) return random;
-    if (n == "mahalanobis" || n == "pca" || n == "regressed")
+    if (n == "mahalanobis" || n == "pca" || n == "regressed" || n == "joint")
       return std::find(s->score_names.begin(), s->score_names.end(), n) != s->score_names.end();
     return true;
   };
