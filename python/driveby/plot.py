@@ -526,7 +526,9 @@ def _condition_tail_figures(rows, axis, w):
             keys.append(key(r))
     for k in keys:
         mine = [r for r in rows if key(r) == k]
-        axes_present = [a for a in ("speed_offset_kmh", "payload_offset") if any(r["axis"] == a for r in mine)]
+        # An axis whose healthy assessments all fall in one bin (nominal
+        # operation: no speed or payload drawn) has no tail to show.
+        axes_present = [a for a in ("speed_offset_kmh", "payload_offset") if sum(r["axis"] == a for r in mine) > 1]
         if not axes_present:
             continue
         fig, axes = _plt().subplots(1, len(axes_present), figsize=(6.2 * len(axes_present), 4.4), squeeze=False)

@@ -145,3 +145,9 @@ def test_condition_tail_from_its_csv(tmp_path):
     w = dp._Writer(str(tmp_path), "png", False)
     dp._condition_tail_figures(dp.read_csv(str(tmp_path / "condition_tail.csv")), "DI, max over frames [-]", w)
     assert [os.path.basename(p) for p in w.written] == ["condition_tail_144kmh_low_default_n1.png"]
+    # Nominal operation: every healthy assessment in one bin per axis; nothing drawn.
+    (tmp_path / "one").mkdir()
+    single = [dict(rows[1], axis=a) for a in ("speed_offset_kmh", "payload_offset")]
+    w = dp._Writer(str(tmp_path / "one"), "png", False)
+    dp._condition_tail_figures(single, "DI, max over frames [-]", w)
+    assert w.written == []
