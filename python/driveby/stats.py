@@ -165,9 +165,14 @@ def roc(healthy, damaged, *, far: float = 0.01, confidence: float = 0.95, bootst
 class PodFit:
     """A POD(a) fit. ``status`` is ``"ok"`` or why there is no estimate
     (no_variation, single_severity, complete_separation, quasi_separation,
-    not_converged, nonpositive_slope, ...); ``a_p`` (a90) and ``a_p_conf``
-    (a90/95) are None unless the status is ok. ``curve``: a DataFrame of
-    severity, pod and its one-sided pointwise bounds."""
+    not_converged, nonpositive_slope, ...). For hit/miss data ``a_p_status``
+    says whether the data support a90 and a90/95 (``ok``, or
+    a90_above_data, a90_below_data, a90_95_above_data,
+    slope_not_significant: the statuses of analyze's pod.csv); ``a_p``
+    (a90) and ``a_p_conf`` (a90/95, by ``a_p_conf_method``: the
+    likelihood-ratio bound for hit/miss, as pod.csv's a90_95_fraction) are
+    None unless the data support them. ``curve``: a DataFrame of severity,
+    pod and its one-sided pointwise bounds."""
 
     status: str
     a_p: Optional[float]
@@ -177,6 +182,8 @@ class PodFit:
     curve: Any
     warnings: List[str]
     details: Dict[str, Any] = field(repr=False)
+    a_p_status: str = "ok"
+    a_p_conf_method: str = "wald"
 
 
 AhatFit = PodFit
@@ -195,17 +202,23 @@ def _pod_result(r) -> PodFit:
 
     ok = r["status"] == "ok"
     has = ok or r["status"] == "nonpositive_slope"
-    return PodFit(status=r["status"], a_p=_nan(r["a_p"]) if ok else None, a_p_conf=_nan(r["a_p_conf"]) if ok else None,
+    if "a_p_reported" in r:  # hit/miss: what the data support, as pod.csv reports it
+        a_p, a_p_conf = _nan(r["a_p_reported"]), _nan(r["a_p_conf"])
+    else:
+        a_p, a_p_conf = (_nan(r["a_p"]), _nan(r["a_p_conf"])) if ok else (None, None)
+    return PodFit(status=r["status"], a_p=a_p, a_p_conf=a_p_conf,
                   mu=r["mu"] if has else None, sigma=r["sigma"] if has else None,
-                  curve=pd.DataFrame(r["curve"]), warnings=list(r["warnings"]), details=r)
+                  curve=pd.DataFrame(r["curve"]), warnings=list(r["warnings"]), details=r,
+                  a_p_status=r.get("a_p_status", r["status"]), a_p_conf_method=r.get("a_p_conf_method", "wald"))
 
 
 def pod_hit_miss(size, hit, *, link: str = "logit", pod: float = 0.9, confidence: float = 0.95,
                  curve_min: Optional[float] = None, curve_max: Optional[float] = None,
                  points: int = 101) -> PodFit:
     """POD from hit/miss data: a GLM of hit on log(size) (MIL-HDBK-1823A),
-    ``link`` ``"logit"`` or ``"probit"``; a90 (``pod``) and a90/95
-    (``confidence``, Wald/delta method), the curve over
+    ``link`` ``"logit"``, ``"probit"`` or ``"cloglog"``; a90 (``pod``) and
+    a90/95 (``confidence``, the likelihood-ratio bound; the Wald/delta bound
+    in ``details["a_p_conf_wald"]``), the curve over
     [curve_min, curve_max] (default: half the smallest to four times the
     largest size). ``size`` > 0 in any unit (the fit uses its logarithm);
     ``hit`` booleans (or 0/1)."""
@@ -219,8 +232,8 @@ def pod_hit_miss(size, hit, *, link: str = "logit", pod: float = 0.9, confidence
         h = h.astype(bool)
     if np.any(a <= 0):
         raise ValueError(f"pod_hit_miss(): size[{int(np.flatnonzero(a <= 0)[0])}] <= 0: sizes must be positive")
-    if link not in ("logit", "probit"):
-        raise ValueError(f"pod_hit_miss(): link={link!r}: expected 'logit' or 'probit'")
+    if link not in ("logit", "probit", "cloglog"):
+        raise ValueError(f"pod_hit_miss(): link={link!r}: expected 'logit', 'probit' or 'cloglog'")
     lo, hi = _curve_range("pod_hit_miss", a, curve_min, curve_max)
     r = _driveby.stats_pod_hit_miss(a, np.ascontiguousarray(h), link, _level("pod_hit_miss", "pod", pod),
                                     _level("pod_hit_miss", "confidence", confidence), lo, hi, int(points))

@@ -162,9 +162,10 @@ py::dict roc(const Array& healthy, const Array& damaged, double far, double conf
 }
 
 st::PodLink link_of(const std::string& link) {
-  if (link == "logit") return st::PodLink::logit;
-  if (link == "probit") return st::PodLink::probit;
-  throw std::invalid_argument("link='" + link + "': expected 'logit' or 'probit'");
+  st::PodLink l{};
+  if (!st::parse_pod_link(link, &l))
+    throw std::invalid_argument("link='" + link + "': expected 'logit', 'probit' or 'cloglog'");
+  return l;
 }
 
 py::dict pod_hit_miss(const Array& severity, const py::array_t<bool, py::array::c_style | py::array::forcecast>& hit,
@@ -200,7 +201,16 @@ py::dict pod_hit_miss(const Array& severity, const py::array_t<bool, py::array::
   d["confidence"] = f.confidence;
   d["a_p"] = f.a_p;
   d["se_log_a_p"] = f.se_log_a_p;
-  d["a_p_conf"] = f.a_p_conf;
+  // a90/95 as analyze writes it (pod.csv a90_95_fraction): the likelihood-ratio
+  // bound, the Wald/delta bound beside it; a_p_status says whether the data
+  // support them (inside the studied sizes, slope significant).
+  const st::PodReported rep = st::pod_reported(f);  // NaN where the data do not support a value
+  d["a_p_reported"] = rep.a_p;
+  d["a_p_conf"] = rep.a_p_conf_lr;
+  d["a_p_conf_method"] = "likelihood_ratio";
+  d["a_p_conf_wald"] = rep.a_p_conf_wald;
+  d["a_p_status"] = f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+  d["slope_p_value"] = f.slope_p_value;
   d["separation_severity"] = f.separation_severity;
   d["curve"] = curve_dict(f.curve);
   d["warnings"] = f.warnings;

@@ -102,6 +102,15 @@ def test_pod_hit_miss_equals_pod_csv(analysed):
         else:
             assert fit.details[key] == row[key], key
     assert int(row["n"]) == fit.details["n"] and int(row["n_hits"]) == fit.details["n_hits"]
+    # ... and what analyze reports of a90 from it: the same status, the same
+    # likelihood-ratio and Wald bounds where the data support them, none elsewhere.
+    assert fit.a_p_status == row["a90_status"] and fit.a_p_conf_method == row["a90_95_method"]
+    for mine, col in ((fit.a_p, "a90_fraction"), (fit.a_p_conf, "a90_95_fraction")):
+        assert (mine is None) == pd.isna(row[col]), col
+        if mine is not None:
+            assert mine == row[col], col
+    if not pd.isna(row["a90_95_wald_fraction"]):
+        assert fit.details["a_p_conf_wald"] == row["a90_95_wald_fraction"]
 
 
 def test_pod_hit_miss_recovers_a_known_logistic_curve():
@@ -116,6 +125,11 @@ def test_pod_hit_miss_recovers_a_known_logistic_curve():
     assert fit.a_p_conf > fit.a_p
     probit = ds.pod_hit_miss(a, hit, link="probit")
     assert probit.details["link"] == "probit" and probit.a_p != fit.a_p
+    cloglog = ds.pod_hit_miss(a, hit, link="cloglog")
+    assert cloglog.details["link"] == "cloglog" and cloglog.a_p not in (fit.a_p, probit.a_p)
+    assert fit.a_p_status == "ok" and fit.a_p_conf_method == "likelihood_ratio"
+    # Both bounds lie above a90; the profile-likelihood one is not the Wald one.
+    assert fit.details["a_p_conf_wald"] > fit.a_p and fit.a_p_conf != fit.details["a_p_conf_wald"]
 
 
 def test_pod_statuses_and_ahat():
