@@ -71,10 +71,17 @@ class Threshold:
     ``far``: thresholds.csv's numbers for one condition.
 
     ``value`` is what ``tail`` selects: with ``"gpd"`` analyze's
-    recommendation (the empirical quantile when far >= 1/n, else the GPD
-    extrapolation when the tail fit holds, else the sample-based fallback;
-    ``source`` says which), with ``"empirical"`` the empirical (1 - far)
-    quantile. ``details`` holds every field (empirical bound, GPD fit).
+    recommendation (the order statistic x_(k), k = ceil((n+1)(1-far)), when
+    n healthy values can certify far; else the GPD extrapolation when the
+    tail fit holds; else the sample maximum, which does not certify far;
+    ``source`` says which: order_statistic, gpd, sample_max), with
+    ``"empirical"`` the distribution-free threshold alone (x_(k), or the
+    sample maximum). ``far_status`` is ``certified``, ``model_based`` or
+    ``not_certified``; ``expected_far`` and ``far_upper_bound`` (at
+    ``confidence``) are what the n values certify about ``value``'s
+    false-alarm rate, as in thresholds.csv. ``empirical_quantile`` is the
+    type-7 (1 - far) quantile, for reference only: it does not bound the
+    false-alarm rate. ``details`` holds every field (GPD fit, bounds).
     """
 
     value: float
@@ -87,6 +94,9 @@ class Threshold:
     gpd_status: str
     warnings: List[str]
     details: Dict[str, Any] = field(repr=False)
+    far_status: str = "not_certified"
+    expected_far: float = float("nan")
+    far_upper_bound: float = float("nan")
 
 
 def threshold(healthy, far: float = 0.01, *, tail: str = "gpd", confidence: float = 0.95) -> Threshold:
@@ -105,13 +115,16 @@ def threshold(healthy, far: float = 0.01, *, tail: str = "gpd", confidence: floa
     r = _driveby.stats_threshold(h, far, confidence)
     e, t = r["empirical"], r["tail"]
     if tail == "gpd":
-        value, source = r["recommended"], r["recommended_source"]
+        value, source, status, cert = (r["recommended"], r["recommended_source"], r["far_status"],
+                                       r["far_certificate"])
     else:
-        value, source = e["quantile"], "empirical"
+        o = r["order_statistic"]
+        value, source, status, cert = o["value"], o["source"], o["far_status"], o["far_certificate"]
     return Threshold(value=value, source=source, far=far, n=e["n"], empirical_quantile=e["quantile"],
                      upper_bound=_nan(e["upper_bound"]) if e["bound_available"] else None,
                      gpd_threshold=t["threshold"] if t else None, gpd_status=r["gpd"]["status"],
-                     warnings=list(r["warnings"]), details=r)
+                     warnings=list(r["warnings"]), details=r, far_status=status,
+                     expected_far=cert["expected_far"], far_upper_bound=cert["far_upper_bound"])
 
 
 # ------------------------------------------------------------------ ROC / AUC

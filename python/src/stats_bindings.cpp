@@ -10,6 +10,8 @@
 #include "stats/roc.hpp"
 #include "stats/threshold.hpp"
 
+#include <algorithm>
+
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -54,6 +56,16 @@ py::dict curve_dict(const std::vector<st::PodCurvePoint>& curve) {
   d["pod"] = py::array_t<double>(pod.size(), pod.data());
   d["lower"] = py::array_t<double>(lo.size(), lo.data());
   d["upper"] = py::array_t<double>(hi.size(), hi.data());
+  return d;
+}
+
+py::dict certificate_dict(const st::FarCertificate& c) {
+  py::dict d;
+  d["below"] = c.below;
+  d["in_sample_far"] = c.in_sample_far;
+  d["expected_far"] = c.expected_far;
+  d["far_upper_bound"] = c.far_upper_bound;
+  d["confidence"] = c.confidence;
   return d;
 }
 
@@ -103,6 +115,27 @@ py::dict threshold(const Array& healthy, double far, double confidence) {
   }
   d["recommended"] = r.recommended;
   d["recommended_source"] = r.recommended_source;
+  d["rank"] = r.rank;
+  d["certified"] = r.certified;
+  d["far_status"] = r.far_status;
+  d["far_certificate"] = certificate_dict(r.far);
+  d["n_for_expected_far"] = r.n_for_expected;
+  d["n_for_far_bound"] = r.n_for_bound;
+  // The distribution-free threshold alone (no tail model): x_(k) with
+  // k = far_rank(n, far), or the sample maximum when no order statistic certifies far.
+  {
+    std::vector<double> sorted(healthy.data(), healthy.data() + healthy.size());
+    std::sort(sorted.begin(), sorted.end());
+    const std::size_t k = st::far_rank(sorted.size(), far);
+    const double value = sorted[std::min(k, sorted.size()) - 1];
+    py::dict os;
+    os["value"] = value;
+    os["rank"] = std::min(k, sorted.size());
+    os["source"] = k <= sorted.size() ? "order_statistic" : "sample_max";
+    os["far_status"] = k <= sorted.size() ? "certified" : "not_certified";
+    os["far_certificate"] = certificate_dict(st::far_certificate(span_of(healthy), value, confidence));
+    d["order_statistic"] = os;
+  }
   d["warnings"] = r.warnings;
   return d;
 }

@@ -59,8 +59,27 @@ def test_threshold_equals_thresholds_csv(analysed):
     assert t.n == len(scores(tables, 0))
     # The empirical quantile by an independent computation (type 7).
     assert t.empirical_quantile == pytest.approx(np.quantile(scores(tables, 0), 0.95), rel=1e-14)
-    e = ds.threshold(scores(tables, 0), far=0.05, tail="empirical")
-    assert e.source == "empirical" and e.value == t.empirical_quantile
+    assert t.far_status == row["far_status"]
+    assert t.expected_far == row["expected_far"] and t.far_upper_bound == row["far_upper_bound"]
+    # The distribution-free threshold by an independent order-statistic computation:
+    # x_(k), k = ceil((n+1)(1-far)), alarm iff score > x_(k); its expected FAR
+    # (n+1-k)/(n+1) <= far, and at most far of the healthy values lie above it.
+    h = np.sort(scores(tables, 0))
+    n = h.size
+    k = int(np.ceil((n + 1) * (1 - 0.05) - 1e-12))
+    e = ds.threshold(h, far=0.05, tail="empirical")
+    if k <= n:
+        assert e.source == "order_statistic" and e.far_status == "certified" and e.value == h[k - 1]
+        assert e.expected_far == pytest.approx((n + 1 - k) / (n + 1), rel=1e-12) and e.expected_far <= 0.05
+        assert np.mean(h > e.value) <= 0.05
+    else:
+        assert e.source == "sample_max" and e.far_status == "not_certified" and e.value == h[-1]
+    # Too few values to certify 1 %: the true sample maximum, said to be uncertified.
+    x40 = np.random.default_rng(3).random(40)
+    few = ds.threshold(x40, far=0.01, tail="empirical")
+    assert few.value == x40.max() and few.source == "sample_max" and few.far_status == "not_certified"
+    assert few.expected_far == pytest.approx(1 / 41, rel=1e-12)
+    assert few.far_upper_bound == pytest.approx(1 - 0.05 ** (1 / 40), rel=1e-9)  # Beta(1, n) quantile
 
 
 def test_roc_equals_auc_and_roc_csv(analysed):
