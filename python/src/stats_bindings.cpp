@@ -10,6 +10,8 @@
 #include "stats/roc.hpp"
 #include "stats/threshold.hpp"
 
+#include <algorithm>
+
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -54,6 +56,16 @@ py::dict curve_dict(const std::vector<st::PodCurvePoint>& curve) {
   d["pod"] = py::array_t<double>(pod.size(), pod.data());
   d["lower"] = py::array_t<double>(lo.size(), lo.data());
   d["upper"] = py::array_t<double>(hi.size(), hi.data());
+  return d;
+}
+
+py::dict certificate_dict(const st::FarCertificate& c) {
+  py::dict d;
+  d["below"] = c.below;
+  d["in_sample_far"] = c.in_sample_far;
+  d["expected_far"] = c.expected_far;
+  d["far_upper_bound"] = c.far_upper_bound;
+  d["confidence"] = c.confidence;
   return d;
 }
 
@@ -103,6 +115,27 @@ py::dict threshold(const Array& healthy, double far, double confidence) {
   }
   d["recommended"] = r.recommended;
   d["recommended_source"] = r.recommended_source;
+  d["rank"] = r.rank;
+  d["certified"] = r.certified;
+  d["far_status"] = r.far_status;
+  d["far_certificate"] = certificate_dict(r.far);
+  d["n_for_expected_far"] = r.n_for_expected;
+  d["n_for_far_bound"] = r.n_for_bound;
+  // The distribution-free threshold alone (no tail model): x_(k) with
+  // k = far_rank(n, far), or the sample maximum when no order statistic certifies far.
+  {
+    std::vector<double> sorted(healthy.data(), healthy.data() + healthy.size());
+    std::sort(sorted.begin(), sorted.end());
+    const std::size_t k = st::far_rank(sorted.size(), far);
+    const double value = sorted[std::min(k, sorted.size()) - 1];
+    py::dict os;
+    os["value"] = value;
+    os["rank"] = std::min(k, sorted.size());
+    os["source"] = k <= sorted.size() ? "order_statistic" : "sample_max";
+    os["far_status"] = k <= sorted.size() ? "certified" : "not_certified";
+    os["far_certificate"] = certificate_dict(st::far_certificate(span_of(healthy), value, confidence));
+    d["order_statistic"] = os;
+  }
   d["warnings"] = r.warnings;
   return d;
 }
@@ -162,9 +195,10 @@ py::dict roc(const Array& healthy, const Array& damaged, double far, double conf
 }
 
 st::PodLink link_of(const std::string& link) {
-  if (link == "logit") return st::PodLink::logit;
-  if (link == "probit") return st::PodLink::probit;
-  throw std::invalid_argument("link='" + link + "': expected 'logit' or 'probit'");
+  st::PodLink l{};
+  if (!st::parse_pod_link(link, &l))
+    throw std::invalid_argument("link='" + link + "': expected 'logit', 'probit' or 'cloglog'");
+  return l;
 }
 
 py::dict pod_hit_miss(const Array& severity, const py::array_t<bool, py::array::c_style | py::array::forcecast>& hit,
@@ -200,7 +234,16 @@ py::dict pod_hit_miss(const Array& severity, const py::array_t<bool, py::array::
   d["confidence"] = f.confidence;
   d["a_p"] = f.a_p;
   d["se_log_a_p"] = f.se_log_a_p;
-  d["a_p_conf"] = f.a_p_conf;
+  // a90/95 as analyze writes it (pod.csv a90_95_fraction): the likelihood-ratio
+  // bound, the Wald/delta bound beside it; a_p_status says whether the data
+  // support them (inside the studied sizes, slope significant).
+  const st::PodReported rep = st::pod_reported(f);  // NaN where the data do not support a value
+  d["a_p_reported"] = rep.a_p;
+  d["a_p_conf"] = rep.a_p_conf_lr;
+  d["a_p_conf_method"] = "likelihood_ratio";
+  d["a_p_conf_wald"] = rep.a_p_conf_wald;
+  d["a_p_status"] = f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+  d["slope_p_value"] = f.slope_p_value;
   d["separation_severity"] = f.separation_severity;
   d["curve"] = curve_dict(f.curve);
   d["warnings"] = f.warnings;
