@@ -88,11 +88,9 @@ void BM_StudyDamage(benchmark::State& state) {
   state.counters["factorised"] = static_cast<double>(factorised);
 }
 
-void BM_StudyCrossings(benchmark::State& state) {
-  const auto lanes = static_cast<std::size_t>(state.range(0));
-  const int threads = static_cast<int>(state.range(1));
-  // Two chunks' worth per thread: 4 x lanes x threads crossings.
-  const mc::Study st = paper_study(2 * lanes * static_cast<std::uint64_t>(threads));
+/// Runs `st` once per iteration (results discarded) and reports the
+/// crossings and crossings per wall second of the engine's own clock.
+void run_counting_crossings(benchmark::State& state, const mc::Study& st, std::size_t lanes, int threads) {
   mc::EngineOptions o;
   o.threads = threads;
   o.lanes = lanes;
@@ -105,6 +103,14 @@ void BM_StudyCrossings(benchmark::State& state) {
   }
   state.counters["crossings"] = static_cast<double>(crossings);
   state.counters["crossings_per_s"] = static_cast<double>(crossings) / wall;
+}
+
+void BM_StudyCrossings(benchmark::State& state) {
+  const auto lanes = static_cast<std::size_t>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  // Two chunks' worth per thread: 4 x lanes x threads crossings.
+  const mc::Study st = paper_study(2 * lanes * static_cast<std::uint64_t>(threads));
+  run_counting_crossings(state, st, lanes, threads);
   state.counters["simd_width"] = static_cast<double>(driveby::vtbi::FastCrossingBatch::simd_width());
 }
 
@@ -130,18 +136,7 @@ void BM_StudyChannels(benchmark::State& state) {
     bogie.options.channel = "front_bogie_acc";
     st.variants = {lead, trail, bogie};
   }
-  mc::EngineOptions o;
-  o.threads = threads;
-  o.lanes = lanes;
-  std::uint64_t crossings = 0;
-  double wall = 0.0;
-  for (auto _ : state) {
-    const auto s = mc::run_study(st, o, [](std::span<const mc::SampleResult> r) { benchmark::DoNotOptimize(r.data()); });
-    crossings += s.crossings;
-    wall += s.wall_seconds;
-  }
-  state.counters["crossings"] = static_cast<double>(crossings);
-  state.counters["crossings_per_s"] = static_cast<double>(crossings) / wall;
+  run_counting_crossings(state, st, lanes, threads);
 }
 
 bool gpu_or_skip(benchmark::State& state) {
