@@ -21,6 +21,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <regex>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -198,6 +199,10 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
   // Printed summary.
   EXPECT_NE(r.out.find("AUC"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("TPR at FAR 0.01"), std::string::npos) << r.out;
+  // The detection rate with its count and its interval's method named (the
+  // POD line's interval beside it is Clopper-Pearson: a reader must tell them apart).
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(detected above the threshold \S+: \d+/\d+ = \S+ \[\S+, \S+\] \(0\.95 Wilson\))")))
+      << r.out;
   EXPECT_NE(r.out.find("threshold"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("POD"), std::string::npos) << r.out;
   // Same inputs, same bytes (the bootstrap is seeded from the study seed).

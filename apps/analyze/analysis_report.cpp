@@ -972,7 +972,9 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     if (A.bootstrap_replicates > 0)
       line += ", [" + num(A.bootstrap_lower) + ", " + num(A.bootstrap_upper) + "] bootstrap";
     line += "; TPR at FAR " + num(o.far) + ": " + num(d.detection->at_far.tpr) + "; detected above the threshold " +
-            num(thr) + ": " + num(det.estimate) + " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "]";
+            num(thr) + ": " + std::to_string(det.successes) + "/" + std::to_string(det.trials) + " = " +
+            num(det.estimate) + " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "] (" +
+            num(o.confidence) + " Wilson)";
     lines_by_condition[k].push_back(line);
   }
 
