@@ -26,6 +26,7 @@ import numpy as np
 
 from . import _driveby
 from ._driveby import InputError
+from ._arrays import finite_1d
 
 from . import stats  # noqa: E402  (driveby.stats: the statistics on your own arrays)
 
@@ -96,18 +97,8 @@ def _path(func: str, name: str, value: Any) -> str:
 
 def _signal(func: str, name: str, value: Any) -> np.ndarray:
     """A 1-D float64 array of finite numbers."""
-    a = np.asarray(value)
-    if a.dtype == object or a.dtype.kind not in "biuf":
-        raise TypeError(f"{func}(): {name} must be an array of numbers (got dtype {a.dtype})")
-    if a.ndim != 1:
-        raise ValueError(f"{func}(): {name} must be a 1-D array of samples (got shape {a.shape})")
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    bad = np.flatnonzero(~np.isfinite(a))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"{func}(): {name}[{i}] is {a[i]}: a signal must be finite "
-                         f"({bad.size} such samples)")
-    return a
+    return finite_1d(func, name, value, shape_text="a 1-D array of samples", finite_text="a signal must be finite",
+                     unit="samples")
 
 
 def _sampling(func: str, fs: Any, t0: Any) -> tuple:

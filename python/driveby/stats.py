@@ -29,22 +29,15 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from . import _driveby
+from ._arrays import finite_1d
 
 __all__ = ["Threshold", "Roc", "PodFit", "AhatFit", "Proportion", "threshold", "roc", "pod_hit_miss", "pod_ahat",
            "proportion_interval"]
 
 
 def _values(func: str, name: str, x: Any, least: int = 1) -> np.ndarray:
-    a = np.asarray(x)
-    if a.dtype == object or a.dtype.kind not in "biuf":
-        raise TypeError(f"{func}(): {name} must be an array of numbers (got dtype {a.dtype})")
-    if a.ndim != 1:
-        raise ValueError(f"{func}(): {name} must be 1-D (got shape {a.shape})")
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    bad = np.flatnonzero(~np.isfinite(a))
-    if bad.size:
-        raise ValueError(f"{func}(): {name}[{int(bad[0])}] is {a[bad[0]]}: values must be finite "
-                         f"({bad.size} such values); drop or impute them first")
+    a = finite_1d(func, name, x, shape_text="1-D", finite_text="values must be finite", unit="values",
+                  advice="; drop or impute them first")
     if a.size < least:
         raise ValueError(f"{func}(): {name} has {a.size} values: needs at least {least}")
     return a
