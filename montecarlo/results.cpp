@@ -384,12 +384,46 @@ std::string_view samples_unit(std::string_view column) {
   return "";
 }
 
-std::string crossings_header() { return header_of(kCrossingColumns); }
-std::string crossings_header(const Study& study) {
-  return header_of(kCrossingColumns, Columns{true, random_damage(study)});
+namespace {
+
+/// The window columns of crossings.csv: `window`, then `window_<name>` per further variant.
+std::string window_header(const Study* study) {
+  std::string h = "window";
+  if (study) {
+    const std::vector<FeatureVariant> variants = feature_variants(*study);
+    for (std::size_t v = 1; v < variants.size(); ++v) h += ",window_" + variants[v].name;
+  }
+  return h;
 }
 
-void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index) {
+/// A crossings.csv row: the crossing's cells (put_row), then its windows
+/// (an empty cell where the frames do not fit the record).
+void put_crossing(std::string& out, const CrossingRow& r, const Columns& columns,
+                  const std::vector<std::uint64_t>& windows) {
+  put_row(out, r, columns);
+  out.pop_back();  // put_row's '\n'
+  for (std::uint64_t w : windows) {
+    out += ',';
+    if (w > 0) out += std::to_string(w);
+  }
+  out += '\n';
+}
+
+}  // namespace
+
+std::string crossings_header() {
+  std::string h = header_of(kCrossingColumns);
+  h.pop_back();
+  return h + "," + window_header(nullptr) + "\n";
+}
+std::string crossings_header(const Study& study) {
+  std::string h = header_of(kCrossingColumns, Columns{true, random_damage(study)});
+  h.pop_back();
+  return h + "," + window_header(&study) + "\n";
+}
+
+void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index,
+                          const CrossingWindows& windows) {
   const std::uint64_t scenario = index / study.samples, sample = index % study.samples;
   const bool damage = random_damage(study);
   auto put_role = [&](Role role, const char* name, std::uint64_t count) {
@@ -402,7 +436,7 @@ void append_crossing_rows(std::string& out, const Study& study, std::uint64_t in
       if (damage)
         set_damage(crossing_damage(study, d), r.damage_regions, r.damage_count, r.damage_severity, r.damage_position,
                    r.damage_length);
-      put_row(out, r, Columns{true, damage});
+      put_crossing(out, r, Columns{true, damage}, windows.at(d.speed_kmh));
     }
   };
   if (study.reference == ReferenceMode::fresh) put_role(Role::reference, "reference", study.assessment.reference_crossings);
@@ -413,24 +447,26 @@ void write_crossings_head(const std::filesystem::path& path, const Study& study,
   replace_file(path, [&](std::ostream& f) {
     std::string out = crossings_header(study);
     const bool damage = random_damage(study);
+    CrossingWindows windows(study);
     // Crossings of a (speed, track class) group, shared by its samples.
     auto put_groups = [&](const char* role, std::uint64_t count, auto draw) {
       for (std::size_t v = 0; v < study.speeds_kmh.size(); ++v)
         for (std::size_t t = 0; t < study.track_classes.size(); ++t)
           for (std::uint64_t j = 0; j < count; ++j) {
             const auto j32 = static_cast<std::uint32_t>(j);
-            CrossingRow r = crossing_row(role, draw(study, v, t, j32), j32);
+            const CrossingDraw d = draw(study, v, t, j32);
+            CrossingRow r = crossing_row(role, d, j32);
             r.group = baseline_group(study, v, t);
             if (damage)
               set_damage({}, r.damage_regions, r.damage_count, r.damage_severity, r.damage_position, r.damage_length);
-            put_row(out, r, Columns{true, damage});
+            put_crossing(out, r, Columns{true, damage}, windows.at(d.speed_kmh));
           }
     };
     if (study.reference == ReferenceMode::baseline)
       put_groups("baseline", study.assessment.reference_crossings, baseline_reference);
     if (study.scores.enabled()) put_groups("training", study.scores.training_crossings, training_crossing);
     for (std::uint64_t g = 0; g < samples_done; ++g) {
-      append_crossing_rows(out, study, g);
+      append_crossing_rows(out, study, g, windows);
       if (out.size() > (1u << 20)) {
         f << out;
         out.clear();
@@ -856,7 +892,7 @@ void AppendedFile::close() {
 
 void CrossingsWriter::append(std::span<const SampleResult> samples) {
   buffer_.clear();
-  for (const auto& r : samples) append_crossing_rows(buffer_, study_, r.index);
+  for (const auto& r : samples) append_crossing_rows(buffer_, study_, r.index, windows_);
   file_.write(buffer_);
 }
 

@@ -197,16 +197,21 @@ std::string_view samples_unit(std::string_view column);
 /// scenarios.csv text.
 std::string scenarios_csv(const Study& study);
 
-/// Header line of crossings.csv (with '\n'), without the damage columns.
+/// Header line of crossings.csv (with '\n') of a study with one feature
+/// variant and no random damage: the columns above, then `window`.
 std::string crossings_header();
-/// Header line of the study's crossings.csv (damage columns when random_damage(study)).
+/// Header line of the study's crossings.csv (damage columns when
+/// random_damage(study)), ending in the window columns: `window` (samples
+/// per frame of the first feature variant) and `window_<name>` for every
+/// further variant, as samples.h5's /features/window and window_<name>.
 std::string crossings_header(const Study& study);
 /// The damage cells of a crossing (all empty for a crossing without damage).
 void set_damage(const std::vector<vtbi::DamageRegion>& regions, cell::Text& cell_regions, cell::OptCount& count,
                 cell::Real& severity, cell::Real& position, cell::Real& length);
 /// Appends the rows of the crossings of global sample `index`: its fresh
 /// references (index order), then its test crossings (index order).
-void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index);
+void append_crossing_rows(std::string& out, const Study& study, std::uint64_t index,
+                          const CrossingWindows& windows);
 /// Writes crossings.csv afresh (a temporary file renamed over `path`): the
 /// header, every baseline reference, and the rows of the first
 /// `samples_done` samples, the prefix a resumed samples.csv keeps. The
@@ -381,13 +386,15 @@ class AppendedFile {
 /// write_crossings_head), in sample order.
 class CrossingsWriter {
  public:
-  CrossingsWriter(const std::filesystem::path& path, const Study& study) : file_(path), study_(study) {}
+  CrossingsWriter(const std::filesystem::path& path, const Study& study)
+      : file_(path), study_(study), windows_(study) {}
   void append(std::span<const SampleResult> samples);
   void close() { file_.close(); }
 
  private:
   AppendedFile file_;
   const Study& study_;
+  CrossingWindows windows_;
   std::string buffer_;
 };
 

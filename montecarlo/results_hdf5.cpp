@@ -239,11 +239,11 @@ Handle chunked_plist(int rank, const hsize_t* chunk, const std::string& file, bo
   return p;
 }
 
-/// Appends n rows (rank 1) or n x F x K (rank 3) at row `at` of `dset`.
+/// Appends n rows (rank 1), n x F (rank 2) or n x F x K (rank 3) at row `at` of `dset`.
 void append_rows(hid_t dset, hid_t mem_t, const void* data, int rank, hsize_t at, hsize_t n, const hsize_t* inner,
                  const std::string& file, const std::string& name) {
   if (n == 0) return;
-  hsize_t size[3] = {at + n, rank == 3 ? inner[0] : 0, rank == 3 ? inner[1] : 0};
+  hsize_t size[3] = {at + n, rank >= 2 ? inner[0] : 0, rank == 3 ? inner[1] : 0};
   ok(H5Dset_extent(dset, size), file, "extend " + name, 0);
   Handle fs(ok(H5Dget_space(dset), file, name), H5Sclose);
   hsize_t start[3] = {at, 0, 0}, count[3] = {n, size[1], size[2]};
@@ -252,12 +252,384 @@ void append_rows(hid_t dset, hid_t mem_t, const void* data, int rank, hsize_t at
   ok(H5Dwrite(dset, mem_t, ms.get(), fs.get(), H5P_DEFAULT, data), file, "write " + name, 0);
 }
 
+// ---------------------------------------------------------------- columns and the sample grid
+
+/// The empty value vector of a column of kind k.
+void reset_values(Column& c) {
+  switch (c.kind) {
+    case Kind::count:
+    case Kind::opt_count: c.values = std::vector<std::uint64_t>{}; break;
+    case Kind::index: c.values = std::vector<std::int64_t>{}; break;
+    case Kind::flag: c.values = std::vector<std::uint8_t>{}; break;
+    case Kind::real: c.values = std::vector<double>{}; break;
+    case Kind::text: c.values = std::vector<std::string>{}; break;
+  }
+}
+
+/// A growing 1-D dataset for column c (chunked, deflated; an optional id's
+/// empty cell as _FillValue, a real one's as NaN), with its `units`.
+Handle create_series(hid_t group, const Column& c, hsize_t chunk, std::string_view units, const std::string& file) {
+  const hsize_t zero = 0, unlimited = H5S_UNLIMITED;
+  Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+  Handle dcpl = chunked_plist(1, &chunk, file, c.kind != Kind::text);
+  Handle str;
+  hid_t ft = file_type(c.kind);
+  if (c.kind == Kind::text) {
+    str = vlen_string();
+    ft = str.get();
+  }
+  if (c.kind == Kind::opt_count) {
+    const std::uint64_t fill = kHdf5EmptyId;
+    ok(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_UINT64, &fill), file, "fill value", 0);
+  }
+  Handle d(ok(H5Dcreate2(group, c.name.c_str(), ft, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file,
+              "create " + c.name),
+           H5Dclose);
+  if (c.kind == Kind::opt_count) {
+    const std::uint64_t fill = kHdf5EmptyId;
+    write_attribute(d.get(), "_FillValue", H5T_STD_U64LE, H5T_NATIVE_UINT64, &fill, 0, file);
+  }
+  if (!units.empty()) write_string_attribute(d.get(), "units", std::string(units), file);
+  return d;
+}
+
+/// Writes the first `rows` buffered values of c at row `at` and drops them from the buffer.
+void append_column(Column& c, hsize_t at, std::size_t rows, const std::string& file) {
+  std::visit(
+      [&](auto& v) {
+        using V = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<V, std::vector<std::string>>) {
+          std::vector<const char*> p;
+          p.reserve(rows);
+          for (std::size_t i = 0; i < rows; ++i) p.push_back(v[i].c_str());
+          const Handle t = vlen_string();
+          append_rows(c.dset.get(), t.get(), p.data(), 1, at, rows, nullptr, file, c.name);
+        } else {
+          append_rows(c.dset.get(), memory_type(c.kind), v.data(), 1, at, rows, nullptr, file, c.name);
+        }
+        v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(rows));
+      },
+      c.values);
+}
+
+void attach_scale(hid_t dset, hid_t scale, unsigned dim, const std::string& name, const std::string& file) {
+  ok(H5DSattach_scale(dset, scale, dim), file, "attach a dimension scale to " + name, 0);
+}
+
+/// The conditions of a crossing over a dimension (`sample` of the grid,
+/// `crossing` of /features): the coordinates xarray attaches to the arrays
+/// along it (the `coordinates` attribute, CF conventions).
+class Conditions {
+ public:
+  /// scenario; the drawn speed, payload and EI factor; the damage case's
+  /// name and its most severe region (drawn, for a random case).
+  static const std::vector<std::pair<const char*, Kind>>& specs() {
+    static const std::vector<std::pair<const char*, Kind>> s{
+        {"scenario", Kind::count},  {"speed_kmh", Kind::real}, {"payload", Kind::real},
+        {"ei_factor", Kind::real},  {"damage", Kind::text},    {"damage_severity", Kind::real},
+        {"damage_position", Kind::real}};
+    return s;
+  }
+  static std::string names() {
+    std::string out;
+    for (const auto& [name, kind] : specs()) out += std::string(out.empty() ? "" : " ") + name;
+    return out;
+  }
+
+  void create(hid_t group, hid_t scale, hsize_t chunk, const std::string& file) {
+    init();
+    for (Column& c : columns_) {
+      c.dset = create_series(group, c, chunk, samples_unit(c.name), file);
+      attach_scale(c.dset.get(), scale, 0, c.name, file);
+    }
+  }
+  /// False (nothing opened) for a file written before them.
+  bool open(hid_t group, const std::string& file) {
+    init();
+    for (const Column& c : columns_)
+      if (H5Lexists(group, c.name.c_str(), H5P_DEFAULT) <= 0) {
+        columns_.clear();
+        return false;
+      }
+    for (Column& c : columns_)
+      c.dset = Handle(ok(H5Dopen2(group, c.name.c_str(), H5P_DEFAULT), file, "open " + c.name), H5Dclose);
+    return true;
+  }
+  bool enabled() const { return !columns_.empty(); }
+
+  void push(const Study& study, std::uint64_t scenario_id, const CrossingDraw& d) {
+    if (!enabled()) return;
+    cell::Text regions;
+    cell::OptCount count;
+    double severity = 0.0, position = 0.0, length = 0.0;
+    set_damage(crossing_damage(study, d), regions, count, severity, position, length);
+    std::get<std::vector<std::uint64_t>>(columns_[0].values).push_back(scenario_id);
+    std::get<std::vector<double>>(columns_[1].values).push_back(d.speed_kmh);
+    std::get<std::vector<double>>(columns_[2].values).push_back(d.payload);
+    std::get<std::vector<double>>(columns_[3].values).push_back(d.ei_factor);
+    std::get<std::vector<std::string>>(columns_[4].values)
+        .push_back(study.damage[scenario(study, scenario_id).damage].name);
+    std::get<std::vector<double>>(columns_[5].values).push_back(severity);
+    std::get<std::vector<double>>(columns_[6].values).push_back(position);
+  }
+  void write(hsize_t at, std::size_t n, const std::string& file) {
+    for (Column& c : columns_) append_column(c, at, n, file);
+  }
+  void truncate(hsize_t n, const std::string& file) {
+    for (Column& c : columns_) ok(H5Dset_extent(c.dset.get(), &n), file, "truncate " + c.name, 0);
+  }
+
+ private:
+  void init() {
+    columns_.clear();
+    for (const auto& [name, kind] : specs()) {
+      Column c;
+      c.name = name;
+      c.kind = kind;
+      reset_values(c);
+      columns_.push_back(std::move(c));
+    }
+  }
+  std::vector<Column> columns_;
+};
+
+/// samples.h5's root group as arrays (docs/studies.md, "samples.h5 as
+/// arrays"): di and every score kind as [sample, assessment, frame], ok as
+/// [sample, assessment], the conditions of each sample (its test crossing
+/// 0) over `sample`, each assessment's feature variant and n over
+/// `assessment`, the frame positions over `frame`; all netCDF-4 dimensions
+/// (HDF5 dimension scales), so xarray opens the root as one Dataset. The
+/// same values as /samples, taken from the same rows (for_each_sample_row).
+class SampleGrid {
+ public:
+  SampleGrid(const Study& study, std::string file, std::size_t chunk_rows)
+      : study_(study), file_(std::move(file)), frames_(study.features.frames) {
+    for (const FeatureVariant& v : feature_variants(study))
+      for (std::uint64_t n : study.assessment.crossings) {
+        feature_.push_back(v.name);
+        crossings_.push_back(n);
+      }
+    arrays_.push_back("di");
+    for (ScoreKind k : study.scores.kinds) arrays_.push_back(to_string(k));
+    // About chunk_rows values per chunk, as a /samples column's.
+    chunk_ = std::max<std::size_t>(1, chunk_rows / std::max<std::size_t>(1, assessments() * frames_));
+    buffer_.resize(arrays_.size());
+  }
+
+  std::size_t assessments() const { return feature_.size(); }
+  bool enabled() const { return sample_.get() >= 0; }
+  std::size_t chunk() const { return chunk_; }
+  std::size_t buffered() const { return buffered_; }
+  std::uint64_t in_file() const { return in_file_; }
+
+  void create(hid_t root) {
+    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
+    {
+      Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+      Handle dcpl = chunked_plist(1, &chunk, file_);
+      sample_ = Handle(ok(H5Dcreate2(root, "sample", H5T_STD_U64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                          file_, "create sample"),
+                       H5Dclose);
+      ok(H5DSset_scale(sample_.get(), "sample"), file_, "dimension scale sample", 0);
+      write_string_attribute(sample_.get(), "long_name", "global sample index: scenario x samples + sample", file_);
+    }
+    Handle frame = fixed_scale(root, "frame", frames_);
+    std::vector<std::uint64_t> index(frames_);
+    for (std::size_t j = 0; j < frames_; ++j) index[j] = j;
+    write_all(frame.get(), H5T_NATIVE_UINT64, index.data(), "frame");
+    Handle assessment = fixed_strings(root, "assessment", labels());
+    ok(H5DSset_scale(assessment.get(), "assessment"), file_, "dimension scale assessment", 0);
+    {
+      Handle f = fixed_strings(root, "feature", feature_);
+      attach_scale(f.get(), assessment.get(), 0, "feature", file_);
+      Handle n = fixed_dataset(root, "crossings", H5T_STD_U64LE, assessments());
+      write_all(n.get(), H5T_NATIVE_UINT64, crossings_.data(), "crossings");
+      attach_scale(n.get(), assessment.get(), 0, "crossings", file_);
+    }
+    {
+      const hsize_t dims = frames_;
+      Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
+      Handle dcpl(ok(H5Pcreate(H5P_DATASET_CREATE), file_, "dataset properties"), H5Pclose);
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      ok(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &nan), file_, "fill value", 0);
+      position_ = Handle(ok(H5Dcreate2(root, "position", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, dcpl.get(),
+                                       H5P_DEFAULT),
+                            file_, "create position"),
+                         H5Dclose);
+      write_string_attribute(position_.get(), "units", "m", file_);
+      write_string_attribute(position_.get(), "long_name", "frame centre on the bridge, from the left support", file_);
+      attach_scale(position_.get(), frame.get(), 0, "position", file_);
+    }
+    conditions_.create(root, sample_.get(), chunk, file_);
+    const std::string coordinates = Conditions::names() + " position feature crossings";
+    for (std::size_t a = 0; a < arrays_.size(); ++a) {
+      Handle d = grid_dataset(root, arrays_[a].c_str(), 3, H5T_IEEE_F64LE);
+      attach_scale(d.get(), sample_.get(), 0, arrays_[a], file_);
+      attach_scale(d.get(), assessment.get(), 1, arrays_[a], file_);
+      attach_scale(d.get(), frame.get(), 2, arrays_[a], file_);
+      write_string_attribute(d.get(), "coordinates", coordinates + " ok", file_);
+      arrays_dset_.push_back(std::move(d));
+    }
+    ok_ = grid_dataset(root, "ok", 2, H5T_STD_U8LE);
+    attach_scale(ok_.get(), sample_.get(), 0, "ok", file_);
+    attach_scale(ok_.get(), assessment.get(), 1, "ok", file_);
+  }
+
+  /// Resume: false for a file written before the grid (it goes on without).
+  bool open(hid_t root) {
+    if (H5Lexists(root, "di", H5P_DEFAULT) <= 0) return false;
+    sample_ = open_dataset(root, "sample");
+    position_ = open_dataset(root, "position");
+    ok_ = open_dataset(root, "ok");
+    for (const std::string& a : arrays_) arrays_dset_.push_back(open_dataset(root, a.c_str()));
+    if (!conditions_.open(root, file_)) throw ResultsError(file_ + ": /di without /speed_kmh (damaged file?)");
+    std::vector<double> p(frames_);
+    ok(H5Dread(position_.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()), file_, "read position",
+       0);
+    have_position_ = frames_ == 0 || !std::isnan(p[0]);
+    return true;
+  }
+
+  void truncate(std::uint64_t samples) {
+    in_file_ = samples;
+    const hsize_t n1 = samples, n2[2] = {samples, assessments()}, n3[3] = {samples, assessments(), frames_};
+    ok(H5Dset_extent(sample_.get(), &n1), file_, "truncate sample", 0);
+    ok(H5Dset_extent(ok_.get(), n2), file_, "truncate ok", 0);
+    for (std::size_t a = 0; a < arrays_.size(); ++a)
+      ok(H5Dset_extent(arrays_dset_[a].get(), n3), file_, "truncate " + arrays_[a], 0);
+    conditions_.truncate(n1, file_);
+  }
+
+  void push(const SampleResult& r) {
+    if (!enabled()) return;
+    const std::size_t A = assessments(), F = frames_, first = buffered_ * A * F;
+    for (auto& b : buffer_) b.resize(first + A * F, std::numeric_limits<double>::quiet_NaN());
+    ok_buffer_.resize((buffered_ + 1) * A, 0);
+    for_each_sample_row(study_, r, [&](const SampleRow& row) {
+      std::size_t a = 0;
+      while (a < A && !(feature_[a] == row.feature && crossings_[a] == row.crossings)) ++a;
+      if (a == A) throw ResultsError(file_ + ": sample " + std::to_string(r.index) + ": a row of assessment " +
+                                     row.feature + ", n = " + std::to_string(row.crossings) + " the study does not have");
+      ok_buffer_[buffered_ * A + a] = row.ok ? 1 : 0;
+      if (row.frame < 0 || static_cast<std::size_t>(row.frame) >= F) return;
+      const auto j = static_cast<std::size_t>(row.frame);
+      buffer_[0][first + a * F + j] = row.di;
+      for (std::size_t s = 1; s < arrays_.size(); ++s)
+        buffer_[s][first + a * F + j] = score_of(row, study_.scores.kinds[s - 1]);
+      if (!have_position_) {
+        position_values_.resize(F, std::numeric_limits<double>::quiet_NaN());
+        position_values_[j] = row.position;
+      }
+    });
+    // The positions are the same in every sample: written with the first one that has frames.
+    if (!have_position_ && !position_values_.empty()) {
+      write_all(position_.get(), H5T_NATIVE_DOUBLE, position_values_.data(), "position");
+      have_position_ = true;
+    }
+    sample_buffer_.push_back(r.index);
+    conditions_.push(study_, r.draw.scenario, r.draw.test);
+    ++buffered_;
+  }
+
+  /// Writes the first n buffered samples after the ones in the file.
+  void write(std::size_t n) {
+    if (!enabled() || n == 0) return;
+    const std::size_t A = assessments(), F = frames_;
+    const hsize_t inner3[2] = {A, F}, inner2[1] = {A};
+    append_rows(sample_.get(), H5T_NATIVE_UINT64, sample_buffer_.data(), 1, in_file_, n, nullptr, file_, "sample");
+    append_rows(ok_.get(), H5T_NATIVE_UINT8, ok_buffer_.data(), 2, in_file_, n, inner2, file_, "ok");
+    for (std::size_t a = 0; a < arrays_.size(); ++a) {
+      append_rows(arrays_dset_[a].get(), H5T_NATIVE_DOUBLE, buffer_[a].data(), 3, in_file_, n, inner3, file_,
+                  arrays_[a]);
+      buffer_[a].erase(buffer_[a].begin(), buffer_[a].begin() + static_cast<std::ptrdiff_t>(n * A * F));
+    }
+    conditions_.write(in_file_, n, file_);
+    sample_buffer_.erase(sample_buffer_.begin(), sample_buffer_.begin() + static_cast<std::ptrdiff_t>(n));
+    ok_buffer_.erase(ok_buffer_.begin(), ok_buffer_.begin() + static_cast<std::ptrdiff_t>(n * A));
+    in_file_ += n;
+    buffered_ -= n;
+  }
+
+  void close() {
+    sample_.reset();
+    position_.reset();
+    ok_.reset();
+    arrays_dset_.clear();
+    conditions_ = Conditions();
+  }
+
+ private:
+  std::vector<std::string> labels() const {
+    std::vector<std::string> out;
+    for (std::size_t a = 0; a < assessments(); ++a) out.push_back(feature_[a] + ":n" + std::to_string(crossings_[a]));
+    return out;
+  }
+  Handle open_dataset(hid_t group, const char* name) {
+    return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file_, std::string("open ") + name), H5Dclose);
+  }
+  Handle fixed_dataset(hid_t group, const char* name, hid_t type, std::size_t n) {
+    const hsize_t dims = n;
+    Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
+    return Handle(ok(H5Dcreate2(group, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_,
+                     std::string("create ") + name),
+                  H5Dclose);
+  }
+  void write_all(hid_t d, hid_t mem_t, const void* data, const char* name) {
+    ok(H5Dwrite(d, mem_t, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), file_, std::string("write ") + name, 0);
+  }
+  Handle fixed_scale(hid_t group, const char* name, std::size_t n) {
+    Handle d = fixed_dataset(group, name, H5T_STD_U64LE, n);
+    ok(H5DSset_scale(d.get(), name), file_, std::string("dimension scale ") + name, 0);
+    return d;
+  }
+  Handle fixed_strings(hid_t group, const char* name, const std::vector<std::string>& values) {
+    const Handle t = vlen_string();
+    Handle d = fixed_dataset(group, name, t.get(), values.size());
+    std::vector<const char*> p;
+    for (const auto& v : values) p.push_back(v.c_str());
+    write_all(d.get(), t.get(), p.data(), name);
+    return d;
+  }
+  /// [sample, assessment(, frame)], growing along sample, NaN (0 for ok) where nothing was written.
+  Handle grid_dataset(hid_t group, const char* name, int rank, hid_t type) {
+    const hsize_t zero[3] = {0, assessments(), frames_}, max[3] = {H5S_UNLIMITED, assessments(), frames_};
+    const hsize_t chunk[3] = {chunk_, assessments(), frames_};
+    Handle space(H5Screate_simple(rank, zero, max), H5Sclose);
+    Handle dcpl = chunked_plist(rank, chunk, file_);
+    if (rank == 3) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      ok(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &nan), file_, "fill value", 0);
+    }
+    return Handle(ok(H5Dcreate2(group, name, type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file_,
+                     std::string("create ") + name),
+                  H5Dclose);
+  }
+
+  const Study& study_;
+  std::string file_;
+  std::size_t frames_, chunk_ = 1;
+  std::vector<std::string> feature_;       // per assessment: variant name
+  std::vector<std::uint64_t> crossings_;   // per assessment: n
+  std::vector<std::string> arrays_;        // di, then the score kinds
+  std::vector<Handle> arrays_dset_;
+  Handle sample_, position_, ok_;
+  Conditions conditions_;
+  std::vector<std::vector<double>> buffer_;  // per array: buffered samples x A x F
+  std::vector<std::uint8_t> ok_buffer_;
+  std::vector<std::uint64_t> sample_buffer_;
+  std::vector<double> position_values_;
+  bool have_position_ = false;
+  std::size_t buffered_ = 0;
+  std::uint64_t in_file_ = 0;
+};
+
 class Hdf5SamplesWriter final : public SamplesWriter {
  public:
   Hdf5SamplesWriter(const std::filesystem::path& path, const Study& study, const SamplesOutput& output,
                     const ResumeScan& scan)
       : file_(path.string()), study_(study), chunk_(std::max<std::size_t>(1, output.chunk_rows)),
-        features_(output.features), per_sample_(test_crossings(study)), frames_(study.features.frames) {
+        features_(output.features), per_sample_(test_crossings(study)), frames_(study.features.frames),
+        grid_(study, path.string(), chunk_) {
     for (const FeatureVariant& v : feature_variants(study)) coefficients_.push_back(coefficients_of(v));
     const std::size_t V = coefficients_.size();
     mfcc_.resize(V);
@@ -295,15 +667,8 @@ class Hdf5SamplesWriter final : public SamplesWriter {
       Column c;
       c.name = name;
       c.kind = kind_of(cell);
-      switch (c.kind) {
-        case Kind::count:
-        case Kind::opt_count: c.values = std::vector<std::uint64_t>{}; break;
-        case Kind::index: c.values = std::vector<std::int64_t>{}; break;
-        case Kind::flag: c.values = std::vector<std::uint8_t>{}; break;
-        case Kind::real: c.values = std::vector<double>{}; break;
-        case Kind::text: c.values = std::vector<std::string>{}; break;
-      }
-      c.dset = resume ? open_dataset(g.get(), name) : create_column(g.get(), c);
+      reset_values(c);
+      c.dset = resume ? open_dataset(g.get(), name) : create_series(g.get(), c, chunk_, samples_unit(c.name), file_);
       columns_.push_back(std::move(c));
     });
     // The columns' common dimension lives in the root group, so /samples
@@ -311,8 +676,10 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     if (!resume) {
       row_ = create_row_scale(h5_.get());
       for (const Column& c : columns_) attach(c.dset.get(), row_.get(), 0, c.name);
-    } else if (H5Lexists(h5_.get(), "row", H5P_DEFAULT) > 0) {
-      row_ = open_dataset(h5_.get(), "row");
+      grid_.create(h5_.get());
+    } else {
+      if (H5Lexists(h5_.get(), "row", H5P_DEFAULT) > 0) row_ = open_dataset(h5_.get(), "row");
+      grid_.open(h5_.get());
     }
     if (features_) {
       Handle fg(ok(H5Gopen2(h5_.get(), kFeaturesGroup, H5P_DEFAULT), file_, "open /features"), H5Gclose);
@@ -323,6 +690,7 @@ class Hdf5SamplesWriter final : public SamplesWriter {
         }
         crossing_ = open_dataset(fg.get(), "crossing");
         sample_ = open_dataset(fg.get(), "sample");
+        crossing_conditions_.open(fg.get(), file_);
       } else {
         create_features(fg.get());
       }
@@ -348,7 +716,9 @@ class Hdf5SamplesWriter final : public SamplesWriter {
         }
         ok(H5Dset_extent(crossing_.get(), &n1), file_, "truncate crossing", 0);
         ok(H5Dset_extent(sample_.get(), &n1), file_, "truncate sample", 0);
+        if (crossing_conditions_.enabled()) crossing_conditions_.truncate(n1, file_);
       }
+      if (grid_.enabled()) grid_.truncate(scan.samples_done);
     }
     samples_ = scan.samples_done;
     commit(rows_, samples_);
@@ -361,18 +731,22 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     for (const SampleResult& r : samples) {
       for_each_sample_row(study_, r, [&](const SampleRow& row) { push(row); });
       if (features_) push_features(r);
+      grid_.push(r);
       pending_.push_back(rows_ + buffered_rows_);
     }
     // Whole chunks only: each chunk is written once, never rewritten.
     const std::size_t rows = buffered_rows_ / chunk_ * chunk_;
     const std::size_t crossings = features_ ? buffered_features_ / feature_chunk() * feature_chunk() : 0;
-    if (rows > 0 || crossings > 0) write(rows, crossings);
+    const std::size_t grid = grid_.buffered() / grid_.chunk() * grid_.chunk();
+    if (rows > 0 || crossings > 0 || grid > 0) write(rows, crossings, grid);
   }
 
   void close() override {
     quiet();
     if (h5_.get() < 0) return;
-    write(buffered_rows_, buffered_features_);
+    write(buffered_rows_, buffered_features_, grid_.buffered());
+    grid_.close();
+    crossing_conditions_ = Conditions();
     columns_.clear();
     mfcc_.clear();
     window_.clear();
@@ -384,32 +758,6 @@ class Hdf5SamplesWriter final : public SamplesWriter {
  private:
   Handle open_dataset(hid_t group, const char* name) {
     return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file_, std::string("open ") + name), H5Dclose);
-  }
-
-  Handle create_column(hid_t group, const Column& c) {
-    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
-    Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
-    Handle dcpl = chunked_plist(1, &chunk, file_, c.kind != Kind::text);
-    Handle str;
-    hid_t ft = file_type(c.kind);
-    if (c.kind == Kind::text) {
-      str = vlen_string();
-      ft = str.get();
-    }
-    if (c.kind == Kind::opt_count) {
-      const std::uint64_t fill = kHdf5EmptyId;
-      ok(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_UINT64, &fill), file_, "fill value", 0);
-    }
-    Handle d(ok(H5Dcreate2(group, c.name.c_str(), ft, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file_,
-                "create " + c.name),
-             H5Dclose);
-    if (c.kind == Kind::opt_count) {
-      const std::uint64_t fill = kHdf5EmptyId;
-      write_attribute(d.get(), "_FillValue", H5T_STD_U64LE, H5T_NATIVE_UINT64, &fill, 0, file_);
-    }
-    if (const std::string_view unit = samples_unit(c.name); !unit.empty())
-      write_string_attribute(d.get(), "units", std::string(unit), file_);
-    return d;
   }
 
   /// Crossings per /features chunk: about 1 MiB (HDF5's chunk cache) of the widest variant.
@@ -452,6 +800,8 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     // mfcc dataset: K may differ), window and sample [crossing], so xarray /
     // netCDF readers name them; `crossing` (the crossing ids) is their coordinate.
     ok(H5DSset_scale(crossing_.get(), "crossing"), file_, "dimension scale crossing", 0);
+    crossing_conditions_.create(group, crossing_.get(), chunk, file_);
+    const std::string coordinates = "sample " + Conditions::names();
     const Handle frame = index_scale(group, "frame", frames_);
     attach(sample_.get(), crossing_.get(), 0, "sample");
     for (std::size_t v = 0; v < coefficients_.size(); ++v) {
@@ -461,6 +811,8 @@ class Hdf5SamplesWriter final : public SamplesWriter {
       attach(mfcc_[v].get(), frame.get(), 1, name);
       attach(mfcc_[v].get(), coefficient.get(), 2, name);
       attach(window_[v].get(), crossing_.get(), 0, features_dataset(study_, v, "window"));
+      write_string_attribute(mfcc_[v].get(), "coordinates", coordinates, file_);
+      write_string_attribute(window_[v].get(), "coordinates", coordinates, file_);
     }
   }
 
@@ -536,30 +888,17 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     for (std::size_t k = 0; k < per_sample_; ++k) {
       crossing_buffer_.push_back(k);
       sample_buffer_.push_back(r.index);
+      crossing_conditions_.push(study_, r.draw.scenario,
+                                draw_crossing(study_, r.draw.scenario, r.draw.sample, Role::test,
+                                              static_cast<std::uint32_t>(k)));
     }
     buffered_features_ += per_sample_;
   }
 
   /// Writes the first `rows` buffered rows and `crossings` buffered feature
   /// rows, then records the complete samples now in the file.
-  void write(std::size_t rows, std::size_t crossings) {
-    for (Column& c : columns_) {
-      std::visit(
-          [&](auto& v) {
-            using V = std::decay_t<decltype(v)>;
-            if constexpr (std::is_same_v<V, std::vector<std::string>>) {
-              std::vector<const char*> p;
-              p.reserve(rows);
-              for (std::size_t i = 0; i < rows; ++i) p.push_back(v[i].c_str());
-              const Handle t = vlen_string();
-              append_rows(c.dset.get(), t.get(), p.data(), 1, rows_, rows, nullptr, file_, c.name);
-            } else {
-              append_rows(c.dset.get(), memory_type(c.kind), v.data(), 1, rows_, rows, nullptr, file_, c.name);
-            }
-            v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(rows));
-          },
-          c.values);
-    }
+  void write(std::size_t rows, std::size_t crossings, std::size_t grid_samples) {
+    for (Column& c : columns_) append_column(c, rows_, rows, file_);
     if (row_.get() >= 0 && rows > 0) {
       std::vector<std::uint64_t> index(rows);
       for (std::size_t i = 0; i < rows; ++i) index[i] = rows_ + i;
@@ -584,15 +923,18 @@ class Hdf5SamplesWriter final : public SamplesWriter {
                   file_, "crossing");
       append_rows(sample_.get(), H5T_NATIVE_UINT64, sample_buffer_.data(), 1, features_rows_, crossings, nullptr,
                   file_, "sample");
+      crossing_conditions_.write(features_rows_, crossings, file_);
       crossing_buffer_.erase(crossing_buffer_.begin(), crossing_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
       sample_buffer_.erase(sample_buffer_.begin(), sample_buffer_.begin() + static_cast<std::ptrdiff_t>(crossings));
       features_rows_ += crossings;
       buffered_features_ -= crossings;
     }
-    // The samples whose rows (and features) are all in the file now.
+    grid_.write(grid_samples);
+    // The samples whose rows (and features, and grid rows) are all in the file now.
     std::uint64_t done_rows = committed_rows_;
     while (!pending_.empty() && pending_.front() <= rows_ &&
-           (!features_ || (samples_ + 1) * per_sample_ <= features_rows_)) {
+           (!features_ || (samples_ + 1) * per_sample_ <= features_rows_) &&
+           (!grid_.enabled() || samples_ + 1 <= grid_.in_file())) {
       done_rows = pending_.front();
       pending_.pop_front();
       ++samples_;
@@ -621,6 +963,10 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   /// /row: the dimension scale of every /samples column (row index;
   /// absent in files written before it, which then go on without).
   Handle row_;
+  /// The root group's arrays, and the test crossings' conditions over
+  /// /features/crossing (both absent in files written before them: a resume goes on without).
+  SampleGrid grid_;
+  Conditions crossing_conditions_;
   std::vector<std::vector<double>> mfcc_buffer_;
   std::vector<std::vector<std::uint64_t>> window_buffer_;
   std::vector<std::uint64_t> crossing_buffer_, sample_buffer_;
@@ -834,6 +1180,27 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
       hsize_t n = 0;
       if (H5Sget_simple_extent_ndims(space.get()) == 1) H5Sget_simple_extent_dims(space.get(), &n, nullptr);
       extent = std::max<std::uint64_t>(extent, n);
+    }
+  }
+  if (rows > 0 && H5Lexists(h5.get(), "di", H5P_DEFAULT) > 0) {
+    // The arrays of the root group grow with the samples: the chunk a resume appends to must read back.
+    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file);
+    std::vector<std::string> names{"sample", "ok", "di"};
+    for (ScoreKind k : study.scores.kinds) names.emplace_back(to_string(k));
+    for (const auto& [name, kind] : Conditions::specs()) names.emplace_back(name);
+    for (const std::string& name : names) {
+      if (H5Lexists(h5.get(), name.c_str(), H5P_DEFAULT) <= 0)
+        throw ResultsError(file + ": no dataset /" + name + " beside /di (damaged file?)");
+      Handle d(ok(H5Dopen2(h5.get(), name.c_str(), H5P_DEFAULT), file, name), H5Dclose);
+      Handle space(ok(H5Dget_space(d.get()), file, name), H5Sclose);
+      hsize_t dims[3] = {0, 0, 0};
+      if (H5Sget_simple_extent_ndims(space.get()) < 1 || H5Sget_simple_extent_ndims(space.get()) > 3)
+        throw ResultsError(file + ": /" + name + " is not an array of samples (damaged file?)");
+      H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+      if (dims[0] < samples)
+        throw ResultsError(file + ": /" + name + " has " + std::to_string(dims[0]) + " samples, samples_committed says " +
+                           std::to_string(samples) + " (damaged file?)");
+      check_last_chunk(d.get(), samples, file, "/" + name);
     }
   }
   const bool has = H5Lexists(h5.get(), kFeaturesGroup, H5P_DEFAULT) > 0;

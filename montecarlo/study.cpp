@@ -1,6 +1,7 @@
 #include "montecarlo/study.hpp"
 
 #include "kernels/common/format.hpp"
+#include "kernels/signal/framing.hpp"
 #include "kernels/vtbi/system.hpp"
 
 #include <algorithm>
@@ -417,6 +418,46 @@ vtbi::ModelParams crossing_model(const Study& st, const CrossingDraw& d) {
     for (const auto& r : crossing_damage(st, d))
       if (r.severity > 0.0) m.bridge.damage.push_back(r);
   return m;
+}
+
+CrossingWindows::CrossingWindows(const Study& st) : study_(st) {
+  CrossingDraw d;
+  d.speed_kmh = st.speeds_kmh.front();
+  const vtbi::System sys(crossing_model(st, d));
+  x0_ = sys.bridge_start();
+  x1_ = sys.bridge_end();
+  end_ = sys.crossing_end_position();
+  const auto& v = sys.params().vehicle;
+  for (const FeatureVariant& f : feature_variants(st)) {
+    // System::body_centre_time's offset of car f.options.car (0: the instrumented one).
+    double offset = 0.0;
+    if (v.model == vtbi::VehicleModel::car10) {
+      const auto& c = v.car;
+      const int k = f.options.car > 0 ? f.options.car : v.instrumented_car;
+      offset = (k - 1) * c.pitch() + 0.5 * c.axle_spacing + 0.5 * c.bogie_spacing;
+    }
+    offset_.push_back(offset);
+    framing_.push_back(f.options.bridge_framing());
+  }
+}
+
+std::vector<std::uint64_t> CrossingWindows::at(double speed_kmh) const {
+  const double speed = speed_kmh / 3.6;  // crossing_model's
+  // crossing_steps: the record holds ceil(T / dt) + 1 samples, T = crossing_end_time.
+  const double T = end_ / speed;
+  const auto samples = static_cast<std::size_t>(static_cast<long>(std::ceil(T / study_.newmark.dt - 1e-9)) + 1);
+  std::vector<std::uint64_t> out;
+  for (std::size_t i = 0; i < framing_.size(); ++i) {
+    const double t0 = (x0_ + offset_[i]) / speed, t1 = (x1_ + offset_[i]) / speed;
+    try {
+      out.push_back(signal::bridge_aligned_framing(1.0 / study_.newmark.dt, t0, t1, x1_ - x0_, samples,
+                                                   framing_[i])
+                        .framing.window);
+    } catch (const std::invalid_argument&) {
+      out.push_back(0);
+    }
+  }
+  return out;
 }
 
 irregularity::Profile crossing_profile(const Study& st, const CrossingDraw& d, double x_end) {

@@ -286,6 +286,28 @@ std::vector<vtbi::DamageRegion> crossing_damage(const Study& study, const Crossi
 /// Model parameters of one crossing.
 vtbi::ModelParams crossing_model(const Study& study, const CrossingDraw& draw);
 
+/// Samples per frame (the bridge framing's window) of each feature variant
+/// for a crossing at a given speed, as the engine frames its record
+/// (vtbi::crossing_framing of the crossing's system): it steps with the
+/// speed unless the variant sets fixed_window, and depends on nothing else
+/// a crossing draws (payload, EI factor, damage and profile leave the
+/// geometry as it is). The geometry comes from the nominal system, built
+/// once (assembling a system costs ~8 ms on the paper's model, too much per
+/// crossing of crossings.csv); the times are those System::body_centre_time
+/// and crossing_end_time compute, in the same operations.
+class CrossingWindows {
+ public:
+  explicit CrossingWindows(const Study& study);
+  /// Per variant; 0 where the frames do not fit the record (that crossing fails).
+  std::vector<std::uint64_t> at(double speed_kmh) const;
+
+ private:
+  const Study& study_;
+  double x0_ = 0.0, x1_ = 0.0, end_ = 0.0;  // bridge start / end, front axle at the crossing's end [m]
+  std::vector<double> offset_;              // per variant: its car body centre behind the front axle [m]
+  std::vector<signal::BridgeFramingOptions> framing_;  // per variant
+};
+
 /// Profile of one crossing over [0, x_end] (flat for TrackClass::none).
 irregularity::Profile crossing_profile(const Study& study, const CrossingDraw& draw, double x_end);
 

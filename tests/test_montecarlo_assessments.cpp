@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 namespace mc = driveby::montecarlo;
@@ -173,4 +174,42 @@ TEST(MontecarloAssessments, CrossingCounterSelectsTheStream) {
   EXPECT_NE(driveby::random::Stream(a).normal(0), driveby::random::Stream(b).normal(0));
   EXPECT_EQ(driveby::random::Stream(a).block(0).v[0],
             (r123::Philox4x64{}({{2, 3, std::uint64_t{1} << 32, 0}}, {{9, 2}})).v[0]);
+}
+
+TEST(MontecarloAssessments, CrossingWindowsAreTheKernelsFramingAtEverySpeed) {
+  // crossings.csv's windows come from the nominal system's geometry; the
+  // engine frames each crossing on its own system (vtbi::crossing_framing).
+  // Three cars (each variant follows another car), a fixed window, speeds
+  // drawn over +-30 km/h: the same number of samples per frame every time.
+  mc::Study st = small_study(mc::AverageKind::mfcc);
+  st.model.vehicle.cars = 3;
+  st.variants[0].options.car = 0;
+  st.variants[1].options.car = 3;
+  mc::FeatureVariant c = st.variants[0];
+  c.name = "fixed";
+  c.options.car = 2;
+  c.options.fixed_window = 40;
+  st.variants.push_back(c);
+  const mc::CrossingWindows windows(st);
+  vtbi::CrossingOptions o;
+  o.newmark = st.newmark;
+  std::size_t distinct = 0, last = 0;
+  for (int i = 0; i < 60; ++i) {
+    mc::CrossingDraw d;
+    d.speed_kmh = 114.0 + 60.0 * ((i * 0.6180339887498949) - std::floor(i * 0.6180339887498949));
+    d.payload = 0.9 + 0.01 * i;
+    const vtbi::System sys(mc::crossing_model(st, d));
+    const auto samples = static_cast<std::size_t>(vtbi::crossing_steps(sys, o) + 1);
+    const std::vector<std::uint64_t> got = windows.at(d.speed_kmh);
+    ASSERT_EQ(got.size(), 3u);
+    for (std::size_t v = 0; v < 3; ++v) {
+      const auto& f = st.variants[v].options;
+      EXPECT_EQ(got[v], vtbi::crossing_framing(sys, 1.0 / st.newmark.dt, samples, f.bridge_framing(), f.car).framing.window)
+          << "variant " << v << " at " << d.speed_kmh << " km/h";
+    }
+    EXPECT_EQ(got[2], 40u);
+    distinct += got[0] != last;
+    last = got[0];
+  }
+  EXPECT_GT(distinct, 20u);  // the paper's window steps with the speed
 }

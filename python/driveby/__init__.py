@@ -50,6 +50,7 @@ __all__ = [
     "di",
     "run_study",
     "load_study",
+    "load_features",
     "analyze",
     "stats",
     "plot",
@@ -398,6 +399,84 @@ def load_study(dir, *, scenarios: bool = True, source: str = "auto"):
     frame.attrs["scenarios"] = scen
     frame.attrs["warnings"] = dropped
     return frame
+
+
+def load_features(dir, variant: Optional[str] = None):
+    """The MFCC of every test crossing of a study written with ``[output]
+    features = true`` (samples.h5's /features, docs/studies.md), as an
+    ``xarray.DataArray`` mfcc[crossing, frame, coefficient].
+
+    ``variant`` names a ``[[features]]`` variant (default: the first, the
+    dataset ``/features/mfcc``; another ``<name>`` reads
+    ``/features/mfcc_<name>`` and ``window_<name>``). Along ``crossing``
+    the coordinates say which crossing each row is - ``scenario``,
+    ``sample`` (the sample within its scenario, as in samples.csv) and
+    ``index`` (the test crossing k of crossings.csv, role ``test``), and
+    ``global_sample`` - and its conditions: ``speed_kmh``, ``payload``,
+    ``ei_factor``, ``damage`` (the case's name), ``damage_severity``,
+    ``damage_position`` and ``window`` (samples per frame; 0 for a crossing
+    that failed, whose coefficients are NaN); ``position`` (m) is the
+    frame's. Only the samples committed to the file are read
+    (``samples_committed``); the file must be this study's (its
+    ``study_hash`` is study.json's). Needs h5py and xarray (Debian
+    python3-h5py, python3-xarray).
+    """
+    d = _path("load_features", "dir", dir)
+    try:
+        import h5py
+        import xarray as xr
+    except ImportError as e:
+        raise ImportError(f"load_features() needs h5py and xarray (Debian: python3-h5py python3-xarray): {e}") from e
+    path = os.path.join(d, "samples.h5")
+    meta_path = os.path.join(d, "study.json")
+    if not os.path.exists(meta_path):
+        raise InputError(f"{meta_path}: no such file (not a study directory)")
+    with open(meta_path) as f:
+        meta = json.load(f)
+    names = list(meta.get("feature_variants") or ["default"])
+    if variant is None:
+        variant = names[0]
+    variant = _text("load_features", "variant", variant)
+    if variant not in names:
+        raise ValueError(f"load_features(): variant={variant!r}: the study's feature variants are {names}")
+    suffix = "" if variant == names[0] else "_" + variant
+    if not os.path.exists(path):
+        raise InputError(f"{path}: no such file (features are written to samples.h5 only: [output] format = "
+                         "\"hdf5\", features = true)")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise InputError(f"{path}: cannot be read as HDF5 ({e})") from e
+    with f:
+        stored = f.attrs.get("study_hash")
+        stored = stored.decode() if isinstance(stored, bytes) else stored
+        if stored != meta.get("study_hash"):
+            raise InputError(f"{path}: study_hash {stored} is not study.json's ({meta.get('study_hash')})")
+        if "features" not in f:
+            raise InputError(f"{path}: no /features (the study was run without [output] features = true)")
+        g = f["features"]
+        per_sample = max(int(n) for n in meta["assessment"]["crossings"]) if "assessment" in meta else 1
+        n = int(f.attrs["samples_committed"]) * per_sample
+        mfcc = g["mfcc" + suffix][:n]
+        gs = g["sample"][:n].astype(np.int64)
+        samples = int(meta["samples_per_scenario"])
+        coords = {
+            "global_sample": ("crossing", gs),
+            "scenario": ("crossing", gs // samples),
+            "sample": ("crossing", gs % samples),
+            "index": ("crossing", g["crossing"][:n].astype(np.int64)),
+            "window": ("crossing", g["window" + suffix][:n].astype(np.int64)),
+        }
+        # Conditions per crossing: in files written since they were added.
+        for c in ("speed_kmh", "payload", "ei_factor", "damage_severity", "damage_position"):
+            if c in g:
+                coords[c] = ("crossing", g[c][:n])
+        if "damage" in g:
+            coords["damage"] = ("crossing", g["damage"].asstr()[:n].astype(object))
+        if "position" in f:
+            coords["position"] = ("frame", f["position"][:])
+        return xr.DataArray(mfcc, dims=("crossing", "frame", "coefficient"), coords=coords, name="mfcc" + suffix,
+                            attrs={"feature": variant, "study_hash": stored})
 
 
 def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confidence=0.95, bootstrap=2000,
