@@ -1,26 +1,17 @@
 // `driveby analyze DIR [--far 0.01] [--summary max|at:POS|mean|zmax] [--score di|mahalanobis|pca|regressed|joint] [--tolerance M]
 // [--confidence 0.95] [--bootstrap B] [--pod 0.9] [--pod-link logit|probit|cloglog] [--out DIR2] [--no-figures]`: detection
-// statistics of a finished (or interrupted) study (docs/analysis.md). Reads
-// the study (apps/study_results), maps its samples to stats records, runs
-// stats::analyze and writes roc.csv, auc.csv, thresholds.csv, pod.csv
-// (+ pod_curve.csv, pod_data.csv), localisation.csv, assessments.csv,
-// distributions.csv, span.csv, frontier.csv and report.json all or nothing
-// (apps/analysis_report), then, through /usr/bin/python3 with matplotlib,
-// PNG figures in figures/.
-#include "apps/analyze/condition_tail.hpp"
-#include "apps/analyze/analysis_report.hpp"
+// statistics of a finished (or interrupted) study (docs/analysis.md). The
+// command line only: the analysis itself is apps/analyze/study_analysis.cpp
+// (analyze_study, the tables and report.json in memory); this file writes
+// them all or nothing under the output folder's lock, then, through
+// /usr/bin/python3 with matplotlib, PNG figures in figures/.
+#include "apps/analyze/study_analysis.hpp"
 #include "apps/cli/commands.hpp"
+#include "apps/cli/plot_script.hpp"  // generated from python/driveby/plot.py
 #include "apps/common/csv_table.hpp"
 #include "apps/common/directory_lock.hpp"
 #include "apps/common/input_error.hpp"
-#include "apps/analyze/study_analysis.hpp"
-#include "apps/cli/plot_script.hpp"  // generated from python/driveby/plot.py
-#include "apps/analyze/study_results.hpp"
-#include "stats/analysis.hpp"
-#include "stats/zscore.hpp"
 
-#include <charconv>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -34,7 +25,6 @@
 namespace driveby::app {
 
 namespace fs = std::filesystem;
-namespace st = driveby::stats;
 
 namespace {
 
@@ -44,39 +34,6 @@ struct Args {
   double tolerance = 0.0;
   const CLI::Option* tolerance_option = nullptr;  ///< given or not: no value stands for "default"
 };
-
-struct SummaryParsed {
-  st::SummaryRule rule;
-  bool zmax = false;  ///< standardised per frame by the healthy samples (stats/zscore)
-  std::string text, axis;
-};
-
-SummaryParsed parse_summary(const std::string& s) {
-  SummaryParsed p;
-  p.text = s;
-  if (s == "max") {
-    p.rule.kind = st::SummaryKind::max;
-    p.axis = "max over frames";
-  } else if (s == "zmax") {
-    p.zmax = true;  // the DI maximum still gives the `max` localisation beside it
-    p.axis = "max z over frames";
-  } else if (s == "mean") {
-    p.rule.kind = st::SummaryKind::mean;
-    p.axis = "mean over the span";
-  } else if (s.rfind("at:", 0) == 0) {
-    const std::string v = s.substr(3);
-    double x = 0.0;
-    const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
-    if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || !std::isfinite(x))
-      throw InputError("--summary " + s + ": at:POS needs a position in metres from the left support, e.g. at:22.5");
-    p.rule.kind = st::SummaryKind::at_position;
-    p.rule.position = x;
-    p.axis = "at x = " + format_number(x) + " m";
-  } else {
-    throw InputError("--summary " + s + ": unknown summary rule; allowed: max, mean, zmax, at:POS (POS in m, e.g. at:22.5)");
-  }
-  return p;
-}
 
 // ---------------------------------------------------------------- figures
 std::string shell_quote(const std::string& s) {
@@ -144,70 +101,6 @@ FigureResult make_figures(const fs::path& out) {
   return fr;
 }
 
-/// The study's assessments as stats records of one score (`values`:
-/// samples x frames, the DI or a score column): one summary per assessment.
-st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& values, const SummaryParsed& summary,
-                             const AnalyzeRequest& a, const fs::path& dir, std::vector<std::string>* warnings) {
-  // The study's samples as stats records: one summary DI per sample.
-  st::AnalysisInput in;
-  in.conditions = s.conditions.size();
-  for (const auto& c : s.conditions) in.condition_names.push_back(c.text());
-  for (std::size_t k = 0; k < s.scenarios.size(); ++k)
-    in.scenarios.push_back({s.condition_of[k], s.scenarios[k].severity, s.scenarios[k].position});
-  in.frames = s.frames;
-  in.frame_position = s.position;
-  in.frame_di = values;
-  in.features = s.features;
-  in.records.reserve(s.samples());
-  std::size_t n_healthy = 0;
-  for (std::size_t i = 0; i < s.samples(); ++i) {
-    const std::span<const double> x(s.position.data() + i * s.frames, s.frames);
-    const std::span<const double> di(values.data() + i * s.frames, s.frames);
-    st::CrossingStatistic c;
-    try {
-      c = st::summarise_crossing(x, di, summary.rule);
-    } catch (const std::invalid_argument& e) {
-      if (summary.rule.kind == st::SummaryKind::at_position)
-        throw InputError("--summary " + a.summary + ": position " + format_number(summary.rule.position) +
-                         " m lies outside the frames [" + format_number(x.front()) + ", " + format_number(x.back()) +
-                         "] m");
-      // The statistics' message without the name of the function that said it.
-      const std::string why = e.what();
-      throw InputError(dir.string() + ": sample " + std::to_string(s.sample_id[i]) + " of scenario " +
-                       std::to_string(s.sample_scenario[i]) + ": " + why.substr(why.find(": ") + 2));
-    }
-    st::AssessmentRecord rec{s.sample_scenario[i], s.sample_id[i], c.value, c.peak_position};
-    rec.feature = s.sample_feature[i];
-    rec.crossings = s.sample_crossings[i];
-    in.records.push_back(rec);
-    n_healthy += s.scenarios[s.sample_scenario[i]].healthy() ? 1 : 0;
-  }
-  if (n_healthy == 0)
-    throw InputError(dir.string() + ": the study has no healthy samples, so there is no null distribution to set a "
-                                    "threshold or an ROC against: add a damage case without regions (e.g. "
-                                    "[[grid.damage]] name = \"healthy\") to the study");
-
-  if (summary.zmax) {
-    st::ZmaxResult z;
-    try {
-      z = st::zmax_statistics(in);
-    } catch (const std::invalid_argument& e) {
-      throw InputError("--summary zmax: " + dir.string() + ": " + std::string(e.what()).substr(6) +
-                       ": use --summary max, or a study with more healthy samples per condition");
-    }
-    for (std::size_t i = 0; i < in.records.size(); ++i) {
-      auto& r = in.records[i];
-      r.max_peak_position = r.peak_position;
-      r.di = z.records[i].value;
-      r.peak_position = z.records[i].peak_position;
-    }
-    if (z.skipped_frames > 0)
-      warnings->push_back("--summary zmax: " + std::to_string(z.skipped_frames) +
-                          " (sample, frame) pairs left out: the healthy DI does not vary there (sd 0)");
-  }
-  return in;
-}
-
 // ---------------------------------------------------------------- the analysis
 int run_analyze(const Args& args) {
   AnalyzeRequest a = args.request;
@@ -242,88 +135,6 @@ int run_analyze(const Args& args) {
 }
 
 }  // namespace
-
-// ---------------------------------------------------------------- the analysis
-AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
-  st::AnalysisOptions opt;
-  opt.far = a.far;
-  opt.confidence = a.confidence;
-  if (a.tolerance) opt.tolerance = *a.tolerance;
-  opt.bootstrap_replicates = a.bootstrap;
-  opt.frontier_pod = a.pod;
-  if (!st::parse_pod_link(a.pod_link, &opt.pod_link))
-    throw InputError("--pod-link " + a.pod_link + ": unknown link; allowed: logit, probit, cloglog");
-  if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
-  const SummaryParsed summary = parse_summary(a.summary);
-  const fs::path dir = a.dir;
-  const StudyResults s = read_study(dir);
-  opt.seed = s.meta["seed"].get<std::uint64_t>();
-
-  const std::vector<double>* chosen = s.values(a.score);
-  if (!chosen) {
-    std::string have = "di";
-    for (const auto& n : s.score_names) have += ", " + n;
-    throw InputError("--score " + a.score + ": " + dir.string() + " has no such score (it has: " + have +
-                     (s.score_names.empty() ? "; the other scores need a [scores] table in the study" : "") + ")");
-  }
-  std::vector<std::string> extra_warnings;
-  const st::AnalysisInput in = records_of(s, *chosen, summary, a, dir, &extra_warnings);
-
-  const fs::path out = a.out.empty() ? dir : fs::path(a.out);
-  const st::AnalysisResult result = st::analyze(in, opt);
-  // [scores]: frontier.csv lists every score, each analysed like the chosen
-  // one (without the AUC bootstrap, which frontier.csv does not use).
-  std::vector<st::AnalysisResult> others;
-  std::vector<std::pair<std::string, const st::AnalysisResult*>> frontier_scores;
-  if (!s.score_names.empty()) {
-    std::vector<std::string> names{"di"};
-    names.insert(names.end(), s.score_names.begin(), s.score_names.end());
-    others.reserve(names.size());
-    for (const std::string& name : names) {
-      if (name == a.score) {
-        frontier_scores.emplace_back(name, &result);
-        continue;
-      }
-      std::vector<std::string> ignored;  // the same frames and samples as the chosen score's
-      st::AnalysisOptions o = opt;
-      o.bootstrap_replicates = 0;
-      others.push_back(st::analyze(records_of(s, *s.values(name), summary, a, dir, &ignored), o));
-      frontier_scores.emplace_back(name, &others.back());
-    }
-  }
-  const std::string axis = a.score == "di" ? summary.axis : a.score + ", " + summary.axis;
-  const AnalysisContext ctx{s,          in,          opt,           dir.string(), summary.text, axis, a.no_figures,
-                            extra_warnings, a.score, frontier_scores};
-  auto files = analysis_tables(ctx, result);
-  // Damage drawn per sample: POD, a-hat and localisation against the draws.
-  RandomDamageContext drawn;
-  if (s.random_damage()) {
-    drawn.severity = s.sample_damage_severity;
-    drawn.position = s.sample_damage_position;
-    try {
-      drawn.groups = st::analyze_random_damage(in, result, drawn.severity, drawn.position, opt);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(dir.string() + ": random damage: " + e.what());
-    }
-    const auto more = random_damage_tables(ctx, result, drawn);
-    files.insert(files.end(), more.begin(), more.end());
-  }
-  const ConditionTail tail = condition_tail(s, in, result);
-  files.emplace_back("condition_tail.csv", tail.csv);
-  std::vector<std::string> outputs;
-  for (const auto& f : files) outputs.push_back(f.first);
-  outputs.push_back("report.json");
-  const std::vector<std::string> warnings = analysis_warnings(ctx, result);
-  nlohmann::json report = analysis_report(ctx, result, outputs, warnings);
-  if (!drawn.groups.empty()) report["random_damage"] = random_damage_report(ctx, result, drawn);
-  report["condition_tail"] = tail.report;
-  files.emplace_back("report.json", report.dump(2) + "\n");  // last: a report.json marks a complete set
-  std::string printed = analysis_summary(ctx, result, warnings);
-  if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
-  printed += tail.printed;
-  printed += written_line(out.string(), outputs);
-  return {std::move(files), std::move(report), std::move(printed)};
-}
 
 void register_analyze_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
