@@ -97,8 +97,18 @@ endforeach()
 # Inside apps/, the rooms include one another in one direction only
 # (tests/layering/CheckRooms.cmake holds the allowed pairs); the fixture with
 # a config file reaching up into the command line shows the check can fail.
+# The Python module (python/src/) is the command line's peer: it may include
+# every room but cli/, so what both call (analyze_study, run_study...) lives
+# below it; the second fixture, a Python source including apps/cli/, fails.
 add_test(NAME Layering.AppsRoomsIncludeOnlyTheRoomsBelow
-         COMMAND ${CMAKE_COMMAND} -DAPPS=${PROJECT_SOURCE_DIR}/apps -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+         COMMAND ${CMAKE_COMMAND} -DAPPS=${PROJECT_SOURCE_DIR}/apps -DPYTHON_SRC=${PROJECT_SOURCE_DIR}/python/src
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+add_test(NAME Layering.AppsRoomsCheckRefusesPythonIncludingTheCommandLine
+         COMMAND ${CMAKE_COMMAND} -DAPPS=${PROJECT_SOURCE_DIR}/apps
+                 -DPYTHON_SRC=${CMAKE_CURRENT_SOURCE_DIR}/layering/python_violation/src
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+set_tests_properties(Layering.AppsRoomsCheckRefusesPythonIncludingTheCommandLine PROPERTIES
+                     PASS_REGULAR_EXPRESSION "reaches_cli.cpp: #include \"apps/cli/commands.hpp\" \\(the Python module may include: ")
 add_test(NAME Layering.AppsRoomsCheckRefusesAnUpwardInclude
          COMMAND ${CMAKE_COMMAND} -DAPPS=${CMAKE_CURRENT_SOURCE_DIR}/layering/rooms_violation/apps
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)

@@ -1,9 +1,12 @@
 cmake_minimum_required(VERSION 3.25)
-# cmake -DAPPS=<dir> -P CheckRooms.cmake
+# cmake -DAPPS=<dir> [-DPYTHON_SRC=<dir>] -P CheckRooms.cmake
 # The rooms of apps/ (docs/design.md "Layout") include one another in one
 # direction only: a file of room R may include apps/<S>/... only for S in
 # R's list below (its own room always). The command line (cli) is the top;
-# common is the floor. Fails naming every file and include that breaks it.
+# common is the floor. The Python module (python/src/, PYTHON_SRC) is the
+# command line's peer: it may include every room but cli, so what it shares
+# with the command cannot live there. Fails naming every file and include
+# that breaks it.
 set(allowed_common "")
 set(allowed_signal "common")
 set(allowed_config "common")
@@ -12,6 +15,7 @@ set(allowed_study "common;config")
 set(allowed_analyze "common;config;study")
 set(allowed_cli "common;config;signal;simulate;study;analyze")
 set(rooms common signal config simulate study analyze cli)
+set(allowed_python "common;config;signal;simulate;study;analyze")
 
 if(NOT IS_DIRECTORY "${APPS}")
   message(FATAL_ERROR "CheckRooms: APPS=${APPS} is not a directory")
@@ -40,6 +44,21 @@ foreach(room IN LISTS rooms)
     endforeach()
   endforeach()
 endforeach()
+if(DEFINED PYTHON_SRC)
+  if(NOT IS_DIRECTORY "${PYTHON_SRC}")
+    message(FATAL_ERROR "CheckRooms: PYTHON_SRC=${PYTHON_SRC} is not a directory")
+  endif()
+  file(GLOB_RECURSE sources "${PYTHON_SRC}/*.cpp" "${PYTHON_SRC}/*.hpp")
+  foreach(source IN LISTS sources)
+    file(STRINGS "${source}" includes REGEX "^[ \t]*#[ \t]*include[ \t]+\"apps/")
+    foreach(line IN LISTS includes)
+      string(REGEX MATCH "\"apps/([a-z_]+)/" _ "${line}")
+      if(NOT CMAKE_MATCH_1 IN_LIST allowed_python)
+        string(APPEND broken "\n  ${source}: ${line} (the Python module may include: ${allowed_python})")
+      endif()
+    endforeach()
+  endforeach()
+endif()
 if(broken)
   message(FATAL_ERROR "apps/ rooms broken:${broken}")
 endif()
