@@ -10,7 +10,8 @@ resume=""
 [ -f out/quickstart/study.json ] && resume="--resume"
 ./build/bin/driveby study examples/quickstart.toml --out out/quickstart $resume
 echo "study results in out/quickstart/ (samples.csv, scenarios.csv, study.json; see docs/studies.md)"
-# Detection statistics and figures of the study: thresholds, ROC/AUC, POD, localisation (docs/analysis.md).
+# Detection statistics and figures of the study: thresholds, ROC/AUC, POD, localisation (docs/analysis.md),
+# into out/quickstart/analysis/max-di/ (each summary rule and score has its own folder; --out chooses another).
 ./build/bin/driveby analyze out/quickstart
 ./build/bin/driveby modes examples/paper_144kmh.toml --out out/paper_144kmh
 ./build/bin/driveby simulate examples/paper_144kmh.toml --out out/paper_144kmh

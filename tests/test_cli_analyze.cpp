@@ -426,6 +426,41 @@ TEST_F(Analyze, AcceptsAByteOrderMark) {
   EXPECT_EQ(slurp(out / "auc.csv"), slurp(ref / "auc.csv"));
 }
 
+// Without --out each analysis goes to DIR/analysis/<summary>-<score>/, named
+// in the closing line: a second analysis with another summary rule leaves
+// the first one's files as they were, and the study's own files alone.
+TEST_F(Analyze, EachAnalysisHasItsOwnDefaultFolder) {
+  const fs::path d = copy_study("default_out");
+  const CommandResult first = analyze(d.string() + " --no-figures --bootstrap 0");
+  ASSERT_EQ(first.code, 0) << first.err;
+  const fs::path max_di = d / "analysis" / "max-di";
+  EXPECT_NE(first.out.find("wrote " + max_di.string() + "/{roc,auc,"), std::string::npos) << first.out;
+  const std::string report = slurp(max_di / "report.json"), auc = slurp(max_di / "auc.csv");
+  const CommandResult second = analyze(d.string() + " --no-figures --bootstrap 0 --summary mean --far 0.1");
+  ASSERT_EQ(second.code, 0) << second.err;
+  const fs::path mean_di = d / "analysis" / "mean-di";
+  EXPECT_NE(second.out.find("wrote " + mean_di.string() + "/{roc,auc,"), std::string::npos) << second.out;
+  EXPECT_EQ(slurp(max_di / "report.json"), report) << "the first analysis must stay intact";
+  EXPECT_EQ(slurp(max_di / "auc.csv"), auc);
+  EXPECT_EQ(nlohmann::json::parse(report)["inputs"]["summary"], "max");
+  const auto mean_report = nlohmann::json::parse(slurp(mean_di / "report.json"));
+  EXPECT_EQ(mean_report["inputs"]["summary"], "mean");
+  EXPECT_EQ(mean_report["inputs"]["far"], 0.1);
+  // at:POS is named by its number: at:22.50 and at:22.5 are one folder.
+  const CommandResult at = analyze(d.string() + " --no-figures --bootstrap 0 --summary at:22.50");
+  ASSERT_EQ(at.code, 0) << at.err;
+  EXPECT_TRUE(fs::exists(d / "analysis" / "at22.5-di" / "report.json")) << at.out;
+  // The study's folder gains analysis/ and nothing else.
+  std::vector<std::string> top, expected;
+  for (const auto& e : fs::directory_iterator(d)) top.push_back(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(study_)) expected.push_back(e.path().filename().string());
+  expected.push_back("analysis");
+  std::sort(top.begin(), top.end());
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(top, expected);
+  EXPECT_EQ(slurp(d / "samples.csv"), slurp(study_ / "samples.csv"));
+}
+
 // A failed run leaves the previous complete set (or nothing), never a mix.
 TEST_F(Analyze, WritesAllOutputsOrNone) {
   const fs::path out = root_ / "atomic";

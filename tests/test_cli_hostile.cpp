@@ -164,6 +164,28 @@ TEST_F(CliHostile, AnalyzeLocksItsOutputFolder) {
   EXPECT_TRUE(fs::exists(out / "report.json"));
 }
 
+// Without --out the lock is on the analysis's own folder,
+// DIR/analysis/<summary>-<score>, not on the study's (a running study holds that one).
+TEST_F(CliHostile, AnalyzeLocksItsDefaultOutputFolder) {
+  const fs::path s = finished(small_study(), "s");
+  const fs::path out = s / "analysis" / "max-di";
+  fs::create_directories(out);
+  const auto run = [&] {
+    return driveby::test::run_driveby("analyze " + s.string() + " --no-figures --bootstrap 0", dir_);
+  };
+  {
+    const HeldLock other(out);
+    const CommandResult r = run();
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(out.string()), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("lock"), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::is_empty(out)) << "nothing may be written under another's lock";
+  }
+  const CommandResult r = run();
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out / "report.json"));
+}
+
 TEST_F(CliHostile, AnalyzeTellsARunningHdf5StudyFromADamagedFile) {
   const fs::path s = finished(small_study(), "s", "--format hdf5");
   const std::string whole = slurp(s / "samples.h5");

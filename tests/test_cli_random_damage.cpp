@@ -114,13 +114,14 @@ TEST_F(RandomDamageStudy, DrawnDamageInTheOutputsIdenticalForThreadsLanesAndResu
   // analyze: the tables against the drawn damage.
   const CommandResult an = driveby::test::run_driveby("analyze " + a.string() + " --no-figures --bootstrap 0", dir_);
   EXPECT_EQ(an.code, 0) << an.err;
+  const fs::path at = a / "analysis" / "max-di";  // analyze's default folder
   for (const char* f : {"pod_severity.csv", "pod_severity_curve.csv", "ahat.csv", "localisation_position.csv",
                         "random_damage_data.csv", "frontier_severity.csv"})
-    EXPECT_TRUE(fs::exists(a / f)) << f;
-  const std::string data = slurp(a / "random_damage_data.csv");
+    EXPECT_TRUE(fs::exists(at / f)) << f;
+  const std::string data = slurp(at / "random_damage_data.csv");
   EXPECT_EQ(std::count(data.begin(), data.end(), '\n'), 1 + 4);
   EXPECT_EQ(column(data, "severity", 0), severity);
-  const auto report = nlohmann::json::parse(slurp(a / "report.json"));
+  const auto report = nlohmann::json::parse(slurp(at / "report.json"));
   EXPECT_EQ(report["random_damage"].size(), 1u);
 }
 
@@ -171,8 +172,8 @@ TEST_F(RandomDamageStudy, WithNoveltyScoresBothColumnGroupsAndTheSameBytesForAny
   const CommandResult an =
       driveby::test::run_driveby("analyze " + a.string() + " --no-figures --bootstrap 0 --score pca", dir_);
   EXPECT_EQ(an.code, 0) << an.err;
-  EXPECT_TRUE(fs::exists(a / "ahat.csv"));
-  // analyze wrote into the study directory and left the study's files alone.
+  EXPECT_TRUE(fs::exists(a / "analysis" / "max-pca" / "ahat.csv"));
+  // analyze wrote into its folder inside the study's and left the study's files alone.
   EXPECT_EQ(slurp(a / "crossings.csv"), slurp(b / "crossings.csv"));
   EXPECT_EQ(slurp(a / "samples.csv"), samples);
 }

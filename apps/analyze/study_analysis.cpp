@@ -9,6 +9,7 @@
 #include "apps/analyze/condition_tail.hpp"
 #include "apps/analyze/study_results.hpp"
 #include "apps/common/csv_table.hpp"
+#include "apps/common/directory_lock.hpp"
 #include "apps/common/input_error.hpp"
 #include "stats/analysis.hpp"
 #include "stats/zscore.hpp"
@@ -153,7 +154,7 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   std::vector<std::string> extra_warnings;
   const st::AnalysisInput in = records_of(s, *chosen, summary, a, dir, &extra_warnings);
 
-  const fs::path out = a.out.empty() ? dir : fs::path(a.out);
+  const fs::path out = analysis_folder(a);
   const st::AnalysisResult result = st::analyze(in, opt);
   // [scores]: frontier.csv lists every score, each analysed like the chosen
   // one (without the AUC bootstrap, which frontier.csv does not use).
@@ -206,7 +207,27 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   if (!drawn.groups.empty()) printed += random_damage_summary(ctx, result, drawn);
   printed += tail.printed;
   printed += written_line(out.string(), outputs);
-  return {std::move(files), std::move(report), std::move(printed)};
+  return {std::move(files), std::move(report), std::move(printed), out};
+}
+
+fs::path analysis_folder(const AnalyzeRequest& a) {
+  if (!a.out.empty()) return a.out;
+  const SummaryParsed summary = parse_summary(a.summary);
+  // at:POS by its number as the tables print it: at:22.50 and at:22.5 are one analysis.
+  const std::string rule = summary.rule.kind == st::SummaryKind::at_position
+                               ? "at" + format_number(summary.rule.position)
+                               : summary.text;
+  return fs::path(a.dir) / "analysis" / (rule + "-" + a.score);
+}
+
+std::unique_ptr<DirectoryLock> write_analysis(const AnalyzeOutcome& o) {
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec) throw InputError(o.out.string() + ": cannot create the output directory: " + ec.message());
+  // Two analyses writing one folder at once would leave a mix of their files.
+  auto lock = std::make_unique<DirectoryLock>(o.out, kAnalysisOutputBusy);
+  write_files_atomically(o.out, o.files);
+  return lock;
 }
 
 }  // namespace driveby::app

@@ -106,13 +106,8 @@ int run_analyze(const Args& args) {
   AnalyzeRequest a = args.request;
   if (args.tolerance_option && args.tolerance_option->count() > 0) a.tolerance = args.tolerance;
   AnalyzeOutcome outcome = analyze_study(a);
-  const fs::path out = a.out.empty() ? fs::path(a.dir) : fs::path(a.out);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) throw InputError(out.string() + ": cannot create the output directory: " + ec.message());
-  // Two analyses writing one folder at once would leave a mix of their files.
-  const DirectoryLock lock(out, kAnalysisOutputBusy);
-  write_files_atomically(out, outcome.files);
+  const fs::path& out = outcome.out;
+  const auto lock = write_analysis(outcome);  // held until the figures and report.json are in
 
   FigureResult fr;
   if (!a.no_figures) {
@@ -161,7 +156,8 @@ void register_analyze_command(CLI::App& app) {
                   "(default 0.9)");
   cmd->add_option("--pod-link", a->pod_link,
                   "Link of the hit/miss POD model on log severity: logit (default), probit or cloglog");
-  cmd->add_option("--out", a->out, "Write the results here instead of DIR");
+  cmd->add_option("--out", a->out,
+                  "Write the results here instead of DIR/analysis/<summary>-<score>/ (e.g. DIR/analysis/max-di)");
   cmd->add_flag("--no-figures", a->no_figures, "Skip the PNG figures (no Python needed)");
   cmd->callback([args] { run_guarded("analyze", [&] { return run_analyze(*args); }); });
 }

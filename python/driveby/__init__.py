@@ -401,15 +401,17 @@ def load_study(dir, *, scenarios: bool = True, source: str = "auto"):
 
 
 def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confidence=0.95, bootstrap=2000,
-            pod=0.9, out=None, figures=None) -> dict:
+            pod=0.9, pod_link="logit", out=None, figures=None) -> dict:
     """Detection statistics of a study (``driveby analyze``), computed by the
-    same code, in memory: a dict of DataFrames named like the files the
-    command writes (``"roc"`` for roc.csv, ``"auc"``, ``"thresholds"``,
-    ``"pod"``, ...), plus ``"report"`` (report.json as a dict; figures
-    "skipped") and ``"summary"`` (the printed text). With ``out`` the tables
-    and report.json are also written there, and with ``figures`` (``"png"``,
-    ``"svg"`` or ``"pdf"``) the command's figures too, drawn by
-    driveby.plot.analysis_figures into ``out/figures`` (``result["figures"]``
+    same code: a dict of DataFrames named like the files the command writes
+    (``"roc"`` for roc.csv, ``"auc"``, ``"thresholds"``, ``"pod"``, ...),
+    plus ``"report"`` (report.json as a dict; figures "skipped"),
+    ``"summary"`` (the printed text) and ``"out"`` (the folder written).
+    The tables and report.json are written where the command writes them:
+    ``out``, or by default ``DIR/analysis/<summary>-<score>/`` (e.g.
+    ``DIR/analysis/max-di``), under the same lock; with ``figures``
+    (``"png"``, ``"svg"`` or ``"pdf"``) the command's figures too, drawn by
+    driveby.plot.analysis_figures into ``<out>/figures`` (``result["figures"]``
     lists them).
     """
     import pandas as pd
@@ -422,6 +424,7 @@ def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confide
         "confidence": _real("analyze", "confidence", confidence),
         "bootstrap": _count("analyze", "bootstrap", bootstrap),
         "pod": _real("analyze", "pod", pod),
+        "pod_link": _text("analyze", "pod_link", pod_link),
     }
     if tolerance is not None:
         o["tolerance"] = _real("analyze", "tolerance", tolerance)
@@ -430,17 +433,16 @@ def analyze(dir, *, far=0.01, summary="max", score="di", tolerance=None, confide
     if figures is not None:
         if figures not in ("png", "svg", "pdf"):
             raise ValueError(f"analyze(): figures={figures!r}: expected 'png', 'svg', 'pdf' or None")
-        if out is None:
-            raise ValueError("analyze(): figures= needs out= (the folder the tables and figures/ go to)")
-    files, report, text = _driveby.analyze(o)
+    files, report, text, written = _driveby.analyze(o)
     result: Dict[str, Any] = {}
     for name, data in files:
         key = name[:-4] if name.endswith(".csv") else name
         result[key] = pd.read_csv(io.BytesIO(data), float_precision="round_trip") if data.strip() else pd.DataFrame()
     result["report"] = report
     result["summary"] = text
+    result["out"] = written
     if figures is not None:
         from . import plot
 
-        result["figures"] = plot.analysis_figures(o["out"], format=figures)
+        result["figures"] = plot.analysis_figures(written, format=figures)
     return result

@@ -2,8 +2,6 @@
 // Every function here calls the code the command line runs (apps/); the
 // argument checks that are Python's business (types, shapes, NaN) live in
 // python/driveby/__init__.py, which is the public face.
-#include "apps/common/csv_table.hpp"
-#include "apps/common/directory_lock.hpp"
 #include "apps/common/input_error.hpp"
 #include "apps/signal/signal_features.hpp"
 #include "apps/config/simulation_config.hpp"
@@ -418,6 +416,7 @@ py::tuple analyze(const py::dict& options) {
   if (options.contains("far")) a.far = py::cast<double>(options["far"]);
   if (options.contains("confidence")) a.confidence = py::cast<double>(options["confidence"]);
   if (options.contains("pod")) a.pod = py::cast<double>(options["pod"]);
+  if (options.contains("pod_link")) a.pod_link = py::cast<std::string>(options["pod_link"]);
   if (options.contains("tolerance") && !options["tolerance"].is_none())
     a.tolerance = py::cast<double>(options["tolerance"]);
   if (options.contains("bootstrap")) a.bootstrap = py::cast<std::size_t>(options["bootstrap"]);
@@ -426,18 +425,12 @@ py::tuple analyze(const py::dict& options) {
   {
     py::gil_scoped_release release;
     o.emplace(app::analyze_study(a));
-    if (!a.out.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(a.out, ec);
-      if (ec) throw app::InputError(a.out + ": cannot create the output directory: " + ec.message());
-      const app::DirectoryLock lock(a.out, app::kAnalysisOutputBusy);
-      app::write_files_atomically(a.out, o->files);
-    }
+    app::write_analysis(*o);  // the command's folder (analysis_folder), lock and all-or-nothing write
   }
   py::list files;
   for (const auto& [name, text] : o->files)
     if (name != "report.json") files.append(py::make_tuple(name, py::bytes(text)));
-  return py::make_tuple(files, json_to_python(o->report), o->summary);
+  return py::make_tuple(files, json_to_python(o->report), o->summary, o->out.string());
 }
 
 }  // namespace

@@ -174,6 +174,30 @@ def test_load_study_h5(tmp_path, study):
         driveby.load_study(d / "py", source="h5")
 
 
+def test_analyze_writes_where_the_cli_does(tmp_path, study):
+    # Without out= the tables go to the command's default folder,
+    # DIR/analysis/<summary>-<score>/, named in the summary; another summary
+    # rule gets its own folder and leaves the first one alone.
+    d, _, _, _ = study
+    import shutil
+    s = tmp_path / "s"
+    shutil.copytree(d / "py", s)
+    res = driveby.analyze(s, bootstrap=0)
+    assert res["out"] == str(s / "analysis" / "max-di")
+    assert f"wrote {res['out']}/{{roc,auc," in res["summary"]
+    first = (s / "analysis" / "max-di" / "report.json").read_bytes()
+    assert json.loads(first) == res["report"]
+    other = driveby.analyze(s, bootstrap=0, summary="mean", pod_link="probit")
+    assert other["out"] == str(s / "analysis" / "mean-di")
+    assert other["report"]["inputs"]["pod_link"] == "probit"
+    assert (s / "analysis" / "max-di" / "report.json").read_bytes() == first
+    c = tmp_path / "c"
+    shutil.copytree(d / "py", c)
+    out = cli("analyze", c, "--no-figures", "--bootstrap", 0).stdout
+    assert f"wrote {c / 'analysis' / 'max-di'}/{{roc,auc," in out
+    assert (c / "analysis" / "max-di" / "auc.csv").read_bytes() == (s / "analysis" / "max-di" / "auc.csv").read_bytes()
+
+
 def test_analyze_equals_the_cli(tmp_path, study):
     d, _, _, _ = study
     r = cli("analyze", d / "py", "--out", tmp_path / "cli", "--no-figures", "--bootstrap", 200)
