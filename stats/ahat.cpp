@@ -15,6 +15,7 @@ namespace driveby::stats {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// Two-sided p-value of Student's t with df degrees of freedom.
 double t_two_sided(double t, double df) {
@@ -111,6 +112,14 @@ double ahat_pod_at(const AhatFit& f, double a) {
   return normal_cdf((std::log(a) - f.mu) / f.sigma);
 }
 
+AhatReported ahat_reported(const AhatFit& f) {
+  AhatReported r{kNaN, kNaN};
+  if (!f.estimable()) return r;
+  if (f.a_p_status == PodApStatus::ok || f.a_p_status == PodApStatus::bound_above_data) r.a_p = f.a_p;
+  if (f.a_p_status == PodApStatus::ok) r.a_p_conf = f.a_p_conf;
+  return r;
+}
+
 AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double decision, const AhatOptions& o) {
   if (a.size() != ahat.size()) throw std::invalid_argument("a-hat vs a: severities and responses differ in length");
   if (!(decision > 0.0) || !std::isfinite(decision))
@@ -138,7 +147,12 @@ AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double
                          " points with a response or severity <= 0 left out (no logarithm; a censored "
                          "regression would keep them)");
   f.n = x.size();
-  f.a_p = f.a_p_conf = f.se_log_a_p = f.mu = f.sigma = kNaN;
+  f.a_p = f.a_p_conf = f.se_log_a_p = f.mu = f.sigma = f.slope_p_value = kNaN;
+  f.severity_min = f.severity_max = f.pod_at_max = f.pod_at_max_lower = kNaN;
+  if (!x.empty()) {
+    f.severity_min = std::exp(*std::min_element(x.begin(), x.end()));
+    f.severity_max = std::exp(*std::max_element(x.begin(), x.end()));
+  }
   if (f.n < 3) {
     f.status = AhatStatus::too_few;
     return f;
@@ -171,6 +185,13 @@ AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double
            -t2 * xm / sxx, t2 / sxx, 0.0,
            0.0, 0.0, t2 / (2.0 * n)};
   f.residuals = residual_checks(x, y, r);
+  {
+    // t = b1 / se(b1) with the unbiased s^2 (the ML tau^2 above divides by n).
+    const double se_b1 = std::sqrt(sse / (n - 2.0) / sxx);
+    const double t = se_b1 > 0.0 ? f.b1 / se_b1 : (f.b1 > 0.0 ? kInf : -kInf);
+    const double two = t_two_sided(t, n - 2.0);
+    f.slope_p_value = t > 0.0 ? 0.5 * two : 1.0 - 0.5 * two;
+  }
   if (f.residuals.normality_p < 0.05)
     f.warnings.push_back("residuals are not normal (Jarque-Bera p = " + std::to_string(f.residuals.normality_p) +
                          "): the POD curve's tails are uncertain");
@@ -203,6 +224,22 @@ AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double
   f.a_p = std::exp(f.mu + zp * f.sigma);
   f.se_log_a_p = std::sqrt(std::max(0.0, vmm + zp * zp * vss + 2.0 * zp * vms));
   f.a_p_conf = std::exp(f.mu + zp * f.sigma + zc * f.se_log_a_p);
+  // What the data support: a number only inside the severities fitted.
+  if (!(f.slope_p_value < 1.0 - o.confidence)) f.a_p_status = PodApStatus::slope_not_significant;
+  else if (f.a_p > f.severity_max) f.a_p_status = PodApStatus::a_p_above_data;
+  else if (f.a_p < f.severity_min) f.a_p_status = PodApStatus::a_p_below_data;
+  else if (f.a_p_conf > f.severity_max) f.a_p_status = PodApStatus::bound_above_data;
+  else f.a_p_status = PodApStatus::ok;
+  // POD(a) and its one-sided bounds: z = (ln a - mu)/sigma, dz/dmu = -1/sigma, dz/dsigma = -z/sigma.
+  const auto pod_bounds = [&](double la) {
+    const double z = (la - f.mu) / f.sigma;
+    const double vz = (vmm + 2.0 * z * vms + z * z * vss) / (f.sigma * f.sigma);
+    const double se = std::sqrt(std::max(0.0, vz));
+    return PodCurvePoint{std::exp(la), normal_cdf(z), normal_cdf(z - zc * se), normal_cdf(z + zc * se)};
+  };
+  const PodCurvePoint at_max = pod_bounds(std::log(f.severity_max));
+  f.pod_at_max = at_max.pod;
+  f.pod_at_max_lower = at_max.lower;
 
   double lo = o.curve_min, hi = o.curve_max;
   if (lo == 0.0 && hi == 0.0) {
@@ -213,11 +250,7 @@ AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double
   for (std::size_t k = 0; k < o.curve_points; ++k) {
     const double la = std::log(lo) + (std::log(hi) - std::log(lo)) * static_cast<double>(k) /
                                          static_cast<double>(o.curve_points - 1);
-    const double z = (la - f.mu) / f.sigma;
-    // dz/dmu = -1/sigma, dz/dsigma = -z/sigma.
-    const double vz = (vmm + 2.0 * z * vms + z * z * vss) / (f.sigma * f.sigma);
-    const double se = std::sqrt(std::max(0.0, vz));
-    f.curve.push_back({std::exp(la), normal_cdf(z), normal_cdf(z - zc * se), normal_cdf(z + zc * se)});
+    f.curve.push_back(pod_bounds(la));
   }
   return f;
 }

@@ -6,7 +6,9 @@
 // mu = (ln ahat_dec - b0) / b1, sigma = tau / b1. The bound a_p/conf comes
 // from the covariance of (mu, sigma), by the delta method from that of
 // (b0, b1, tau): Var(b) = tau^2 (X'X)^-1, Var(tau) = tau^2 / (2n),
-// independent of b.
+// independent of b. What the data support about a_p is said as for hit/miss
+// (PodApStatus): a number only inside the severities fitted, and only when
+// the slope is significant (one-sided t test of b1 <= 0).
 #include "stats/pod.hpp"
 
 #include <array>
@@ -61,6 +63,18 @@ struct AhatFit {
   std::array<double, 4> cov_mu_sigma{};
   double pod_level = 0.0, confidence = 0.0;
   double a_p = 0.0, se_log_a_p = 0.0, a_p_conf = 0.0;
+  /// One-sided p-value of b1 <= 0: Student t, n - 2 df, on the unbiased
+  /// residual variance SSE / (n - 2) (NaN with fewer than 3 points or one severity).
+  double slope_p_value = 0.0;
+  double severity_min = 0.0, severity_max = 0.0;  ///< range of the severities fitted
+  /// What the fit supports about a_p within [severity_min, severity_max]:
+  /// the hit/miss vocabulary (ok, a90_above_data, a90_below_data,
+  /// a90_95_above_data, slope_not_significant; no_fit when status is not ok).
+  PodApStatus a_p_status = PodApStatus::no_fit;
+  /// The model's POD at severity_max and its one-sided lower bound (level
+  /// `confidence`, Wald on (mu, sigma)): what the data say where a_p is not
+  /// reached; NaN without an estimate.
+  double pod_at_max = 0.0, pod_at_max_lower = 0.0;
   std::vector<PodCurvePoint> curve;  ///< POD(a) and its pointwise one-sided bounds (Wald on (mu, sigma))
   std::vector<std::string> warnings;
   bool estimable() const { return status == AhatStatus::ok; }
@@ -73,5 +87,13 @@ AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double
 
 /// POD of a fitted a-hat model at severity a > 0.
 double ahat_pod_at(const AhatFit& fit, double a);
+
+/// The a_p values an a-hat fit supports (NaN where it does not, see
+/// a_p_status): a_p when it lies inside the severities fitted and the slope
+/// is significant, a_p_conf (Wald / delta method) when it does too.
+struct AhatReported {
+  double a_p = 0.0, a_p_conf = 0.0;
+};
+AhatReported ahat_reported(const AhatFit& fit);
 
 }  // namespace driveby::stats

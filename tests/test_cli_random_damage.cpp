@@ -3,14 +3,19 @@
 // resume, the study hash following the random definition, bad
 // distributions refused naming their key before anything is written, and
 // `driveby analyze` writing the tables against the drawn damage.
+#include "analysis_by_hand.hpp"
 #include "cli_harness.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -176,4 +181,121 @@ TEST_F(RandomDamageStudy, WithNoveltyScoresBothColumnGroupsAndTheSameBytesForAny
   // analyze wrote into its folder inside the study's and left the study's files alone.
   EXPECT_EQ(slurp(a / "crossings.csv"), slurp(b / "crossings.csv"));
   EXPECT_EQ(slurp(a / "samples.csv"), samples);
+}
+
+// ahat.csv, report.json and the summary give a-hat's a90 and a90/95 only
+// where the drawn severities support them, with hit/miss's statuses. The
+// study's scores are replaced by ln score = b0 + b1 ln a + e (a the drawn
+// severity, e a fixed pattern; the flat case a slope 0.05 under ten times
+// the scatter) and the healthy ones by 1.00 ... 1.29 (the
+// threshold, their maximum, is the decision 1.29); each case is checked
+// against least squares and Student's t by hand (t_0.95 on 28 df = 1.7011,
+// from the tables).
+TEST_F(RandomDamageStudy, AhatA90OnlyInsideTheDrawnSeverities) {
+  std::string text = random_study();
+  text.replace(text.find("samples = 4"), 11, "samples = 30");
+  const fs::path cfg = write("s.toml", text), base = dir_ / "base";
+  ASSERT_EQ(run(cfg.string() + " --out " + base.string() + " --threads 2").code, 0);
+  const std::string original = slurp(base / "samples.csv");
+  const double dec = 1.29, tau = 0.05, z90 = 1.2815515655446004;
+  // Pseudo-noise in [-tau, tau], not tied to the draws.
+  auto e = [&](std::size_t k) { return tau * (static_cast<double>((k * 37) % 17) - 8.0) / 8.0; };
+  struct Case {
+    const char* name;
+    double b0, b1, noise;  // noise: a multiple of the pattern e
+    const char* status;
+  };
+  const double b_inside = std::log(dec) + z90 * tau - 2.0 * std::log(0.15);  // a90 ~ 0.15
+  const double b_beyond = std::log(dec) + z90 * 4.0 * tau - 2.0 * std::log(0.40);  // a90 ~ 0.40, 4x the scatter
+  for (const Case& c : {Case{"inside", b_inside, 2.0, 1.0, "ok"}, Case{"beyond", b_beyond, 2.0, 4.0, "a90_above_data"},
+                        Case{"flat", 0.4, 0.05, 10.0, "slope_not_significant"}}) {
+    SCOPED_TRACE(c.name);
+    const fs::path d = dir_ / c.name;
+    fs::create_directories(d);
+    for (const char* f : {"study.json", "scenarios.csv", "crossings.csv"}) fs::copy_file(base / f, d / f);
+    // samples.csv with the scores replaced (every frame of an assessment the same value).
+    std::istringstream in(original);
+    std::ofstream out(d / "samples.csv");
+    std::string line;
+    std::getline(in, line);
+    out << line << "\n";
+    std::vector<std::string> names;
+    {
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) names.push_back(x);
+    }
+    const auto col = [&](const char* n) { return std::find(names.begin(), names.end(), n) - names.begin(); };
+    const auto i_sc = col("scenario"), i_k = col("sample"), i_sev = col("damage_severity"), i_di = col("di"),
+               i_max = col("di_max");
+    std::vector<double> a, y;  // the random case's (severity, score), once per sample
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) cells.push_back(x);
+      if (line.back() == ',') cells.push_back("");
+      const std::size_t k = std::stoul(cells[i_k]);
+      double v = 1.0 + 0.01 * static_cast<double>(k);
+      if (cells[i_sc] == "1") {
+        const double sev = std::stod(cells[i_sev]);
+        v = std::exp(c.b0 + c.b1 * std::log(sev) + c.noise * e(k));
+        if (a.size() == k) a.push_back(sev), y.push_back(std::log(v));
+      }
+      cells[i_di] = cells[i_max] = nlohmann::json(v).dump();
+      for (std::size_t j = 0; j < cells.size(); ++j) out << (j ? "," : "") << cells[j];
+      out << "\n";
+    }
+    out.close();
+    ASSERT_EQ(a.size(), 30u);
+    const fs::path an = dir_ / (std::string(c.name) + "_an");
+    const CommandResult r =
+        driveby::test::run_driveby("analyze " + d.string() + " --no-figures --bootstrap 0 --out " + an.string(), dir_);
+    ASSERT_EQ(r.code, 0) << r.err;
+
+    // By hand: least squares of ln score on ln a, the t of the slope, a90 and POD at the largest severity.
+    double xm = 0, ym = 0, lo = a[0], hi = a[0];
+    for (std::size_t i = 0; i < a.size(); ++i) xm += std::log(a[i]) / 30.0, ym += y[i] / 30.0, lo = std::min(lo, a[i]),
+                                                hi = std::max(hi, a[i]);
+    double sxx = 0, sxy = 0, sse = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) sxx += std::pow(std::log(a[i]) - xm, 2), sxy += (std::log(a[i]) - xm) * (y[i] - ym);
+    const double b1 = sxy / sxx, b0 = ym - b1 * xm;
+    for (std::size_t i = 0; i < a.size(); ++i) sse += std::pow(y[i] - b0 - b1 * std::log(a[i]), 2);
+    const double t = b1 / std::sqrt(sse / 28.0 / sxx), mu = (std::log(dec) - b0) / b1, sigma = std::sqrt(sse / 30.0) / b1;
+    const double a90 = std::exp(mu + z90 * sigma);
+    const std::string expected = !(t > 1.7011) ? "slope_not_significant"
+                                 : a90 > hi    ? "a90_above_data"
+                                 : a90 < lo    ? "a90_below_data"
+                                               : "ok";
+    ASSERT_EQ(expected, c.status) << "the case does not make the status it is meant to (t = " << t << ", a90 = " << a90 << ")";
+
+    const auto rows = driveby::test::read_rows(an / "ahat.csv");
+    ASSERT_EQ(rows.size(), 1u);
+    const auto& row = rows[0];
+    EXPECT_EQ(row.at("status"), "ok");
+    EXPECT_EQ(row.at("a90_status"), c.status);
+    EXPECT_EQ(row.at("a90_95_method"), "wald");
+    EXPECT_NEAR(std::stod(row.at("b1")), b1, 1e-9 * (1 + std::fabs(b1)));
+    const auto report = nlohmann::json::parse(slurp(an / "report.json"))["random_damage"][0]["ahat"];
+    EXPECT_EQ(report["a90_status"], c.status);
+    const std::string summary = r.out.substr(r.out.find("random damage"));
+    if (std::string(c.status) == "ok") {
+      EXPECT_NEAR(std::stod(row.at("a90_fraction")), a90, 1e-9 * a90);
+      const double a9095 = std::stod(row.at("a90_95_fraction"));
+      EXPECT_GT(a9095, a90);
+      EXPECT_LE(a9095, hi);
+      EXPECT_NEAR(report["a90"].get<double>(), a90, 1e-9 * a90);
+      EXPECT_NE(summary.find("a-hat a90 "), std::string::npos) << summary;
+    } else {
+      EXPECT_EQ(row.at("a90_fraction"), "") << "no a90 off the data";
+      EXPECT_EQ(row.at("a90_95_fraction"), "");
+      EXPECT_TRUE(report["a90"].is_null());
+      EXPECT_TRUE(report["a90_95"].is_null());
+      EXPECT_EQ(summary.find("a-hat a90"), std::string::npos) << summary;
+      // What the data do support: the model's POD at the largest drawn severity.
+      const double pod = 0.5 * std::erfc(-(std::log(hi) - mu) / sigma / std::sqrt(2.0));
+      EXPECT_NEAR(std::stod(row.at("pod_at_largest")), pod, 1e-9);
+      EXPECT_DOUBLE_EQ(std::stod(row.at("largest_severity_fraction")), hi);
+      EXPECT_LT(std::stod(row.at("pod_at_largest_lower")), pod);
+      EXPECT_NE(summary.find("POD at the largest severity fitted"), std::string::npos) << summary;
+    }
+  }
 }

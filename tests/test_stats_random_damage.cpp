@@ -101,6 +101,115 @@ TEST(StatsAhat, LeavesOutNonPositiveResponsesAndRefusesBadInput) {
   EXPECT_EQ(fit_ahat(a, down, 1.0).status, AhatStatus::nonpositive_slope);
 }
 
+namespace {
+
+/// Least squares of ln ahat on ln a by hand (sums), for the checks below.
+struct HandFit {
+  double b0, b1, tau, sxx, xm, sse, lo, hi;
+};
+HandFit by_hand(const std::vector<double>& a, const std::vector<double>& ahat) {
+  HandFit h{};
+  const double n = static_cast<double>(a.size());
+  double sx = 0, sy = 0;
+  h.lo = a[0];
+  h.hi = a[0];
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    sx += std::log(a[i]);
+    sy += std::log(ahat[i]);
+    h.lo = std::min(h.lo, a[i]);
+    h.hi = std::max(h.hi, a[i]);
+  }
+  h.xm = sx / n;
+  const double ym = sy / n;
+  double sxy = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double dx = std::log(a[i]) - h.xm;
+    h.sxx += dx * dx;
+    sxy += dx * (std::log(ahat[i]) - ym);
+  }
+  h.b1 = sxy / h.sxx;
+  h.b0 = ym - h.b1 * h.xm;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double e = std::log(ahat[i]) - h.b0 - h.b1 * std::log(a[i]);
+    h.sse += e * e;
+  }
+  h.tau = std::sqrt(h.sse / n);
+  return h;
+}
+
+double phi(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+
+}  // namespace
+
+// a90 and a90/95 are reported only inside the severities fitted and with a
+// significant slope (the hit/miss POD's rule and vocabulary, PodApStatus).
+TEST(StatsAhat, ReportsA90InsideTheData) {
+  // ln ahat = 1 + 2 ln a + N(0, 0.25^2), ahat_dec = 0.04: a90 ~ 0.142 inside U(0.05, 0.30).
+  const Synthetic d = simulate(1.0, 2.0, 0.25, 200);
+  const AhatFit f = fit_ahat(d.a, d.ahat, 0.04);
+  ASSERT_TRUE(f.estimable());
+  const HandFit h = by_hand(d.a, d.ahat);
+  const double mu = (std::log(0.04) - h.b0) / h.b1, sigma = h.tau / h.b1;
+  const double a90 = std::exp(mu + normal_quantile(0.9) * sigma);
+  EXPECT_NEAR(f.a_p, a90, 1e-12 * a90);
+  EXPECT_DOUBLE_EQ(f.severity_min, h.lo);
+  EXPECT_DOUBLE_EQ(f.severity_max, h.hi);
+  ASSERT_GT(a90, h.lo);
+  ASSERT_LT(f.a_p_conf, h.hi);  // the design puts both inside
+  EXPECT_EQ(f.a_p_status, PodApStatus::ok);
+  EXPECT_LT(f.slope_p_value, 1e-10);
+  const AhatReported r = ahat_reported(f);
+  EXPECT_EQ(r.a_p, f.a_p);
+  EXPECT_EQ(r.a_p_conf, f.a_p_conf);
+}
+
+TEST(StatsAhat, MasksA90BeyondTheData) {
+  // The same responses against ahat_dec = 1: mu = (0 - 1)/2, a90 ~ 0.71, far above the 0.30 drawn.
+  const Synthetic d = simulate(1.0, 2.0, 0.25, 200);
+  const AhatFit f = fit_ahat(d.a, d.ahat, 1.0);
+  ASSERT_TRUE(f.estimable());
+  const HandFit h = by_hand(d.a, d.ahat);
+  const double mu = -h.b0 / h.b1, sigma = h.tau / h.b1;
+  ASSERT_GT(std::exp(mu + normal_quantile(0.9) * sigma), 2.0 * h.hi);
+  EXPECT_EQ(f.a_p_status, PodApStatus::a_p_above_data);
+  EXPECT_STREQ(to_string(f.a_p_status), "a90_above_data");
+  const AhatReported r = ahat_reported(f);
+  EXPECT_TRUE(std::isnan(r.a_p));
+  EXPECT_TRUE(std::isnan(r.a_p_conf));
+  // What the data do say: the model's POD at the largest severity fitted.
+  EXPECT_NEAR(f.pod_at_max, phi((std::log(h.hi) - mu) / sigma), 1e-12);
+  EXPECT_LT(f.pod_at_max_lower, f.pod_at_max);
+  EXPECT_LT(f.pod_at_max, 0.9);
+  // And below: ahat_dec so small that POD is above 0.9 at the smallest severity.
+  const AhatFit low = fit_ahat(d.a, d.ahat, 1e-4);
+  EXPECT_EQ(low.a_p_status, PodApStatus::a_p_below_data);
+  EXPECT_TRUE(std::isnan(ahat_reported(low).a_p));
+}
+
+TEST(StatsAhat, MasksA90WhenTheSlopeIsNotSignificant) {
+  // Four points, b1 = 0.088 > 0 but t = 0.19 on 2 df: P(T > t) = 1/2 - t / (2 sqrt(2 + t^2)) (closed form, 2 df).
+  const std::vector<double> a{0.10, 0.15, 0.20, 0.25}, ahat{1.0, 0.7, 1.3, 0.9};
+  const AhatFit f = fit_ahat(a, ahat, 0.8);
+  ASSERT_TRUE(f.estimable());
+  const HandFit h = by_hand(a, ahat);
+  ASSERT_GT(h.b1, 0.0);
+  const double t = h.b1 / std::sqrt(h.sse / 2.0 / h.sxx);
+  EXPECT_NEAR(f.slope_p_value, 0.5 - t / (2.0 * std::sqrt(2.0 + t * t)), 1e-12);
+  EXPECT_GT(f.slope_p_value, 0.05);
+  EXPECT_EQ(f.a_p_status, PodApStatus::slope_not_significant);
+  EXPECT_TRUE(std::isnan(ahat_reported(f).a_p));
+  EXPECT_TRUE(std::isnan(ahat_reported(f).a_p_conf));
+  // Three points: 1 df, P(T > t) = 1/2 - atan(t)/pi (Cauchy).
+  const std::vector<double> a3{0.10, 0.20, 0.30}, y3{1.0, 1.5, 1.2};
+  const AhatFit f3 = fit_ahat(a3, y3, 1.0);
+  const HandFit h3 = by_hand(a3, y3);
+  const double t3 = h3.b1 / std::sqrt(h3.sse / 1.0 / h3.sxx);
+  EXPECT_NEAR(f3.slope_p_value, 0.5 - std::atan(t3) / std::acos(-1.0), 1e-12);
+  // No estimate, no a90 status of its own.
+  const std::vector<double> down{3.0, 2.0, 1.0};
+  EXPECT_EQ(fit_ahat(a3, down, 1.0).a_p_status, PodApStatus::no_fit);
+}
+
 TEST(StatsRandomDamage, PodFromDrawnSeveritiesMatchesKnownLogisticModel) {
   // Scenario 0 healthy (DI uniform in (0, 1): the 1 % threshold lies near
   // 0.99), scenario 1 a random case whose records drew a ~ U(0.05, 0.30)

@@ -51,6 +51,9 @@ const char* interval_name(st::AucInterval i) { return i == st::AucInterval::logi
 const char* pod_status_name(const st::PodFit& f) {
   return f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
 }
+const char* ahat_status_name(const st::AhatFit& f) {
+  return f.status == st::AhatStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+}
 
 // ---------------------------------------------------------------- rows of each table
 /// The variant a row belongs to (its feature name and n).
@@ -1103,8 +1106,16 @@ const Fields<RandomGroupRow> kAhat = condition_fields<RandomGroupRow>({
     {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->sigma : kNaN)); }},
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
-    {"a90", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->a_p : kNaN)); }},
-    {"a90_95", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->a_p_conf : kNaN)); }},
+    {"slope_p_value", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->slope_p_value : kNaN)); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? ahat_status_name(*x.g.ahat) : "no_fit"); }},
+    {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::ahat_reported(*x.g.ahat).a_p : kNaN); }},
+    {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("wald"); }},
+    {"a90_95_fraction",
+     [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::ahat_reported(*x.g.ahat).a_p_conf : kNaN); }},
+    {"largest_severity_fraction", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->severity_max : kNaN)); }},
+    {"pod_at_largest", [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->pod_at_max : kNaN)); }},
+    {"pod_at_largest_lower",
+     [](const RandomGroupRow& x) { return CsvCell(x.ahat(x.g.ahat ? x.g.ahat->pod_at_max_lower : kNaN)); }},
 });
 
 const Fields<RandomCurveRow> kRandomCurve = condition_fields<RandomCurveRow>({
@@ -1229,9 +1240,14 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
     }
     if (g.ahat) {
       const bool ok = g.ahat->estimable();
-      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"b0", jnum(g.ahat->b0)}, {"b1", jnum(g.ahat->b1)},
-                   {"tau", jnum(g.ahat->tau)}, {"a90", jnum(ok ? g.ahat->a_p : kNaN)},
-                   {"a90_95", jnum(ok ? g.ahat->a_p_conf : kNaN)}};
+      const st::AhatReported ra = st::ahat_reported(*g.ahat);
+      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"a90_status", ahat_status_name(*g.ahat)},
+                   {"b0", jnum(g.ahat->b0)}, {"b1", jnum(g.ahat->b1)}, {"tau", jnum(g.ahat->tau)},
+                   {"slope_p_value", jnum(g.ahat->slope_p_value)}, {"a90", jnum(ra.a_p)},
+                   {"a90_95", jnum(ra.a_p_conf)}, {"a90_95_method", "wald"},
+                   {"severity_min", jnum(g.ahat->severity_min)}, {"severity_max", jnum(g.ahat->severity_max)},
+                   {"pod_at_largest", jnum(ok ? g.ahat->pod_at_max : kNaN)},
+                   {"pod_at_largest_lower", jnum(ok ? g.ahat->pod_at_max_lower : kNaN)}};
     }
     if (g.localisation)
       e["localisation"] = {{"tolerance", r.tolerance}, {"within_tolerance", g.localisation->within_tolerance.estimate},
@@ -1241,6 +1257,38 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
   }
   return out;
 }
+
+namespace {
+
+/// The a-hat part of a random damage line: a90 and a90/95 only where the
+/// drawn severities support them, else the status and the model's POD at
+/// the largest severity fitted (with its lower bound).
+std::string ahat_text(const st::AhatFit& f, const st::AnalysisOptions& o) {
+  const st::AhatReported ra = st::ahat_reported(f);
+  const std::string lvl = num(o.pod_level), conf = num(o.confidence);
+  if (!f.estimable()) return std::string("; a-hat POD: ") + st::to_string(f.status);
+  const std::string at_max = "POD at the largest severity fitted (" + num(f.severity_max) + "): " +
+                             num(f.pod_at_max) + ", " + conf + " lower bound " + num(f.pod_at_max_lower);
+  switch (f.a_p_status) {
+    case st::PodApStatus::ok:
+      return "; a-hat a90 " + num(ra.a_p) + ", a90/95 " + num(ra.a_p_conf) + " (Wald)";
+    case st::PodApStatus::bound_above_data:
+      return "; a-hat a90 " + num(ra.a_p) + ", its " + conf + " upper bound above the largest severity fitted (" +
+             num(f.severity_max) + ")";
+    case st::PodApStatus::a_p_above_data:
+      return "; a-hat: POD " + lvl + " not reached within the severities fitted " + num(f.severity_min) + "-" +
+             num(f.severity_max) + " (" + at_max + ")";
+    case st::PodApStatus::a_p_below_data:
+      return "; a-hat: POD above " + lvl + " already at the smallest severity fitted (" + num(f.severity_min) + ")";
+    case st::PodApStatus::slope_not_significant:
+      return "; a-hat: no a90, the score does not rise significantly with severity (t test p = " +
+             num(f.slope_p_value, 2) + "; " + at_max + ")";
+    case st::PodApStatus::no_fit: break;
+  }
+  return "; a-hat: no a90";
+}
+
+}  // namespace
 
 std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisResult& r, const RandomDamageContext& d) {
   std::string t;
@@ -1256,8 +1304,7 @@ std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisRe
       else
         t += std::string("; hit/miss POD: ") + pod_status_name(*g.pod);
     }
-    if (g.ahat && g.ahat->estimable())
-      t += "; a-hat a90 " + num(g.ahat->a_p) + ", a90/95 " + num(g.ahat->a_p_conf);
+    if (g.ahat) t += ahat_text(*g.ahat, c.options);
     if (g.localisation)
       t += "; located within " + num(r.tolerance) + " m: " + num(100.0 * g.localisation->within_tolerance.estimate) + " %";
     t += "\n";

@@ -813,6 +813,20 @@ def _random_damage_figures(d, inputs, axis, w):
                             color=DAMAGED[2], alpha=0.12, label="fit +/- 1.645 tau")
             if not math.isnan(thr) and thr > 0:
                 ax.axhline(thr, color="k", ls="--", lw=1.1, label="decision ahat_dec = threshold %s" % fmt(thr))
+            if ahat.get("a90_status"):  # what the fit supports about a90 (ahat.csv), never a number off the data
+                st, a90, a95 = ahat["a90_status"], fnum(ahat.get("a90_fraction")), fnum(ahat.get("a90_95_fraction"))
+                if st == "ok":
+                    note = "a90 = %s, a90/95 = %s (Wald)" % (fmt(a90), fmt(a95))
+                elif not math.isnan(a90):
+                    note = "a90 = %s; a90/95 %s" % (fmt(a90), st.replace("_", " "))
+                else:
+                    note = "no a90: %s" % st.replace("_", " ")
+                    if ahat.get("pod_at_largest") not in (None, ""):
+                        note += "\nPOD at %s: %s (lower bound %s)" % (
+                            fmt(fnum(ahat["largest_severity_fraction"])), fmt(fnum(ahat["pod_at_largest"])),
+                            fmt(fnum(ahat["pod_at_largest_lower"])))
+                ax.text(0.98, 0.04, note, transform=ax.transAxes, fontsize=8, ha="right",
+                        bbox=dict(facecolor="white", edgecolor="0.5"))
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel("drawn severity a [-] (log)")

@@ -171,13 +171,14 @@ def roc(healthy, damaged, *, far: float = 0.01, confidence: float = 0.95, bootst
 class PodFit:
     """A POD(a) fit. ``status`` is ``"ok"`` or why there is no estimate
     (no_variation, single_severity, complete_separation, quasi_separation,
-    not_converged, nonpositive_slope, ...). For hit/miss data ``a_p_status``
-    says whether the data support a90 and a90/95 (``ok``, or
-    a90_above_data, a90_below_data, a90_95_above_data,
-    slope_not_significant: the statuses of analyze's pod.csv); ``a_p``
-    (a90) and ``a_p_conf`` (a90/95, by ``a_p_conf_method``: the
-    likelihood-ratio bound for hit/miss, as pod.csv's a90_95_fraction) are
-    None unless the data support them. ``curve``: a DataFrame of severity,
+    not_converged, nonpositive_slope, ...). ``a_p_status`` says whether the
+    data support a90 and a90/95 (``ok``, or a90_above_data, a90_below_data,
+    a90_95_above_data, slope_not_significant: the statuses of analyze's
+    pod.csv and ahat.csv); ``a_p`` (a90) and ``a_p_conf`` (a90/95, by
+    ``a_p_conf_method``: the likelihood-ratio bound for hit/miss, as
+    pod.csv's a90_95_fraction, the Wald/delta bound for a-hat, as ahat.csv's)
+    are None unless the data support them (``details`` keeps the fit's own
+    ``a_p``). ``curve``: a DataFrame of severity,
     pod and its one-sided pointwise bounds."""
 
     status: str
@@ -208,10 +209,8 @@ def _pod_result(r) -> PodFit:
 
     ok = r["status"] == "ok"
     has = ok or r["status"] == "nonpositive_slope"
-    if "a_p_reported" in r:  # hit/miss: what the data support, as pod.csv reports it
-        a_p, a_p_conf = _nan(r["a_p_reported"]), _nan(r["a_p_conf"])
-    else:
-        a_p, a_p_conf = (_nan(r["a_p"]), _nan(r["a_p_conf"])) if ok else (None, None)
+    # What the data support, as pod.csv / ahat.csv report it (None elsewhere).
+    a_p, a_p_conf = _nan(r["a_p_reported"]), _nan(r["a_p_conf"])
     return PodFit(status=r["status"], a_p=a_p, a_p_conf=a_p_conf,
                   mu=r["mu"] if has else None, sigma=r["sigma"] if has else None,
                   curve=pd.DataFrame(r["curve"]), warnings=list(r["warnings"]), details=r,
@@ -250,7 +249,11 @@ def pod_ahat(size, response, decision: float, *, pod: float = 0.9, confidence: f
              curve_min: Optional[float] = None, curve_max: Optional[float] = None, points: int = 101) -> PodFit:
     """POD from a-hat vs a: log(response) = b0 + b1 log(size) + N(0, tau^2),
     POD(a) = P(response > decision); points with size or response <= 0 are
-    left out (``details["left_out"]``)."""
+    left out (``details["left_out"]``). a90 and a90/95 are given only inside
+    the sizes fitted and when the slope is significant (one-sided t test,
+    ``details["slope_p_value"]`` < 1 - confidence); else ``a_p_status`` says
+    why and ``details["pod_at_max"]`` / ``["pod_at_max_lower"]`` give the
+    model's POD at the largest size fitted."""
     a = _values("pod_ahat", "size", size, 3)
     y = _values("pod_ahat", "response", response, 3)
     if y.shape != a.shape:

@@ -278,7 +278,19 @@ py::dict pod_ahat(const Array& a, const Array& ahat, double decision, double pod
   d["confidence"] = f.confidence;
   d["a_p"] = f.a_p;
   d["se_log_a_p"] = f.se_log_a_p;
-  d["a_p_conf"] = f.a_p_conf;
+  // As analyze's ahat.csv: a90 and the Wald/delta a90/95 only where the data
+  // support them (a_p_status, the hit/miss vocabulary).
+  const st::AhatReported rep = st::ahat_reported(f);
+  d["a_p_reported"] = rep.a_p;
+  d["a_p_conf"] = rep.a_p_conf;
+  d["a_p_conf_method"] = "wald";
+  d["a_p_conf_unmasked"] = f.a_p_conf;
+  d["a_p_status"] = f.status == st::AhatStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+  d["slope_p_value"] = f.slope_p_value;
+  d["severity_min"] = f.severity_min;
+  d["severity_max"] = f.severity_max;
+  d["pod_at_max"] = f.pod_at_max;
+  d["pod_at_max_lower"] = f.pod_at_max_lower;
   d["normality_p"] = f.residuals.normality_p;
   d["variance_p"] = f.residuals.variance_p;
   d["curvature_p"] = f.residuals.curvature_p;

@@ -1,6 +1,7 @@
 """driveby.stats on arrays against what `driveby analyze` writes for the same
 numbers (the same C++ code must give the same bits), and its input checks."""
 import json
+import math
 
 import numpy as np
 import pandas as pd
@@ -164,6 +165,15 @@ def test_pod_statuses_and_ahat():
     # a90 from the fitted line: ln a90 = (ln dec - b0 + z90 tau) / b1.
     b0, b1, tau = f.details["b0"], f.details["b1"], f.details["tau"]
     assert f.a_p == pytest.approx(np.exp((np.log(0.3) - b0 + 1.2815515655446004 * tau) / b1), rel=1e-9)
+    assert f.a_p_status == "ok" and f.a_p_conf_method == "wald" and size.min() < f.a_p < f.a_p_conf < size.max()
+    # A decision the responses reach only far beyond the sizes studied: no a90,
+    # the status and the model's POD at the largest size instead (as ahat.csv).
+    far = ds.pod_ahat(size, resp, decision=50.0)
+    assert far.status == "ok" and far.a_p is None and far.a_p_conf is None
+    assert far.a_p_status == "a90_above_data"
+    assert far.details["a_p"] > 2 * size.max()  # the fit's own value, kept in details
+    z = (np.log(size.max()) - far.mu) / far.sigma
+    assert far.details["pod_at_max"] == pytest.approx(0.5 * math.erfc(-z / math.sqrt(2)), abs=1e-12)
 
 
 def test_proportion_interval_against_closed_forms():
