@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <exception>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -77,6 +78,36 @@ StructureKey group_key(const Study& st, const CrossingDraw& d) {
   return random_case(st, d) ? StructureKey{-1, d.ei_factor} : StructureKey{d.damage, d.ei_factor};
 }
 
+/// The first exception of the tasks it guards. An exception that reaches TBB
+/// cancels the group it escapes from and every algorithm nested in that
+/// group's tasks: a parallel_for then skips the iterations not yet started,
+/// and a crossing batch running on another thread went on with lanes never
+/// set up (a segfault in FastCrossingBatch::run_impl). So none reaches TBB:
+/// the first is kept, the caller schedules no more work, the work in flight
+/// ends normally, and the exception is rethrown once every task is done.
+class FirstFailure {
+ public:
+  template <class F>
+  void guard(F&& f) noexcept {
+    try {
+      f();
+    } catch (...) {
+      std::lock_guard lock(mu_);
+      if (!first_) first_ = std::current_exception();
+      failed_.store(true);
+    }
+  }
+  bool failed() const { return failed_.load(); }
+  void rethrow() const {
+    if (first_) std::rethrow_exception(first_);
+  }
+
+ private:
+  std::mutex mu_;
+  std::exception_ptr first_;
+  std::atomic<bool> failed_{false};
+};
+
 struct Structure {
   explicit Structure(const vtbi::ModelParams& m) : system(m) {}
   vtbi::System system;
@@ -116,12 +147,17 @@ class Context {
         batches.push_back({k, std::vector<Crossing*>(cs.begin() + static_cast<std::ptrdiff_t>(i),
                                                      cs.begin() + static_cast<std::ptrdiff_t>(std::min(cs.size(), i + lanes_)))});
     tbb::task_group tg;
+    FirstFailure failure;
     for (auto& b : batches)
-      tg.run([this, &b, &stopped] {
-        if (stopped && stopped()) fail_all(b.second, "stopped before it ran");
-        else run_batch(b.first, b.second);
+      tg.run([this, &b, &stopped, &failure] {
+        failure.guard([&] {
+          if (failure.failed()) fail_all(b.second, "not run: another batch threw");
+          else if (stopped && stopped()) fail_all(b.second, "stopped before it ran");
+          else run_batch(b.first, b.second);
+        });
       });
     tg.wait();
+    failure.rethrow();
   }
 
   std::uint64_t crossings() const { return crossings_.load(); }
@@ -806,6 +842,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
   const int threads = std::max(1, opt.threads);
   Context ctx(st, sum.lanes, opt.device);
   auto stop_requested = [&] { return opt.stop && opt.stop->load(); };
+  FirstFailure failure;  // of the pipeline's stages and the sink
 
   tbb::task_arena arena(threads);
   arena.execute([&] {
@@ -932,89 +969,103 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
     const std::uint64_t chunks = (limit - first + chunk - 1) / chunk;
     std::uint64_t next_chunk = static_cast<std::uint64_t>(opt.partition.rank);  // this rank's next chunk number
     std::uint64_t committed = 0;
+    // The parallel stage: chunk c's crossings, references and assessments.
+    auto simulate_chunk = [&](Chunk* c) {
+      const std::size_t n = static_cast<std::size_t>(c->end - c->begin);
+      const bool fresh = st.reference == ReferenceMode::fresh;
+      std::vector<SampleDraw> draws(n);
+      std::vector<Crossing> refs(fresh ? n * R : 0), tests(n * maxn);
+      std::vector<Crossing*> todo;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint64_t g = c->begin + i;
+        const std::uint64_t s = g / st.samples, k = g % st.samples;
+        draws[i] = draw_sample(st, s, k);
+        const double grid_kmh = st.speeds_kmh[scenario(st, s).speed];
+        for (std::uint64_t j = 0; j < maxn; ++j) {
+          Crossing& t = tests[i * maxn + j];
+          t.draw = j == 0 ? draws[i].test : draw_crossing(st, s, k, Role::test, static_cast<std::uint32_t>(j));
+          // A crossing outside the gates is known to be dropped
+          // from its conditions alone: it is not simulated.
+          if (st.assessment.keeps(t.draw.speed_kmh, grid_kmh, t.draw.measured_payload)) {
+            todo.push_back(&t);
+          } else {
+            t.message = "outside the gates";
+          }
+        }
+        if (fresh)
+          for (std::uint64_t j = 0; j < R; ++j) {
+            Crossing& r = refs[i * R + j];
+            r.draw = j == 0 ? draws[i].reference
+                            : draw_crossing(st, s, k, Role::reference, static_cast<std::uint32_t>(j));
+            r.role = Role::reference;
+            todo.push_back(&r);
+          }
+      }
+      ctx.run(todo);
+      if (!fresh) tbb::collaborative_call_once(baselines_made, make_baselines);
+      c->results.reserve(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const Scenario sc = scenario(st, draws[i].scenario);
+        Reference own;
+        if (fresh) own = make_reference(st, ctx, std::span<const Crossing>(refs.data() + i * R, R));
+        const Reference& ref = fresh ? own : baselines[baseline_group(st, sc.speed, sc.track)];
+        const Trained* tr =
+            trained.empty() ? nullptr : trained.data() + baseline_group(st, sc.speed, sc.track) * V * A;
+        c->results.push_back(assess(st, ctx, c->begin + i, draws[i], ref,
+                                    std::span<const Crossing>(tests.data() + i * maxn, maxn), tr,
+                                    &scoring_ns, opt.keep_features));
+      }
+    };
+    // The last stage: hands chunk c to the sink, in order.
+    auto commit_chunk = [&](Chunk* c) {
+      sink(c->results);
+      for (const auto& r : c->results) sum.failures += r.ok ? 0 : 1;
+      committed += c->results.size();
+      sum.next = c->end;
+      if (opt.progress) {
+        Progress p;
+        p.done = sum.next;
+        p.total = sum.total;
+        p.done_this_run = committed;
+        p.crossings = ctx.crossings();
+        p.elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+        opt.progress(p);
+      }
+    };
+    // A stage or the sink that throws stops the scheduling like a stop
+    // request; no chunk is committed after it, and run_study rethrows it.
     tbb::parallel_pipeline(
         static_cast<std::size_t>(threads) + 1,
         tbb::make_filter<void, std::shared_ptr<Chunk>>(
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<Chunk> {
-              if (next_chunk >= chunks || training_stopped || stop_requested()) {
-                fc.stop();
-                return nullptr;
-              }
-              auto c = std::make_shared<Chunk>();
-              c->begin = first + next_chunk * chunk;
-              c->end = std::min(limit, c->begin + chunk);
-              next_chunk += ranks;
+              std::shared_ptr<Chunk> c;
+              if (next_chunk < chunks && !training_stopped && !failure.failed() && !stop_requested())
+                failure.guard([&] {
+                  c = std::make_shared<Chunk>();
+                  c->begin = first + next_chunk * chunk;
+                  c->end = std::min(limit, c->begin + chunk);
+                  next_chunk += ranks;
+                });
+              if (!c) fc.stop();
               return c;
             }) &
             tbb::make_filter<std::shared_ptr<Chunk>, std::shared_ptr<Chunk>>(
                 tbb::filter_mode::parallel,
                 [&](std::shared_ptr<Chunk> c) {
-                  const std::size_t n = static_cast<std::size_t>(c->end - c->begin);
-                  const bool fresh = st.reference == ReferenceMode::fresh;
-                  std::vector<SampleDraw> draws(n);
-                  std::vector<Crossing> refs(fresh ? n * R : 0), tests(n * maxn);
-                  std::vector<Crossing*> todo;
-                  for (std::size_t i = 0; i < n; ++i) {
-                    const std::uint64_t g = c->begin + i;
-                    const std::uint64_t s = g / st.samples, k = g % st.samples;
-                    draws[i] = draw_sample(st, s, k);
-                    const double grid_kmh = st.speeds_kmh[scenario(st, s).speed];
-                    for (std::uint64_t j = 0; j < maxn; ++j) {
-                      Crossing& t = tests[i * maxn + j];
-                      t.draw = j == 0 ? draws[i].test : draw_crossing(st, s, k, Role::test, static_cast<std::uint32_t>(j));
-                      // A crossing outside the gates is known to be dropped
-                      // from its conditions alone: it is not simulated.
-                      if (st.assessment.keeps(t.draw.speed_kmh, grid_kmh, t.draw.measured_payload)) {
-                        todo.push_back(&t);
-                      } else {
-                        t.message = "outside the gates";
-                      }
-                    }
-                    if (fresh)
-                      for (std::uint64_t j = 0; j < R; ++j) {
-                        Crossing& r = refs[i * R + j];
-                        r.draw = j == 0 ? draws[i].reference
-                                        : draw_crossing(st, s, k, Role::reference, static_cast<std::uint32_t>(j));
-                        r.role = Role::reference;
-                        todo.push_back(&r);
-                      }
-                  }
-                  ctx.run(todo);
-                  if (!fresh) tbb::collaborative_call_once(baselines_made, make_baselines);
-                  c->results.reserve(n);
-                  for (std::size_t i = 0; i < n; ++i) {
-                    const Scenario sc = scenario(st, draws[i].scenario);
-                    Reference own;
-                    if (fresh) own = make_reference(st, ctx, std::span<const Crossing>(refs.data() + i * R, R));
-                    const Reference& ref = fresh ? own : baselines[baseline_group(st, sc.speed, sc.track)];
-                    const Trained* tr =
-                        trained.empty() ? nullptr : trained.data() + baseline_group(st, sc.speed, sc.track) * V * A;
-                    c->results.push_back(assess(st, ctx, c->begin + i, draws[i], ref,
-                                                std::span<const Crossing>(tests.data() + i * maxn, maxn), tr,
-                                                &scoring_ns, opt.keep_features));
-                  }
+                  if (failure.failed()) return c;
+                  failure.guard([&] { simulate_chunk(c.get()); });
                   return c;
                 }) &
             tbb::make_filter<std::shared_ptr<Chunk>, void>(
                 tbb::filter_mode::serial_in_order, [&](std::shared_ptr<Chunk> c) {
-                  sink(c->results);
-                  for (const auto& r : c->results) sum.failures += r.ok ? 0 : 1;
-                  committed += c->results.size();
-                  sum.next = c->end;
-                  if (opt.progress) {
-                    Progress p;
-                    p.done = sum.next;
-                    p.total = sum.total;
-                    p.done_this_run = committed;
-                    p.crossings = ctx.crossings();
-                    p.elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-                    opt.progress(p);
-                  }
+                  if (failure.failed()) return;
+                  failure.guard([&] { commit_chunk(c.get()); });
                 }));
     sum.committed = committed;
     sum.scoring_seconds = static_cast<double>(scoring_ns.load()) * 1e-9;
   });
+  failure.rethrow();
   sum.crossings = ctx.crossings();
   sum.structures_factorised = ctx.factorised();
   sum.interrupted = sum.next < sum.total;

@@ -50,6 +50,9 @@ void run_guarded(const char* name, F&& body) {
   } catch (const std::exception& e) {
     std::cerr << "driveby " << name << ": internal error: " << e.what() << "\n";
     set_exit_code(1);
+  } catch (...) {
+    std::cerr << "driveby " << name << ": internal error: an exception that is not a std::exception\n";
+    set_exit_code(1);
   }
 }
 

@@ -553,7 +553,28 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
     start.total = total;
     a.progress(start);
   }
-  const mc::EngineSummary sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
+  mc::EngineSummary sum;
+  try {
+    sum = co ? co->run(st, eo, sink, &g_stop) : mc::run_study(st, eo, sink);
+  } catch (...) {
+    // The engine stopped at the exception and committed nothing after it:
+    // the files end at a whole sample (or a partial row, which resume
+    // drops), so the study can continue; the exception goes on to the CLI.
+    g_mark_at_first_signal = 0;
+    this_run["finished"] = now_utc();
+    try {
+      throw;
+    } catch (const std::exception& e) {
+      this_run["error"] = e.what();
+    } catch (...) {
+      this_run["error"] = "an exception that is not a std::exception";
+    }
+    try {
+      write_meta("interrupted", this_run);
+    } catch (const std::exception&) {  // the engine's exception is the one to report
+    }
+    throw;
+  }
   try {
     if (!write_error) writer->close();
     if (!write_error) crossings->close();

@@ -32,7 +32,9 @@ struct StudyRunRequest {
   std::string format;     ///< "csv" or "hdf5": overrides [output] format; empty = the file's
   /// Called once before the first crossing (done = the samples already
   /// written), then after every commit, on the committing thread, besides
-  /// the progress line; must not throw.
+  /// the progress line. If it throws, the study stops there (nothing is
+  /// committed after it), study.json says interrupted and the exception
+  /// reaches the caller of run_study_directory.
   std::function<void(const montecarlo::Progress&)> progress;
 };
 
