@@ -1040,7 +1040,10 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<Chunk> {
               std::shared_ptr<Chunk> c;
-              if (next_chunk < chunks && !training_stopped && !failure.failed() && !stop_requested())
+              // Detectors that could not be learned: the study has no result for
+              // the scores it asks for, so no sample is run (the caller says why).
+              if (next_chunk < chunks && !training_stopped && sum.training_failures.empty() && !failure.failed() &&
+                  !stop_requested())
                 failure.guard([&] {
                   c = std::make_shared<Chunk>();
                   c->begin = first + next_chunk * chunk;

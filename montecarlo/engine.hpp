@@ -194,7 +194,8 @@ struct EngineSummary {
   double training_seconds = 0.0;         ///< simulating them and learning the detectors
   double scoring_seconds = 0.0;          ///< scoring every assessment, summed over threads
   /// Detectors that could not be learned ("speed 144 km/h, track low,
-  /// feature f, n = 4: why"): their assessments fail (ok = 0), never NaN.
+  /// feature f, n = 4: why"): then no sample is run (committed = 0), the
+  /// same on every rank, since the study has no result for its scores.
   std::vector<std::string> training_failures;
 };
 

@@ -745,6 +745,8 @@ ResumeScan scan_samples(const std::filesystem::path& path, const Study& study, c
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   std::uint64_t expect = 0;  // next block, in (sample, variant, n) order
+  std::uint64_t failed = 0;  // samples with a failed block, up to the current one
+  bool sample_ok = true;     // no failed block in the current sample so far
   bool stopped = false;
   SamplesReadOptions o;
   o.drop_bad_last_line = true;
@@ -766,9 +768,13 @@ ResumeScan scan_samples(const std::filesystem::path& path, const Study& study, c
                              " is not the next sample in order (expected global sample " +
                              std::to_string(expect / per_sample) + ")");
         }
+        if (expect % per_sample == 0) sample_ok = true;
+        sample_ok = sample_ok && v.ok;
         ++expect;
         if (expect % per_sample == 0) {  // the sample's last block: it is complete
+          failed += sample_ok ? 0 : 1;
           scan.samples_done = expect / per_sample;
+          scan.samples_failed = failed;
           scan.valid_bytes = v.end_byte;
         }
       },

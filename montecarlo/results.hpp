@@ -321,6 +321,7 @@ class SampleBlocks {
 
 struct ResumeScan {
   std::uint64_t samples_done = 0;   ///< complete samples at the head of the file, in order
+  std::uint64_t samples_failed = 0; ///< of those, the samples with a row of ok = 0
   std::uintmax_t valid_bytes = 0;   ///< CSV: length of the file holding exactly those samples
   std::uintmax_t file_bytes = 0;
   std::uint64_t rows = 0;           ///< HDF5: rows of those samples (the committed prefix kept)

@@ -148,6 +148,45 @@ TEST_F(CliHostile, AStudyWhoseSamplesAllFailIsNotComplete) {
   EXPECT_EQ(json_of(out / "study.json")["status"], "failed");
 }
 
+// A resumed run is judged with the samples of the earlier runs: a study
+// whose every sample failed ends `failed` however many runs made it (the
+// check used to skip resumed runs: `complete`, exit 0), and so does a resumed
+// run whose every sample failed after earlier ok ones (a machine, build or
+// device that fails every crossing). Some failed samples among ok ones in one
+// run: `complete`, exit 0, a warning counting the study's failed samples.
+TEST_F(CliHostile, AResumedRunWhoseSamplesAllFailIsNotComplete) {
+  const std::string failing = "[study]\nseed = 1\nsamples = 4\n[grid]\nspeeds_kmh = [144]\n[[grid.damage]]\nname = "
+                              "\"healthy\"\n[features]\nframes = 6\n[vehicle]\ncars = 1\n[track]\nmodel = \"ballasted\"\n"
+                              "approach = 2000\nexit = 100\n";
+  const fs::path cfg = write("f.toml", failing), out = dir_ / "f";
+  ASSERT_EQ(study(cfg.string() + " --out " + out.string(), "DRIVEBY_STUDY_STOP_AFTER=2").code, 130);
+  const std::string half = slurp(out / "samples.csv"), meta = slurp(out / "study.json");
+  CommandResult r = study(cfg.string() + " --out " + out.string() + " --resume");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("every one of the 4 samples failed"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("2 of them in earlier runs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("8192 DOFs"), std::string::npos) << "must say why: " << r.err;
+  EXPECT_EQ(json_of(out / "study.json")["status"], "failed");
+
+  // The same study with its first two samples ok (rows of the same layout
+  // from a study that runs): the resumed run's two fail.
+  const std::string runs = std::string(failing).replace(failing.find("\"ballasted\""), 11, "\"none\"");
+  const fs::path good = finished(runs, "good");
+  const std::string ok_csv = slurp(good / "samples.csv");
+  ASSERT_EQ(ok_csv.substr(0, ok_csv.find('\n')), half.substr(0, half.find('\n'))) << "one header";
+  const std::size_t third = ok_csv.find("\n0,2,") + 1;
+  ASSERT_GT(third, 0u);
+  std::ofstream(out / "samples.csv", std::ios::binary | std::ios::trunc) << ok_csv.substr(0, third);
+  std::ofstream(out / "study.json", std::ios::binary | std::ios::trunc) << meta;
+  r = study(cfg.string() + " --out " + out.string() + " --resume");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("every one of the 2 samples this run computed (2 to 3) failed, while 2 of the 2 samples of "
+                       "the earlier runs are ok"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(json_of(out / "study.json")["status"], "failed");
+}
+
 TEST_F(CliHostile, AnalyzeLocksItsOutputFolder) {
   const fs::path s = finished(small_study(), "s");
   const fs::path out = dir_ / "a";

@@ -185,9 +185,11 @@ TEST_F(StudyScores, BadKeysExitTwoNamingTheKey) {
 }
 
 // Noise-free crossings under nominal conditions are all equal: no covariance
-// to learn. The assessments fail (ok = 0, empty cells), never a NaN score,
-// and the reason is written into study.json and printed.
-TEST_F(StudyScores, UnlearnableDetectorsFailTheirAssessments) {
+// to learn. A study whose requested scores cannot be learned has no result
+// for them: it is refused right after the training, before any sample runs
+// (exit 2, the reasons printed and in study.json, status `failed`), rather
+// than run to a `complete` study whose every assessment has ok = 0.
+TEST_F(StudyScores, UnlearnableDetectorsRefuseTheStudyBeforeItsSamples) {
   std::string text = study("[scores]\ntraining_crossings = 8\nkinds = [\"mahalanobis\"]\n");
   text.replace(text.find("[variability]"), text.find("[[features]]") - text.find("[variability]"), "");
   for (std::size_t at = text.find("noise = 0.05"); at != std::string::npos; at = text.find("noise = 0.05"))
@@ -195,24 +197,18 @@ TEST_F(StudyScores, UnlearnableDetectorsFailTheirAssessments) {
   const fs::path cfg = write("flat.toml", text);
   const fs::path out = dir_ / "flat";
   const CommandResult r = driveby::test::run_driveby("study " + cfg.string() + " --out " + out.string(), dir_);
-  EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("scores not learned"), std::string::npos) << r.err;
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(cfg.string() + ": [scores]: 4 of the detectors could not be learned, so no sample was run"),
+            std::string::npos)
+      << r.err;
   EXPECT_NE(r.err.find("all equal"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[features] noise"), std::string::npos) << "must say what to change: " << r.err;
   const std::string csv = slurp(out / "samples.csv");
-  EXPECT_EQ(csv.find("nan"), std::string::npos);
-  std::istringstream in(csv);
-  std::string line;
-  std::getline(in, line);
-  std::size_t rows = 0;
-  while (std::getline(in, line)) {
-    const auto c = split(line);
-    EXPECT_EQ(c.at(16), "0") << line;  // ok
-    EXPECT_EQ(c.back(), "") << line;
-    ++rows;
-  }
-  EXPECT_EQ(rows, 8u * 2 * 2);  // one failed row per (sample, variant, n)
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1) << "the header only: " << csv;
   const auto meta = nlohmann::json::parse(slurp(out / "study.json"));
+  EXPECT_EQ(meta["status"], "failed");
   EXPECT_EQ(meta["runs"][0]["training_failures"].size(), 4u);  // 2 variants x 2 n
+  EXPECT_EQ(meta["runs"][0]["samples"], 0);
 }
 
 TEST_F(StudyScores, AnalyzeChoosesTheScore) {

@@ -624,22 +624,45 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
   this_run["finished"] = now_utc();
   this_run["next_sample"] = sum.next;
   const bool complete = sum.next >= total;
-  // Every sample of a whole study failed: nothing to analyse, not a result.
-  // (Detectors that could not be learned fail their assessments with their
-  // own warning, below: the crossings and DI are still there.)
-  const bool all_failed = complete && scan.samples_done == 0 && sum.committed > 0 && sum.failures == sum.committed &&
-                          sum.training_failures.empty();
   g_mark_at_first_signal = 0;  // the final study.json follows
-  write_meta(all_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
+  // Scores that could not be learned: the study has no result for what it
+  // asks, and the engine ran no sample (docs/novelty.md).
+  if (!sum.training_failures.empty()) {
+    write_meta("failed", this_run);
+    std::string why;
+    for (const std::string& w : sum.training_failures) why += "\n  " + w;
+    throw InputError(a.config + ": [scores]: " + std::to_string(sum.training_failures.size()) +
+                     " of the detectors could not be learned, so no sample was run (study.json says status 'failed', "
+                     "runs[].training_failures); change [scores] (kinds, training_crossings) or what makes the training "
+                     "crossings differ ([features] noise, [variability]), or drop [scores]:" + why);
+  }
+  // Which samples failed (ok = 0), the earlier runs' included: a study whose
+  // every sample failed, or a resumed run whose every sample failed, ends
+  // `failed`; some failed samples among ok ones end `complete` with a
+  // warning (docs/studies.md, "Failed samples").
+  const std::uint64_t failed_total = scan.samples_failed + sum.failures;
+  const bool all_failed = complete && failed_total == total;
+  const bool run_failed = complete && !all_failed && scan.samples_done > 0 && sum.committed > 0 &&
+                          sum.failures == sum.committed;
+  write_meta(all_failed || run_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
   if (all_failed)
-    throw InputError(a.config + ": every one of the " + std::to_string(sum.committed) +
-                     " samples failed (ok = 0 in " + samples_file.string() + "; study.json says status 'failed'); the " +
-                     "first: " + first_failure);
-  for (const std::string& w : sum.training_failures)
-    std::fprintf(stderr, "driveby study: warning: scores not learned (their assessments have ok = 0; study.json "
-                         "runs[].training_failures): %s\n", w.c_str());
-  if (sum.failures > 0)
-    std::fprintf(stderr, "driveby study: warning: %ju samples failed (ok = 0 in samples.csv)\n", sum.failures);
+    throw InputError(a.config + ": every one of the " + std::to_string(total) + " samples failed (ok = 0 in " +
+                     samples_file.string() + (scan.samples_done > 0
+                                                  ? ", " + std::to_string(scan.samples_done) + " of them in earlier runs"
+                                                  : std::string()) +
+                     "; study.json says status 'failed')" +
+                     (first_failure.empty() ? std::string() : "; the first of this run: " + first_failure));
+  if (run_failed)
+    throw InputError(a.config + ": every one of the " + std::to_string(sum.committed) + " samples this run computed (" +
+                     std::to_string(scan.samples_done) + " to " + std::to_string(total - 1) + ") failed, while " +
+                     std::to_string(scan.samples_done - scan.samples_failed) + " of the " +
+                     std::to_string(scan.samples_done) + " samples of the earlier runs are ok (ok = 0 in " +
+                     samples_file.string() + "; study.json says status 'failed'; analyze reads the samples with a "
+                     "warning); a machine, build or device that fails every crossing is the likely cause; the first: " +
+                     first_failure);
+  if (failed_total > 0)
+    std::fprintf(stderr, "driveby study: warning: %ju of the %ju samples failed (ok = 0 in %s)\n", failed_total,
+                 complete ? total : sum.next, samples_file.c_str());
   if (!complete) {
     std::fprintf(stderr,
                  "driveby study: interrupted after %ju of %ju samples (all written in order to %s); continue with "
