@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -61,6 +62,9 @@ std::vector<BadInput> cases() {
   deep_tables += "1" + std::string(600, '}') + "\n";
   // Brackets inside strings and comments do not nest: 40 of each stay legal.
   const std::string quoted = "# " + std::string(40, '[') + "\n[simulation]\nduration = 0.05\nnote = \"" + std::string(40, '[') + "\"\n";
+  // The paper's bridge at 0.001 km/h: 755 million steps of 0.5 ms.
+  const std::string crawling = "[study]\nseed = 1\n[grid]\nspeeds_kmh = [0.001]\n[[grid.damage]]\nname = \"healthy\"\n"
+                               "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n";
   std::string huge = simulate_file();
   while (huge.size() <= (1u << 20)) huge += "# a comment line that makes the file large, one of many\n";
   return {
@@ -144,7 +148,51 @@ std::vector<BadInput> cases() {
        "known keys here: damage, speeds_kmh, track_classes", "(line 5)", ""},
       {"StudyUnknownDamageCaseKey", "study", study_file() + "[[grid.damage]]\nname = \"d\"\nfoo = 1\n",
        "known keys here: count, name, regions", "(line 14)", ""},
-      {"StudyUnknownFeaturesKey", "study", study_file() + "[features]\nfoo = 1\n", "unknown key 'features.foo'", "(line 13)", "noise_seed"},
+      {"StudyUnknownFeaturesKey", "study", study_file() + "[features]\nfoo = 1\n",
+       "known keys here: car, channel, dct, drop_zero_coefficient, filters, fixed_window, fmax, frames, mel, nfft, noise, "
+       "noise_pairing, overlap\n",
+       "(line 13)", "noise_seed"},
+      {"StudyUnknownFeatureVariantKey", "study", study_file() + "[[features]]\nname = \"a\"\nfoo = 1\n",
+       "known keys here: car, channel, dct, drop_zero_coefficient, filters, fixed_window, fmax, frames, mel, name, nfft, "
+       "noise, noise_pairing, overlap\n",
+       "(line 14)", "framing"},
+      {"SimulateUnknownFeaturesKey", "simulate", simulate_file() + "[features]\nfoo = 1\n",
+       "known keys here: car, channel, dct, drop_zero_coefficient, enabled, filters, fixed_window, fmax, frames, framing, "
+       "hop, mel, nfft, noise, noise_crossing, noise_sample, noise_scenario, noise_seed, noise_substream, overlap, "
+       "reference, start, window\n",
+       "(line 11)", ""},
+      {"StudyUnknownAssessmentKey", "study", study_file() + "[assessment]\nfoo = 1\n",
+       "known keys here: average, crossings, payload_window, reference_crossings, speed_window_kmh\n", "(line 13)", ""},
+      {"StudyUnknownScoresKey", "study", study_file() + "[scores]\nfoo = 1\n",
+       "known keys here: joint_order, kinds, payload_error_sd, pca_variance, shrinkage, training_crossings\n", "(line 13)",
+       ""},
+      // The model sections a study shares with simulate list none of the keys a study refuses there.
+      {"StudyUnknownVehicleKey", "study", study_file("", "[vehicle]\ncars = 1\nfoo = 1\n[track]\nmodel = \"none\"\n"),
+       "unknown key 'vehicle.foo'", "(line 10)", "speed_kmh"},
+      {"StudyUnknownTrackKey", "study", study_file("", "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\nfoo = 1\n"),
+       "unknown key 'track.foo'", "(line 12)", "irregularity"},
+      {"StudyUnknownBridgeKey", "study", study_file() + "[bridge]\nfoo = 1\n", "known keys here: EI, damping_modes,",
+       "(line 13)", "damage"},
+      // Malformed TOML is described without the TOML library's function names.
+      {"StudyTableTwice", "study", study_file() + "[study]\nx = 1\n", "table (\"study\") already exists", "", "toml::"},
+      {"SimulateKeyTwice", "simulate", simulate_file("duration = 0.05\nduration = 0.1\n"),
+       "value (\"duration\") already exists", "", "toml::"},
+      // A crawling speed is the speed's fault (or the jitter's), not study.dt's or features.window's.
+      {"StudyCrawlingSpeed", "study", crawling, "key 'grid.speeds_kmh' (line 4)", "every speed must be at least 0.3776 km/h",
+       "key 'study.dt'"},
+      {"StudyCrawlingSpeedWithJitter", "study",
+       crawling + "[variability]\nspeed_jitter_kmh = { distribution = \"normal\", sd = 1.0 }\n",
+       "key 'grid.speeds_kmh' (line 4)", "every speed must be at least 0.3776 km/h", "features.window"},
+      {"StudyJitterBeyondTheStepBound", "study",
+       std::string(crawling).replace(crawling.find("0.001"), 5, "1") +
+           "[variability]\nspeed_jitter_kmh = { distribution = \"uniform\", min = -0.8, max = 0 }\n",
+       "key 'variability.speed_jitter_kmh' (line 12)",
+       "the jitter's lowest draw (quantisation included) must be at least -0.6224 km/h with the lowest grid speed 1 km/h",
+       "key 'study.dt'"},
+      {"StudyJitterBelowZero", "study",
+       std::string(crawling).replace(crawling.find("0.001"), 5, "5") +
+           "[variability]\nspeed_jitter_kmh = { distribution = \"normal\", sd = 1.0 }\n",
+       "key 'variability.speed_jitter_kmh' (line 12)", "must be above -5 km/h", "features"},
       // A fixed region off the span: the region's key and line, not only the damage case.
       {"StudyRegionOutsideSpan", "study",
        study_file() + "[[grid.damage]]\nname = \"off\"\nregions = [{ position = 100.0, severity = 0.2 }]\n",
@@ -220,4 +268,33 @@ TEST_F(CliBadInputs, ResumeNeedsAStudyToContinue) {
   }
   EXPECT_FALSE(fs::exists(missing));
   EXPECT_TRUE(fs::is_empty(empty));
+}
+
+// The slowest speed a study message allows is the step bound's own: a
+// crossing of T s at v km/h covers a fixed distance, so at most 2,000,000
+// steps of dt allow v T / (2e6 dt), rounded up (4 significant digits).
+TEST_F(CliBadInputs, TheSlowestSpeedNamedIsTheStepBound) {
+  for (const std::string dt : {"0.0005", "0.002"}) {
+    const fs::path cfg = driveby::test::write_file(
+        dir_, "slow.toml",
+        "[study]\nseed = 1\ndt = " + dt + "\n[grid]\nspeeds_kmh = [0.05]\n[[grid.damage]]\nname = \"healthy\"\n"
+        "[vehicle]\ncars = 1\n[track]\nmodel = \"none\"\n");
+    const CommandResult r = driveby::test::run_driveby("study " + cfg.string() + " --out " + (dir_ / "o").string(), dir_);
+    ASSERT_EQ(r.code, 2) << r.err;
+    double T = 0, v = 0, steps = 0, step = 0, v_min = 0;
+    const std::size_t at = r.err.find("a crossing of "), least = r.err.find("at least ");
+    ASSERT_NE(at, std::string::npos) << r.err;
+    ASSERT_NE(least, std::string::npos) << r.err;
+    ASSERT_EQ(std::sscanf(r.err.c_str() + at, "a crossing of %lf s at %lf km/h takes %lf steps of %lf s", &T, &v, &steps,
+                          &step),
+              4)
+        << r.err;
+    ASSERT_EQ(std::sscanf(r.err.c_str() + least, "at least %lf km/h", &v_min), 1) << r.err;
+    EXPECT_DOUBLE_EQ(step, std::stod(dt));
+    EXPECT_DOUBLE_EQ(v, 0.05);
+    const double bound = v * T / (2e6 * step);
+    EXPECT_GE(v_min, bound * (1 - 1e-6)) << r.err;  // T is printed to 6 digits
+    EXPECT_LE(v_min, bound * (1 + 1e-3)) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "o"));
+  }
 }

@@ -64,7 +64,12 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
   resolved["enabled"] = f.enabled;
   sig::FeatureOptions& o = f.options;
   TableReader r(t, path, file, resolved);
-  r.hint(hint_add, hint_remove);
+  // The keys read only when given, less those the caller refuses.
+  std::vector<std::string> add = hint_add;
+  for (const char* k : {"enabled", "car", "noise_scenario", "noise_sample", "noise_crossing", "window", "hop", "start",
+                        "fixed_window"})
+    if (std::find(hint_remove.begin(), hint_remove.end(), k) == hint_remove.end()) add.emplace_back(k);
+  r.hint(add, hint_remove);
   o.channel = r.string("channel", o.channel);
   // Recorded only when given, so that a file without it resolves as before.
   if (r.has("car")) o.car = static_cast<int>(r.integer("car", 1, 1, 64));

@@ -149,21 +149,49 @@ void check_model(const vtbi::ModelParams& model, const toml::value& document, co
 }
 
 void check_crossing_steps(const vtbi::System& system, const vtbi::CrossingOptions& options,
-                          const toml::value& document, const std::string& file, const std::string& dt_key) {
+                          const toml::value& document, const std::string& file, const std::string& dt_key,
+                          const SlowestSpeed* slowest) {
   const double T = options.duration > 0.0 ? options.duration : system.crossing_end_time();
   const double steps = std::ceil(T / options.newmark.dt);
-  if (!(steps <= static_cast<double>(kMaxCrossingSteps)))
-    fail_at_key(document, file, dt_key,
-                "a crossing of " + readable_number(T) + " s at " + readable_number(system.speed() * 3.6) +
-                    " km/h takes " + readable_number(steps) + " steps of " + readable_number(options.newmark.dt) +
-                    " s; at most " + std::to_string(kMaxCrossingSteps) + " (see docs/limits.md)");
   const double channels = static_cast<double>(system.probes().size()) + 2.0;  // + t, x_front
-  if ((steps + 1.0) * channels > kMaxRecordValues)
-    fail_at_key(document, file, dt_key,
-                readable_number(steps) + " steps of " + readable_number(channels) + " recorded channels are " +
-                    readable_number((steps + 1.0) * channels) + " values; at most " + readable_number(kMaxRecordValues) +
-                    " (256 MB; a larger time step, a shorter crossing or fewer damage regions; " +
-                    "see docs/limits.md)");
+  const bool too_many_steps = !(steps <= static_cast<double>(kMaxCrossingSteps));
+  const bool too_many_values = (steps + 1.0) * channels > kMaxRecordValues;
+  if (!too_many_steps && !too_many_values) return;
+  const std::string dt_text = readable_number(options.newmark.dt);
+  const std::string what =
+      too_many_steps ? "a crossing of " + readable_number(T) + " s at " + readable_number(system.speed() * 3.6) +
+                           " km/h takes " + readable_number(steps) + " steps of " + dt_text + " s; at most " +
+                           std::to_string(kMaxCrossingSteps)
+                     : readable_number(steps) + " steps of " + readable_number(channels) + " recorded channels are " +
+                           readable_number((steps + 1.0) * channels) + " values; at most " +
+                           readable_number(kMaxRecordValues) + " (256 MB)";
+  // A time step below the default that alone makes the crossing too long is
+  // the time step's fault; otherwise the speed's (or the jitter's).
+  const double default_dt = vtbi::NewmarkOptions{}.dt;
+  const double default_steps = std::ceil(T / default_dt);
+  const bool fits_at_default = default_steps <= static_cast<double>(kMaxCrossingSteps) &&
+                               (default_steps + 1.0) * channels <= kMaxRecordValues;
+  if (slowest && options.duration <= 0.0 && !(options.newmark.dt < default_dt && fits_at_default)) {
+    // The crossing lasts distance / speed: the slowest speed both bounds allow
+    // at this time step, rounded up to 4 significant digits.
+    const double most_steps = std::min(static_cast<double>(kMaxCrossingSteps), kMaxRecordValues / channels - 1.0);
+    double v_min = system.speed() * 3.6 * T / (most_steps * options.newmark.dt);
+    const double unit = std::pow(10.0, std::floor(std::log10(v_min)) - 3.0);
+    v_min = std::ceil(v_min / unit) * unit;
+    const std::string range =
+        slowest->grid_kmh > 0.0
+            ? "the jitter's lowest draw (quantisation included) must be at least " +
+                  readable_number(v_min - slowest->grid_kmh) + " km/h with the lowest grid speed " +
+                  readable_number(slowest->grid_kmh) + " km/h"
+            : "every speed must be at least " + readable_number(v_min) + " km/h";
+    fail_at_key(document, file, slowest->key,
+                what + ": " + range + " at " + dt_key + " = " + dt_text + " s (a larger " + dt_key +
+                    " allows slower crossings; see docs/limits.md)");
+  }
+  fail_at_key(document, file, dt_key,
+              what + (too_many_steps ? std::string(" (see docs/limits.md)")
+                                     : " (a larger time step, a shorter crossing or fewer damage regions; see "
+                                       "docs/limits.md)"));
 }
 
 }  // namespace driveby::app

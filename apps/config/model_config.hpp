@@ -66,10 +66,19 @@ std::vector<TableReader> damage_regions(TableReader& r, const std::string& key);
 /// line in `document`, then the size bounds above. Throws InputError.
 void check_model(const vtbi::ModelParams& model, const toml::value& document, const std::string& file);
 
+/// The key that sets a study's slowest crossing: grid.speeds_kmh (grid_kmh =
+/// 0), or the speed jitter that takes the lowest grid speed grid_kmh lower.
+struct SlowestSpeed {
+  std::string key;
+  double grid_kmh = 0.0;
+};
+
 /// Refuses a crossing of more than kMaxCrossingSteps time steps or more than
 /// kMaxRecordValues recorded values, naming `dt_key` (where `document` sets
-/// the time step).
+/// the time step); with `slowest`, a crossing whose length follows its speed
+/// is blamed on that key instead, with the lowest speed allowed at this dt.
 void check_crossing_steps(const vtbi::System& system, const vtbi::CrossingOptions& options,
-                          const toml::value& document, const std::string& file, const std::string& dt_key);
+                          const toml::value& document, const std::string& file, const std::string& dt_key,
+                          const SlowestSpeed* slowest = nullptr);
 
 }  // namespace driveby::app

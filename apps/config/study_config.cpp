@@ -153,6 +153,7 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
   for (mc::ScoreKind k : mc::kScoreKinds)
     if (std::find(names.begin(), names.end(), mc::to_string(k)) != names.end()) st.scores.kinds.push_back(k);
   TableReader r(&t, "scores", file, res["scores"]);
+  r.hint({"kinds", "shrinkage", "joint_order"});  // read above, or only when given
   const bool learned = !st.scores.kinds.empty();
   st.scores.training_crossings = static_cast<std::uint64_t>(r.integer(
       "training_crossings", learned ? 64 : 0, learned ? 1 : 0, static_cast<long>(mc::kMaxTrainingCrossings)));
@@ -394,13 +395,21 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
             {"profile", "a study synthesises its profiles"}});
     refuse(table_copy(root, "bridge"), "bridge", file,
          {{"damage", "damage cases come from [[grid.damage]]"}, {"ei_factor", "EI factors come from variability.bridge_stiffness"}});
-    read_vehicle(doc.section("vehicle", res), st.model.vehicle);
+    // The shared readers read every key simulate takes; the hints of an
+    // unknown key leave out those refused above.
+    TableReader vehicle = doc.section("vehicle", res), track = doc.section("track", res),
+                bridge = doc.section("bridge", res);
+    vehicle.hint({}, {"speed_kmh", "payload"});
+    track.hint({}, {"irregularity", "seed", "profile", "profile_scenario", "profile_sample", "profile_substream",
+                    "profile_crossing"});
+    bridge.hint({}, {"damage", "ei_factor"});
+    read_vehicle(vehicle, st.model.vehicle);
     res["vehicle"].erase("speed_kmh");
     IrregularityConfig irr;
-    read_track(doc.section("track", res), st.model.track, irr);
+    read_track(track, st.model.track, irr);
     for (const char* k : {"irregularity", "seed", "profile"}) res["track"].erase(k);
     st.synthesis = irr.synthesis;
-    read_bridge(doc.section("bridge", res), st.model.bridge);
+    read_bridge(bridge, st.model.bridge);
     res["bridge"].erase("damage");
     // The model's own checks, naming the key and line that set it, before
     // features are planned on it; the longest crossing is the slowest.
@@ -414,11 +423,24 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
       const std::size_t colon = p.find(": ");
       fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
     }
-    d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + mc::support_low(st.speed_jitter_kmh);
-    if (d.speed_kmh > 0.0) {  // else check_study names the jitter
-      vtbi::CrossingOptions o;
-      o.newmark = st.newmark;
-      check_crossing_steps(vtbi::System(mc::crossing_model(st, d)), o, root, file, "study.dt");
+    // The slowest crossing, before features are planned on it (a window of
+    // a crawling crossing overflows the FFT bound first): the lowest grid
+    // speed, then with the jitter's lowest draw, each blamed on its own key.
+    const double slowest_grid = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end());
+    const double jitter_low = mc::support_low(st.speed_jitter_kmh);
+    vtbi::CrossingOptions o;
+    o.newmark = st.newmark;
+    d.speed_kmh = slowest_grid;
+    const SlowestSpeed grid_key{"grid.speeds_kmh"}, jitter_key{"variability.speed_jitter_kmh", slowest_grid};
+    check_crossing_steps(vtbi::System(mc::crossing_model(st, d)), o, root, file, "study.dt", &grid_key);
+    if (jitter_low < 0.0) {
+      d.speed_kmh = slowest_grid + jitter_low;
+      if (!(d.speed_kmh > 0.0))
+        fail_at_key(root, file, "variability.speed_jitter_kmh",
+                    "the lowest grid speed, " + readable_number(slowest_grid) + " km/h, plus the jitter can reach " +
+                        readable_number(d.speed_kmh) + " km/h; speeds must stay > 0 (the jitter's lowest draw, " +
+                        "quantisation included, must be above -" + readable_number(slowest_grid) + " km/h)");
+      check_crossing_steps(vtbi::System(mc::crossing_model(st, d)), o, root, file, "study.dt", &jitter_key);
     }
   }
 
@@ -556,6 +578,7 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
     }
     res["assessment"]["crossings"] = st.assessment.crossings;
     TableReader r(&at, "assessment", file, res["assessment"]);
+    r.hint({"crossings", "speed_window_kmh", "payload_window"});  // read above, or only when given
     st.assessment.reference_crossings = static_cast<std::uint64_t>(
         r.integer("reference_crossings", 1, 1, static_cast<long>(mc::kMaxAssessmentCrossings)));
     st.assessment.average =

@@ -13,6 +13,23 @@ namespace driveby::app {
 
 namespace {
 
+/// The TOML library's message without its own function names ("[error]
+/// toml::insert_value: table ... already exists" -> "table ... already
+/// exists"): the user wrote a file, not a call.
+std::string without_parser_names(std::string m) {
+  if (m.rfind("[error] ", 0) == 0) m.erase(0, 8);
+  while (m.rfind("toml::", 0) == 0) {
+    const std::size_t colon = m.find(": ");
+    if (colon == std::string::npos || m.find_first_of(" \n") < colon) break;
+    m.erase(0, colon + 2);
+  }
+  return m;
+}
+
+}  // namespace
+
+namespace {
+
 std::string type_name(const toml::value& v) {
   std::ostringstream s;
   s << v.type();
@@ -243,7 +260,7 @@ toml::value parse_toml_text(std::string text, const std::string& file) {
     std::istringstream is(std::move(text));
     return toml::parse(is, path.string());
   } catch (const toml::exception& e) {
-    throw InputError(path.string() + ": malformed TOML: " + e.what());
+    throw InputError(path.string() + ": malformed TOML: " + without_parser_names(e.what()));
   } catch (const std::exception& e) {
     throw InputError(path.string() + ": cannot read: " + e.what());
   }
