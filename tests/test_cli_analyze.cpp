@@ -198,7 +198,9 @@ TEST_F(Analyze, WritesEveryFileWithTheDocumentedColumns) {
   EXPECT_NE(csv.find("assessments"), std::string::npos);
   // Printed summary.
   EXPECT_NE(r.out.find("AUC"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("TPR at FAR 0.01"), std::string::npos) << r.out;
+  // The ROC's TPR is named for what it is: at an in-sample FPR, not the threshold's detection rate.
+  EXPECT_NE(r.out.find("ROC TPR at in-sample FPR <= 0.01: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("] (0.95 Wilson), median error "), std::string::npos) << "localisation interval named: " << r.out;
   // The detection rate with its count and its interval's method named (the
   // POD line's interval beside it is Clopper-Pearson: a reader must tell them apart).
   EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(detected above the threshold \S+: \d+/\d+ = \S+ \[\S+, \S+\] \(0\.95 Wilson\))")))

@@ -128,6 +128,12 @@ TEST_F(RandomDamageStudy, DrawnDamageInTheOutputsIdenticalForThreadsLanesAndResu
   EXPECT_EQ(column(data, "severity", 0), severity);
   const auto report = nlohmann::json::parse(slurp(at / "report.json"));
   EXPECT_EQ(report["random_damage"].size(), 1u);
+  // The random case's scenario row holds the draws' bounds, not a damage: the
+  // summary says so instead of localising against it or fitting a POD on it.
+  EXPECT_NE(an.out.find("scenario 1 random (damage drawn per sample, n = 4):"), std::string::npos) << an.out;
+  EXPECT_EQ(an.out.find("localisation: P("), std::string::npos) << an.out;
+  EXPECT_NE(an.out.find("POD: against the drawn severities"), std::string::npos) << an.out;
+  EXPECT_EQ(an.out.find("observed hit rate at"), std::string::npos) << an.out;
 }
 
 TEST_F(RandomDamageStudy, BadDistributionsAreRefusedNamingTheKey) {

@@ -951,20 +951,31 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
   const auto& scen = c.study.scenarios;
   const auto& o = c.options;
   std::map<std::size_t, std::vector<std::string>> lines_by_condition;
+  std::map<std::size_t, bool> all_drawn;  // by group: every damaged scenario a random case
   for (const auto& d : r.damaged) {
     const Scenario& sc = scen[r.cell_scenario(d.scenario)];
     const std::size_t k = group_of(c, r, d.scenario);
     const double thr = r.conditions[k].threshold_value();
     const auto& w = d.localisation.within_tolerance;
-    std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage + " (severity " + num(sc.severity) +
-                       " at " + num(sc.position) + " m, n = " + std::to_string(r.scenarios[d.scenario].records.size()) +
-                       "):";
-    line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
-            num(w.wilson_lower) + ", " + num(w.wilson_upper) + "], median error " + num(d.localisation.median_error) +
-            " m";
-    if (d.max_localisation)
-      line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
-              ", median error " + num(d.max_localisation->median_error) + " m";
+    // A random case's scenario row holds the bounds of its draws, not one
+    // damage: its localisation and POD are against the draws (random damage line).
+    const bool drawn = sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario];
+    if (!drawn) all_drawn[k] = false;
+    else if (!all_drawn.count(k)) all_drawn[k] = true;
+    std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage +
+                       (drawn ? std::string(" (damage drawn per sample") :
+                                " (severity " + num(sc.severity) + " at " + num(sc.position) + " m") +
+                       ", n = " + std::to_string(r.scenarios[d.scenario].records.size()) + "):";
+    if (drawn) {
+      line += "\n      localisation and POD against the drawn damage: the random damage line below";
+    } else {
+      line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
+              num(w.wilson_lower) + ", " + num(w.wilson_upper) + "] (" + num(o.confidence) +
+              " Wilson), median error " + num(d.localisation.median_error) + " m";
+      if (d.max_localisation)
+        line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
+                ", median error " + num(d.max_localisation->median_error) + " m";
+    }
     if (!d.detection) {
       lines_by_condition[k].push_back(line + "\n      no healthy samples at this condition: no AUC");
       continue;
@@ -974,7 +985,9 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     line += "\n      AUC " + num(A.auc) + " [" + num(A.delong_lower) + ", " + num(A.delong_upper) + "] DeLong";
     if (A.bootstrap_replicates > 0)
       line += ", [" + num(A.bootstrap_lower) + ", " + num(A.bootstrap_upper) + "] bootstrap";
-    line += "; TPR at FAR " + num(o.far) + ": " + num(d.detection->at_far.tpr) + "; detected above the threshold " +
+    // The ROC's best vertex with in-sample FPR <= far: not the threshold's detection rate beside it.
+    line += "; ROC TPR at in-sample FPR <= " + num(o.far) + ": " + num(d.detection->at_far.tpr) +
+            "; detected above the threshold " +
             num(thr) + ": " + std::to_string(det.successes) + "/" + std::to_string(det.trials) + " = " +
             num(det.estimate) + " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "] (" +
             num(o.confidence) + " Wilson)";
@@ -994,7 +1007,8 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
       t += threshold_text(*cr.threshold, o, score_name(c));
     for (const auto& l : lines_by_condition[k]) t += l + "\n";
     if (!cr.pod) continue;
-    t += pod_text(*cr.pod, o);
+    if (all_drawn.count(k) && all_drawn[k]) t += "  POD: against the drawn severities, in the random damage line below\n";
+    else t += pod_text(*cr.pod, o);
   }
   if (show_labels(c, r)) {
     t += "frontier (crossings needed for a detection rate whose " + num(o.confidence) + " lower bound reaches " +
