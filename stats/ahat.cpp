@@ -112,6 +112,10 @@ double ahat_pod_at(const AhatFit& f, double a) {
   return normal_cdf((std::log(a) - f.mu) / f.sigma);
 }
 
+const char* reported_status(const AhatFit& f) {
+  return f.status == AhatStatus::ok ? to_string(f.a_p_status) : to_string(f.status);
+}
+
 AhatReported ahat_reported(const AhatFit& f) {
   AhatReported r{kNaN, kNaN};
   if (!f.estimable()) return r;

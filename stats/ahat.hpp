@@ -95,5 +95,8 @@ struct AhatReported {
   double a_p = 0.0, a_p_conf = 0.0;
 };
 AhatReported ahat_reported(const AhatFit& fit);
+/// One status per fit, as ahat.csv prints it: the fit's own when it has no
+/// estimate, else what it supports about a_p (a_p_status).
+const char* reported_status(const AhatFit& fit);
 
 }  // namespace driveby::stats

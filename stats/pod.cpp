@@ -133,6 +133,10 @@ const char* to_string(PodApStatus s) {
   return "no_fit";
 }
 
+const char* reported_status(const PodFit& f) {
+  return f.status == PodStatus::ok ? to_string(f.a_p_status) : to_string(f.status);
+}
+
 PodReported pod_reported(const PodFit& f) {
   PodReported r{kNaN, kNaN, kNaN, kNaN};
   if (f.status != PodStatus::ok) return r;

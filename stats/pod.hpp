@@ -105,6 +105,9 @@ struct PodReported {
   double a_p = 0.0, a_p_conf_lr = 0.0, a_p_conf_wald = 0.0, a_p_conf_band = 0.0;
 };
 PodReported pod_reported(const PodFit& fit);
+/// One status per fit, as analyze's tables print it: the fit's own when it
+/// has no estimate, else what it supports about a_p (a_p_status).
+const char* reported_status(const PodFit& fit);
 
 /// The profile log-likelihood of log a_p = t: max over beta1 of the likelihood
 /// with beta0 = F^-1(pod_level) - beta1 t (fit must hold estimates).

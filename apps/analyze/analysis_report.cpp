@@ -47,13 +47,6 @@ const char* gpd_status(st::GpdStatus g) {
 
 const char* interval_name(st::AucInterval i) { return i == st::AucInterval::logit ? "logit" : "clamp"; }
 
-/// One status per POD fit: the fit's own when it has no estimate, else what it supports about a90.
-const char* pod_status_name(const st::PodFit& f) {
-  return f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
-}
-const char* ahat_status_name(const st::AhatFit& f) {
-  return f.status == st::AhatStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
-}
 
 // ---------------------------------------------------------------- rows of each table
 /// The variant a row belongs to (its feature name and n).
@@ -309,7 +302,7 @@ const Fields<PodRow> kPod = condition_fields<PodRow>({
     {"slope_p_value", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.slope_p_value)); }},
     {"severity_min_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_min); }},
     {"severity_max_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_max); }},
-    {"a90_status", [](const PodRow& x) { return CsvCell(pod_status_name(x.p.fit)); }},
+    {"a90_status", [](const PodRow& x) { return CsvCell(st::reported_status(x.p.fit)); }},
     {"a90_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p); }},
     {"se_log_a90", [](const PodRow& x) { return CsvCell(std::isfinite(x.rep().a_p) ? x.p.fit.se_log_a_p : kNaN); }},
     {"a90_95_method", [](const PodRow&) { return CsvCell("likelihood_ratio"); }},
@@ -551,7 +544,7 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
     if (!cr.pod) continue;
     // A fit without an estimate says why in its own warnings.
     if (cr.pod->fit.status == st::PodStatus::ok && cr.pod->fit.a_p_status != st::PodApStatus::ok)
-      w.push_back(group_text(c, r, k) + ": POD: " + pod_status_name(cr.pod->fit));
+      w.push_back(group_text(c, r, k) + ": POD: " + st::reported_status(cr.pod->fit));
     for (const auto& x : cr.pod->warnings) w.push_back(group_text(c, r, k) + ": POD: " + x);
   }
   for (const auto& x : c.extra_warnings) w.push_back(x);
@@ -770,7 +763,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"severity_min", jnum(f.severity_min)},
                     {"severity_max", jnum(f.severity_max)},
                     {"slope_p_value", est(f.slope_p_value)},
-                    {"a90_status", pod_status_name(f)},
+                    {"a90_status", st::reported_status(f)},
                     {"a90", jnum(rp.a_p)},
                     {"a90_95", jnum(rp.a_p_conf_lr)},
                     {"a90_95_method", "likelihood_ratio"},
@@ -1088,7 +1081,7 @@ const Fields<RandomGroupRow> kPodSeverity = condition_fields<RandomGroupRow>({
     {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->sigma : kNaN)); }},
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
-    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? pod_status_name(*x.g.pod) : "no_fit"); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::reported_status(*x.g.pod) : "no_fit"); }},
     {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::pod_reported(*x.g.pod).a_p : kNaN); }},
     {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("likelihood_ratio"); }},
     {"a90_95_fraction",
@@ -1121,7 +1114,7 @@ const Fields<RandomGroupRow> kAhat = condition_fields<RandomGroupRow>({
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
     {"slope_p_value", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->slope_p_value : kNaN)); }},
-    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? ahat_status_name(*x.g.ahat) : "no_fit"); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::reported_status(*x.g.ahat) : "no_fit"); }},
     {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::ahat_reported(*x.g.ahat).a_p : kNaN); }},
     {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("wald"); }},
     {"a90_95_fraction",
@@ -1248,14 +1241,14 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
       const bool ok = g.pod->estimable();
       const st::PodReported rp = st::pod_reported(*g.pod);
       (void)ok;
-      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", pod_status_name(*g.pod)},
+      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", st::reported_status(*g.pod)},
                        {"n_hits", g.pod->n_hits}, {"a90", jnum(rp.a_p)}, {"a90_95", jnum(rp.a_p_conf_lr)},
                        {"a90_95_method", "likelihood_ratio"}, {"a90_95_wald", jnum(rp.a_p_conf_wald)}};
     }
     if (g.ahat) {
       const bool ok = g.ahat->estimable();
       const st::AhatReported ra = st::ahat_reported(*g.ahat);
-      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"a90_status", ahat_status_name(*g.ahat)},
+      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"a90_status", st::reported_status(*g.ahat)},
                    {"b0", jnum(g.ahat->b0)}, {"b1", jnum(g.ahat->b1)}, {"tau", jnum(g.ahat->tau)},
                    {"slope_p_value", jnum(g.ahat->slope_p_value)}, {"a90", jnum(ra.a_p)},
                    {"a90_95", jnum(ra.a_p_conf)}, {"a90_95_method", "wald"},
@@ -1310,13 +1303,13 @@ std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisRe
     t += "random damage, " + group_text(c, r, g.group) + ": " + std::to_string(g.records.size()) + " assessments";
     if (g.pod) {
       const st::PodReported rp = st::pod_reported(*g.pod);
-      if (std::string_view(pod_status_name(*g.pod)) == "ok")
+      if (std::string_view(st::reported_status(*g.pod)) == "ok")
         t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95 " + num(rp.a_p_conf_lr) + " (likelihood ratio" +
              (std::isfinite(rp.a_p_conf_wald) ? "; Wald " + num(rp.a_p_conf_wald) : std::string()) + ")";
       else if (std::isfinite(rp.a_p))
-        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95: " + pod_status_name(*g.pod);
+        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95: " + st::reported_status(*g.pod);
       else
-        t += std::string("; hit/miss POD: ") + pod_status_name(*g.pod);
+        t += std::string("; hit/miss POD: ") + st::reported_status(*g.pod);
     }
     if (g.ahat) t += ahat_text(*g.ahat, c.options);
     if (g.localisation)

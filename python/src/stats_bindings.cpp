@@ -242,7 +242,7 @@ py::dict pod_hit_miss(const Array& severity, const py::array_t<bool, py::array::
   d["a_p_conf"] = rep.a_p_conf_lr;
   d["a_p_conf_method"] = "likelihood_ratio";
   d["a_p_conf_wald"] = rep.a_p_conf_wald;
-  d["a_p_status"] = f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+  d["a_p_status"] = st::reported_status(f);
   d["slope_p_value"] = f.slope_p_value;
   d["separation_severity"] = f.separation_severity;
   d["curve"] = curve_dict(f.curve);
@@ -285,7 +285,7 @@ py::dict pod_ahat(const Array& a, const Array& ahat, double decision, double pod
   d["a_p_conf"] = rep.a_p_conf;
   d["a_p_conf_method"] = "wald";
   d["a_p_conf_unmasked"] = f.a_p_conf;
-  d["a_p_status"] = f.status == st::AhatStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
+  d["a_p_status"] = st::reported_status(f);
   d["slope_p_value"] = f.slope_p_value;
   d["severity_min"] = f.severity_min;
   d["severity_max"] = f.severity_max;
