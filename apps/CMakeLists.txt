@@ -16,9 +16,12 @@ target_include_directories(driveby_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/gener
 target_compile_definitions(driveby_app PUBLIC DRIVEBY_VERSION="${PROJECT_VERSION}")
 target_link_libraries(driveby_app PUBLIC driveby::kernels driveby::stats driveby::montecarlo
                       CLI11::CLI11 toml11::toml11 nlohmann_json::nlohmann_json)
+# Studies over MPI ranks (montecarlo/cluster/), or one rank without MPI.
 if(DRIVEBY_MPI)
-  target_link_libraries(driveby_app PUBLIC MPI::MPI_CXX)
+  target_link_libraries(driveby_app PUBLIC driveby::cluster)
   target_compile_definitions(driveby_app PUBLIC DRIVEBY_HAVE_MPI=1)
+else()
+  target_sources(driveby_app PRIVATE ${PROJECT_SOURCE_DIR}/montecarlo/cluster/one_rank.cpp)
 endif()
 add_executable(driveby cli/main.cpp)
 target_link_libraries(driveby PRIVATE driveby::app driveby_warnings)

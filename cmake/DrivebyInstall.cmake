@@ -6,9 +6,10 @@
 include(CMakePackageConfigHelpers)
 
 set(DRIVEBY_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/driveby)
+# montecarlo/cluster/ (the MPI study driver) is the command line's, as driveby_app is.
 foreach(layer kernels stats montecarlo)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/driveby
-          FILES_MATCHING PATTERN "*.hpp")
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "cluster" EXCLUDE)
 endforeach()
 install(TARGETS driveby_kernels driveby_stats driveby_montecarlo EXPORT driveby-targets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

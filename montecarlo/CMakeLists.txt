@@ -4,3 +4,5 @@ file(GLOB DRIVEBY_MC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
 driveby_add_layer(montecarlo SOURCES ${DRIVEBY_MC_SOURCES})
 # TBB and HDF5 stay out of the public headers.
 target_link_libraries(driveby_montecarlo PUBLIC driveby::kernels PRIVATE TBB::tbb HDF5::HDF5 ${HDF5_HL_LIBRARIES})
+# montecarlo/cluster/: the MPI study driver, a target of its own (optional).
+add_subdirectory(cluster)

@@ -4,17 +4,20 @@
 # TEST is a ctest case of its own (gtest_discover_tests).
 include(GoogleTest)
 
-set(DRIVEBY_TEST_SUITES kernels stats montecarlo app cli)
+set(DRIVEBY_TEST_SUITES kernels stats montecarlo cluster app cli)
 set(DRIVEBY_TEST_PREFIXES_kernels
     test_vtbi_ test_fast_solver test_newmark test_irregularity test_random_ test_signal_ test_kernels_)
 set(DRIVEBY_TEST_PREFIXES_stats test_stats_)
 set(DRIVEBY_TEST_PREFIXES_montecarlo test_montecarlo_ test_study)
+# montecarlo/cluster/ exists only with MPI; without it its tests are skipped.
+set(DRIVEBY_TEST_PREFIXES_cluster test_cluster_)
 set(DRIVEBY_TEST_PREFIXES_app test_app_)
 # These run the driveby executable (cli_harness.hpp).
 set(DRIVEBY_TEST_PREFIXES_cli test_cli_ test_features_e2e)
 set(DRIVEBY_TEST_LINKS_kernels driveby::kernels)
 set(DRIVEBY_TEST_LINKS_stats driveby::stats)
 set(DRIVEBY_TEST_LINKS_montecarlo driveby::montecarlo)
+set(DRIVEBY_TEST_LINKS_cluster driveby::cluster)
 set(DRIVEBY_TEST_LINKS_app driveby::app)
 set(DRIVEBY_TEST_LINKS_cli driveby::app)
 
@@ -42,7 +45,7 @@ foreach(src ${DRIVEBY_TEST_SOURCES})
 endforeach()
 
 foreach(suite ${DRIVEBY_TEST_SUITES})
-  if(NOT DRIVEBY_TEST_SOURCES_${suite})
+  if(NOT DRIVEBY_TEST_SOURCES_${suite} OR (suite STREQUAL "cluster" AND NOT DRIVEBY_MPI))
     continue()
   endif()
   set(target test_${suite})

@@ -1,4 +1,4 @@
-// `mpirun -n R driveby study` (apps/study/study_mpi.hpp, docs/cluster.md): the
+// `mpirun -n R driveby study` (montecarlo/cluster/study_mpi.hpp, docs/cluster.md): the
 // same samples.csv, crossings.csv, scenarios.csv and study.json results as
 // one process for R = 1, 2, 3 ranks with 1 or 2 threads; stopped by the test
 // hook, by SIGTERM to mpirun or by a signal to one worker alone, the job ends

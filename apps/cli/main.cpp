@@ -1,6 +1,6 @@
 // driveby command line: one subcommand per job, each registered by its own file.
 #include "apps/cli/commands.hpp"
-#include "apps/study/study_mpi.hpp"
+#include "montecarlo/cluster/study_mpi.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
   // with the file's name like a full disk, instead of killing the process.
   std::signal(SIGXFSZ, SIG_IGN);
   // Before anything else, as MPI asks; ends after every command has run.
-  const driveby::app::cluster::Session mpi(&argc, &argv);
+  const driveby::montecarlo::cluster::Session mpi(&argc, &argv);
   CLI::App app{"driveby: probabilistic drive-by damage detection of railway bridges"};
   app.set_version_flag("--version", version());
   app.require_subcommand(1);

@@ -11,9 +11,9 @@
 #include "apps/common/input_error.hpp"
 #include "apps/study/novelty_scores.hpp"
 #include "apps/config/study_config.hpp"
-#include "apps/study/study_mpi.hpp"
 #include "kernels/simd/instruction_set.hpp"
 #include "kernels/vtbi/fast_solver.hpp"
+#include "montecarlo/cluster/study_mpi.hpp"
 #include "montecarlo/engine.hpp"
 #include "montecarlo/results.hpp"
 
@@ -41,6 +41,7 @@ namespace driveby::app {
 
 namespace fs = std::filesystem;
 namespace mc = driveby::montecarlo;
+namespace cluster = driveby::montecarlo::cluster;
 
 namespace {
 

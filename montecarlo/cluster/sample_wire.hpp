@@ -1,6 +1,6 @@
 #pragma once
 // Finished samples as bytes, for sending them between the ranks of an MPI
-// study (apps/study/study_mpi.hpp): every field of montecarlo::SampleResult, its
+// study (montecarlo/cluster/study_mpi.hpp): every field of montecarlo::SampleResult, its
 // draw and its assessments, numbers as their exact bits, so a sample read
 // back commits the same CSV bytes as the one computed. Both ends run the same
 // driveby build on the same architecture (the ranks check it at start), so
@@ -16,7 +16,7 @@
 #include <type_traits>
 #include <vector>
 
-namespace driveby::app::wire {
+namespace driveby::montecarlo::cluster::wire {
 
 /// Appends the samples (a count, then each sample) to `out`.
 void append_samples(std::string& out, std::span<const montecarlo::SampleResult> samples);
@@ -49,4 +49,4 @@ T read_value(std::string_view in, std::size_t& pos) {
   return v;
 }
 
-}  // namespace driveby::app::wire
+}  // namespace driveby::montecarlo::cluster::wire

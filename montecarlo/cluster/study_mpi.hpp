@@ -16,18 +16,25 @@
 // prefix of chunks, tells the others to stop once the prefix has ended, and
 // receives (and drops) whatever they still send before the job ends.
 //
-// Without MPI (a build with DRIVEBY_MPI=OFF, or a process that no MPI
-// launcher started) World is one rank and nothing here calls MPI.
+// The target driveby::cluster (study_mpi.cpp, sample_wire.cpp) is built when
+// CMake finds MPI. A build without MPI (DRIVEBY_MPI=OFF) links one_rank.cpp
+// in its place: World is one rank and Coordinator and Worker are never
+// constructed. A process that no MPI launcher started is one rank either way
+// and calls nothing of MPI.
 #include "montecarlo/engine.hpp"
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
-namespace driveby::app::cluster {
+namespace driveby::montecarlo::cluster {
 
 /// The processes of this job.
 struct World {
@@ -49,16 +56,25 @@ class Session {
   Session& operator=(const Session&) = delete;
 };
 
-/// This job's ranks; one rank without a Session. Throws InputError when a
-/// launcher started several ranks of a build without MPI (each would run the
-/// whole study).
+/// This job's ranks; one rank without a Session. Throws
+/// std::invalid_argument (bad input: exit 2) when a launcher started several
+/// ranks that cannot talk to each other (a build without MPI, or no
+/// Session): each would run the whole study.
 World world();
 
-/// Whether this build can run a study over MPI ranks.
-bool built_with_mpi();
+/// The ranks an MPI launcher says it started (1 when none did).
+inline long launched_ranks() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+    if (const char* s = std::getenv(v)) return std::max(1L, std::strtol(s, nullptr, 10));
+  return 1;
+}
 
 /// Peak resident set of this process [KiB] (getrusage).
-long peak_rss_kib();
+inline long peak_rss_kib() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;  // KiB on Linux
+}
 
 /// What each rank tells rank 0 before a study starts: the study it loaded
 /// (or why it could not) and what its numbers depend on.
@@ -92,7 +108,7 @@ class Coordinator {
   Coordinator& operator=(const Coordinator&) = delete;
 
   /// Receives every worker's Hello and compares it with rank 0's own:
-  /// throws InputError naming the first rank that could not load the study
+  /// throws std::invalid_argument naming the first rank that could not load the study
   /// or runs another version, instruction set, lane count or study (the
   /// workers are told to exit 2 first).
   void greet(const Hello& mine);
@@ -151,4 +167,4 @@ class Worker {
   std::unique_ptr<State> s_;
 };
 
-}  // namespace driveby::app::cluster
+}  // namespace driveby::montecarlo::cluster

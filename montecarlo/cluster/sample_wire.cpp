@@ -1,4 +1,4 @@
-#include "apps/study/sample_wire.hpp"
+#include "montecarlo/cluster/sample_wire.hpp"
 
 #include <Eigen/Core>
 
@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <type_traits>
 
-namespace driveby::app::wire {
+namespace driveby::montecarlo::cluster::wire {
 
 namespace mc = driveby::montecarlo;
 
@@ -15,7 +15,7 @@ namespace {
 
 // A field added to SampleResult or AssessmentResult changes its size and
 // stops the build here: write and read it below (and compare it in
-// tests/test_app_sample_wire.cpp), then update the mirror.
+// tests/test_cluster_sample_wire.cpp), then update the mirror.
 struct SampleResultFields {
   std::uint64_t index;
   mc::SampleDraw draw;
@@ -28,7 +28,7 @@ struct SampleResultFields {
   std::vector<std::uint64_t> windows;
 };
 static_assert(sizeof(mc::SampleResult) == sizeof(SampleResultFields),
-              "SampleResult has a new field: serialise it in apps/study/sample_wire.cpp");
+              "SampleResult has a new field: serialise it in montecarlo/cluster/sample_wire.cpp");
 struct AssessmentResultFields {
   std::size_t variant;
   std::uint64_t crossings;
@@ -38,7 +38,7 @@ struct AssessmentResultFields {
   std::vector<std::vector<double>> scores;
 };
 static_assert(sizeof(mc::AssessmentResult) == sizeof(AssessmentResultFields),
-              "AssessmentResult has a new field: serialise it in apps/study/sample_wire.cpp");
+              "AssessmentResult has a new field: serialise it in montecarlo/cluster/sample_wire.cpp");
 struct TrainingCrossingFields {
   bool ok;
   std::string message;
@@ -46,7 +46,7 @@ struct TrainingCrossingFields {
   std::vector<std::size_t> window;
 };
 static_assert(sizeof(mc::TrainingCrossing) == sizeof(TrainingCrossingFields),
-              "TrainingCrossing has a new field: serialise it in apps/study/sample_wire.cpp");
+              "TrainingCrossing has a new field: serialise it in montecarlo/cluster/sample_wire.cpp");
 // The draws are plain values (ids, doubles, enums): copied as their bytes.
 static_assert(std::is_trivially_copyable_v<mc::SampleDraw>);
 
@@ -207,4 +207,4 @@ void read_training(std::string_view in, std::size_t& pos, std::vector<mc::Traini
   t.window = rd.sizes();
 }
 
-}  // namespace driveby::app::wire
+}  // namespace driveby::montecarlo::cluster::wire

@@ -1,7 +1,7 @@
-// The bytes an MPI rank sends for its samples (apps/study/sample_wire.hpp) read
+// The bytes an MPI rank sends for its samples (montecarlo/cluster/sample_wire.hpp) read
 // back to the same SampleResult, every field of it, bit for bit (NaN, -0,
 // subnormals), assessments and scores included; truncated bytes are refused.
-#include "apps/study/sample_wire.hpp"
+#include "montecarlo/cluster/sample_wire.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@
 #include <limits>
 
 namespace mc = driveby::montecarlo;
-namespace wire = driveby::app::wire;
+namespace wire = driveby::montecarlo::cluster::wire;
 
 namespace {
 

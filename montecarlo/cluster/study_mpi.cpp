@@ -2,15 +2,14 @@
 // Every message goes over a duplicate of MPI_COMM_WORLD, point to point,
 // whose order MPI keeps per pair of ranks: a worker's chunks and its end
 // marker arrive at rank 0 in the order it sent them, and rank 0's stop
-// request reaches a worker before its exit code.
-#include "apps/study/study_mpi.hpp"
+// request reaches a worker before its exit code. Built only with MPI
+// (one_rank.cpp stands in without it).
+#include "montecarlo/cluster/study_mpi.hpp"
 
-#include "apps/common/input_error.hpp"
-#include "apps/study/sample_wire.hpp"
+#include "montecarlo/cluster/sample_wire.hpp"
 
+#include <mpi.h>
 #include <nlohmann/json.hpp>
-
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
@@ -22,40 +21,9 @@
 #include <string>
 #include <string_view>
 
-#if DRIVEBY_HAVE_MPI
-#include <mpi.h>
-#endif
-
-namespace driveby::app::cluster {
+namespace driveby::montecarlo::cluster {
 
 namespace mc = driveby::montecarlo;
-
-namespace {
-
-/// The ranks an MPI launcher says it started (1 when none did).
-long launched_ranks() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
-    if (const char* s = std::getenv(v)) return std::max(1L, std::strtol(s, nullptr, 10));
-  return 1;
-}
-
-}  // namespace
-
-long peak_rss_kib() {
-  rusage u{};
-  ::getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss;  // KiB on Linux
-}
-
-bool built_with_mpi() {
-#if DRIVEBY_HAVE_MPI
-  return true;
-#else
-  return false;
-#endif
-}
-
-#if DRIVEBY_HAVE_MPI
 
 namespace {
 
@@ -218,7 +186,7 @@ Session::~Session() {
 World world() {
   if (g_comm != MPI_COMM_NULL) return g_world;
   if (launched_ranks() > 1)
-    throw InputError("started as one of " + std::to_string(launched_ranks()) +
+    throw std::invalid_argument("started as one of " + std::to_string(launched_ranks()) +
                      " ranks by an MPI launcher, but MPI was not initialised in this process (no cluster::Session): "
                      "every rank would run the whole study");
   return {};
@@ -260,7 +228,7 @@ void Coordinator::greet(const Hello& mine) {
   }
   if (!why.empty()) {
     refuse(2);
-    throw InputError(why + " (nothing was changed)");
+    throw std::invalid_argument(why + " (nothing was changed)");
   }
 }
 
@@ -500,41 +468,4 @@ int Worker::finish() {
   }
 }
 
-#else  // without MPI: one rank, and nothing here is ever constructed
-
-Session::Session(int*, char***) {}
-Session::~Session() = default;
-
-World world() {
-  if (launched_ranks() > 1)
-    throw InputError("started as one of " + std::to_string(launched_ranks()) +
-                     " ranks by an MPI launcher, but this driveby was built without MPI (DRIVEBY_MPI=OFF): every rank "
-                     "would run the whole study; rebuild with MPI or run one process");
-  return {};
-}
-
-namespace {
-[[noreturn]] void no_mpi() { throw std::logic_error("driveby was built without MPI"); }
-}  // namespace
-
-struct Coordinator::State {};
-Coordinator::Coordinator(World) { no_mpi(); }
-Coordinator::~Coordinator() = default;
-void Coordinator::greet(const Hello&) { no_mpi(); }
-mc::EngineSummary Coordinator::run(const mc::Study&, mc::EngineOptions, const mc::SampleSink&, std::atomic<bool>*) {
-  no_mpi();
-}
-void Coordinator::finish(int) { no_mpi(); }
-void Coordinator::refuse(int) noexcept {}
-
-struct Worker::State {};
-Worker::Worker(World) { no_mpi(); }
-Worker::~Worker() = default;
-void Worker::greet(const Hello&) { no_mpi(); }
-Plan Worker::plan() { no_mpi(); }
-mc::EngineSummary Worker::run(const mc::Study&, mc::EngineOptions, std::atomic<bool>*) { no_mpi(); }
-int Worker::finish() { no_mpi(); }
-
-#endif
-
-}  // namespace driveby::app::cluster
+}  // namespace driveby::montecarlo::cluster
