@@ -1,6 +1,8 @@
 // The bytes an MPI rank sends for its samples (montecarlo/cluster/sample_wire.hpp) read
 // back to the same SampleResult, every field of it, bit for bit (NaN, -0,
 // subnormals), assessments and scores included; truncated bytes are refused.
+// The field lists behind them (montecarlo/cluster/field_list.hpp) refuse a
+// struct with a member they do not name.
 #include "montecarlo/cluster/sample_wire.hpp"
 
 #include <gtest/gtest.h>
@@ -12,7 +14,50 @@
 #include <limits>
 
 namespace mc = driveby::montecarlo;
+namespace cluster = driveby::montecarlo::cluster;
 namespace wire = driveby::montecarlo::cluster::wire;
+
+// Three structs of the same members, each with its own list: complete,
+// missing one, and naming one twice in place of another of the same type
+// (the count alone would pass it).
+struct Inner {
+  double x = 0.0;
+  int y = 0;
+};
+struct Complete {
+  std::uint64_t a = 0;
+  Inner inner;  // an aggregate member counts once
+  bool b = false;
+  std::string c;
+  std::vector<double> d, e;
+};
+struct Twice {
+  std::uint64_t a = 0;
+  Inner inner;
+  bool b = false;
+  std::string c;
+  std::vector<double> d, e;
+};
+template <>
+struct cluster::FieldList<Complete> {
+  static constexpr auto members =
+      std::tuple{&Complete::a, &Complete::inner, &Complete::b, &Complete::c, &Complete::d, &Complete::e};
+};
+template <>
+struct cluster::FieldList<Twice> {
+  static constexpr auto members = std::tuple{&Twice::a, &Twice::inner, &Twice::b, &Twice::c, &Twice::d, &Twice::d};
+};
+struct Short {
+  std::uint64_t a = 0;
+  Inner inner;
+  bool b = false;
+  std::string c;
+  std::vector<double> d, e;
+};
+template <>
+struct cluster::FieldList<Short> {
+  static constexpr auto members = std::tuple{&Short::a, &Short::inner, &Short::b, &Short::c, &Short::d};
+};
 
 namespace {
 
@@ -145,6 +190,45 @@ std::vector<mc::SampleResult> samples() {
 }
 
 }  // namespace
+
+TEST(ClusterFieldList, CountsEveryMemberOfAnAggregateOnce) {
+  EXPECT_EQ(cluster::member_count<Inner>(), 2u);
+  EXPECT_EQ(cluster::member_count<Complete>(), 6u);
+  // The engine's structs, counted by hand from montecarlo/engine.hpp.
+  EXPECT_EQ(cluster::member_count<mc::AssessmentResult>(), 7u);
+  EXPECT_EQ(cluster::member_count<mc::SampleResult>(), 10u);
+  EXPECT_EQ(cluster::member_count<mc::TrainingCrossing>(), 4u);
+}
+
+TEST(ClusterFieldList, AListMissingAMemberIsRefused) {
+  EXPECT_TRUE(cluster::lists_every_member<Complete>());
+  EXPECT_FALSE(cluster::lists_every_member<Short>());
+  EXPECT_FALSE(cluster::lists_every_member<Twice>());
+}
+
+TEST(ClusterFieldList, AListedStructRoundTripsInItsOrder) {
+  Complete in;
+  in.a = 0x0102030405060708u;
+  in.inner = {-0.0, -7};
+  in.b = true;
+  in.c = std::string("a\0b", 3);
+  in.d = {1.0 / 3.0, std::numeric_limits<double>::denorm_min()};
+  in.e = {};
+  std::string bytes;
+  wire::append(bytes, in);
+  // 8 + 16 (Inner as its bytes) + 1 + (8 + 3) + (8 + 16) + 8
+  EXPECT_EQ(bytes.size(), 8u + sizeof(Inner) + 1u + 11u + 24u + 8u);
+  std::size_t pos = 0;
+  const Complete out = wire::read<Complete>(bytes, pos);
+  EXPECT_EQ(pos, bytes.size());
+  EXPECT_EQ(out.a, in.a);
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(out.inner.x), std::bit_cast<std::uint64_t>(in.inner.x));
+  EXPECT_EQ(out.inner.y, -7);
+  EXPECT_TRUE(out.b);
+  EXPECT_EQ(out.c, in.c);
+  EXPECT_EQ(bits(out.d), bits(in.d));
+  EXPECT_TRUE(out.e.empty());
+}
 
 TEST(AppSampleWire, EveryFieldRoundTripsBitForBit) {
   const std::vector<mc::SampleResult> in = samples();

@@ -10,4 +10,4 @@ add_library(driveby_cluster STATIC ${CMAKE_CURRENT_SOURCE_DIR}/study_mpi.cpp ${C
 add_library(driveby::cluster ALIAS driveby_cluster)
 # Its headers sit under montecarlo/'s include root; MPI stays out of them.
 target_link_libraries(driveby_cluster PUBLIC driveby::montecarlo
-                      PRIVATE MPI::MPI_CXX nlohmann_json::nlohmann_json driveby_warnings)
+                      PRIVATE MPI::MPI_CXX driveby_warnings)

@@ -9,7 +9,6 @@
 #include "montecarlo/cluster/sample_wire.hpp"
 
 #include <mpi.h>
-#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -24,6 +23,19 @@
 namespace driveby::montecarlo::cluster {
 
 namespace mc = driveby::montecarlo;
+
+// The messages of the start (study_mpi.hpp), member by member as the samples.
+template <>
+struct FieldList<Hello> {
+  static constexpr auto members =
+      std::tuple{&Hello::error, &Hello::version, &Hello::instruction_set, &Hello::lanes, &Hello::study_hash};
+};
+template <>
+struct FieldList<Plan> {
+  static constexpr auto members = std::tuple{&Plan::refused, &Plan::first, &Plan::stop_after, &Plan::lanes};
+};
+static_assert(lists_every_member<Hello>(), "cluster::Hello has a member that FieldList<Hello> (study_mpi.cpp) does not list");
+static_assert(lists_every_member<Plan>(), "cluster::Plan has a member that FieldList<Plan> (study_mpi.cpp) does not list");
 
 namespace {
 
@@ -114,27 +126,26 @@ bool exchange_training(std::vector<mc::TrainingCrossing>& set, bool stopped, con
 }
 
 std::string to_bytes(const Hello& h) {
-  return nlohmann::json{{"error", h.error},
-                        {"version", h.version},
-                        {"instruction_set", h.instruction_set},
-                        {"lanes", h.lanes},
-                        {"study_hash", h.study_hash}}
-      .dump();
+  std::string b;
+  wire::append(b, h);
+  return b;
 }
 Hello hello_of(const std::string& bytes) {
-  const auto j = nlohmann::json::parse(bytes);
-  return {j.at("error"), j.at("version"), j.at("instruction_set"), j.at("lanes"), j.at("study_hash")};
+  std::size_t pos = 0;
+  return wire::read<Hello>(bytes, pos);
 }
 std::string to_bytes(const Plan& p) {
-  return nlohmann::json{{"refused", p.refused}, {"first", p.first}, {"stop_after", p.stop_after}, {"lanes", p.lanes}}
-      .dump();
+  std::string b;
+  wire::append(b, p);
+  return b;
 }
 Plan plan_of(const std::string& bytes) {
-  const auto j = nlohmann::json::parse(bytes);
-  return {j.at("refused"), j.at("first"), j.at("stop_after"), j.at("lanes")};
+  std::size_t pos = 0;
+  return wire::read<Plan>(bytes, pos);
 }
 
-/// A worker's end marker: the chunk it would have sent next and its counts.
+/// A worker's end marker: the chunk it would have sent next and its counts
+/// (plain values: it travels as its bytes, every member with it).
 struct End {
   std::uint64_t next_chunk = 0, crossings = 0, structures = 0, training_crossings = 0;
   long rss_kib = 0;
