@@ -108,6 +108,20 @@ add_test(NAME Layering.AppsRoomsCheckRefusesAnUpwardInclude
 set_tests_properties(Layering.AppsRoomsCheckRefusesAnUpwardInclude PROPERTIES
                      PASS_REGULAR_EXPRESSION "reaches_up.hpp: #include \"apps/cli/commands.hpp\" \\(config may include: common\\)")
 
+# The engine (montecarlo/) knows nothing of montecarlo/cluster/, the MPI
+# driver built above it (and only with MPI); the fixture shows the check fails.
+add_test(NAME Layering.EngineCannotIncludeCluster
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/*.cpp;montecarlo/*.hpp"
+                 -DFORBIDDEN=^montecarlo/cluster/ "-DWHY=the engine is below its MPI driver"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.EngineCheckRefusesAClusterInclude
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/includes_violation
+                 "-DSOURCES=montecarlo/*.cpp;montecarlo/*.hpp"
+                 -DFORBIDDEN=^montecarlo/cluster/ "-DWHY=the engine is below its MPI driver"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+set_tests_properties(Layering.EngineCheckRefusesAClusterInclude PROPERTIES
+                     PASS_REGULAR_EXPRESSION "reaches_cluster.hpp: #include \"montecarlo/cluster/study_mpi.hpp\" \\(the engine")
+
 # The installed package works for another project: install into a scratch
 # prefix, then configure and build a consumer that links driveby::kernels.
 add_test(NAME Install.FindPackageConsumer
