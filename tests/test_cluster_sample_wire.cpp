@@ -24,19 +24,18 @@ struct Inner {
   double x = 0.0;
   int y = 0;
 };
-struct Complete {
-  std::uint64_t a = 0;
-  Inner inner;  // an aggregate member counts once
-  bool b = false;
-  std::string c;
+// An aggregate member (inner) counts once.
+#define FIXTURE_MEMBERS \
+  std::uint64_t a = 0;  \
+  Inner inner;          \
+  bool b = false;       \
+  std::string c;        \
   std::vector<double> d, e;
+struct Complete {
+  FIXTURE_MEMBERS
 };
 struct Twice {
-  std::uint64_t a = 0;
-  Inner inner;
-  bool b = false;
-  std::string c;
-  std::vector<double> d, e;
+  FIXTURE_MEMBERS
 };
 template <>
 struct cluster::FieldList<Complete> {
@@ -48,12 +47,9 @@ struct cluster::FieldList<Twice> {
   static constexpr auto members = std::tuple{&Twice::a, &Twice::inner, &Twice::b, &Twice::c, &Twice::d, &Twice::d};
 };
 struct Short {
-  std::uint64_t a = 0;
-  Inner inner;
-  bool b = false;
-  std::string c;
-  std::vector<double> d, e;
+  FIXTURE_MEMBERS
 };
+#undef FIXTURE_MEMBERS
 template <>
 struct cluster::FieldList<Short> {
   static constexpr auto members = std::tuple{&Short::a, &Short::inner, &Short::b, &Short::c, &Short::d};

@@ -125,23 +125,18 @@ bool exchange_training(std::vector<mc::TrainingCrossing>& set, bool stopped, con
   std::abort();
 }
 
-std::string to_bytes(const Hello& h) {
+/// A message of the start or the end as bytes (its FieldList, or its bytes
+/// when it is a plain value), and back.
+template <class T>
+std::string to_bytes(const T& v) {
   std::string b;
-  wire::append(b, h);
+  wire::append(b, v);
   return b;
 }
-Hello hello_of(const std::string& bytes) {
+template <class T>
+T from_bytes(const std::string& bytes) {
   std::size_t pos = 0;
-  return wire::read<Hello>(bytes, pos);
-}
-std::string to_bytes(const Plan& p) {
-  std::string b;
-  wire::append(b, p);
-  return b;
-}
-Plan plan_of(const std::string& bytes) {
-  std::size_t pos = 0;
-  return wire::read<Plan>(bytes, pos);
+  return wire::read<T>(bytes, pos);
 }
 
 /// A worker's end marker: the chunk it would have sent next and its counts
@@ -150,16 +145,6 @@ struct End {
   std::uint64_t next_chunk = 0, crossings = 0, structures = 0, training_crossings = 0;
   long rss_kib = 0;
 };
-std::string to_bytes(const End& e) {
-  std::string b;
-  wire::append_value(b, e);
-  return b;
-}
-End end_of(const std::string& bytes) {
-  std::size_t pos = 0;
-  return wire::read_value<End>(bytes, pos);
-}
-
 /// The chunks of a run every rank agrees on (the engine's own arithmetic).
 struct Chunks {
   std::uint64_t total = 0, first = 0, limit = 0, size = 1, count = 0;
@@ -218,7 +203,7 @@ Coordinator::~Coordinator() = default;
 
 void Coordinator::greet(const Hello& mine) {
   std::vector<Hello> theirs;
-  for (int w = 1; w < s_->world.size; ++w) theirs.push_back(hello_of(receive(w, kHello)));
+  for (int w = 1; w < s_->world.size; ++w) theirs.push_back(from_bytes<Hello>(receive(w, kHello)));
   s_->stage = State::Stage::greeted;
   std::string why;
   for (int w = 1; w < s_->world.size && why.empty(); ++w) {
@@ -325,7 +310,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
       if (!own) report();
     };
     auto ended_with = [&](int w, const std::string& bytes) {
-      const End e = end_of(bytes);
+      const auto e = from_bytes<End>(bytes);
       const auto i = static_cast<std::size_t>(w);
       ended[i] = 1;
       crossings[i] = e.crossings;
@@ -422,7 +407,7 @@ Worker::~Worker() = default;
 
 void Worker::greet(const Hello& mine) { send(to_bytes(mine), 0, kHello); }
 
-Plan Worker::plan() { return plan_of(receive(0, kPlan)); }
+Plan Worker::plan() { return from_bytes<Plan>(receive(0, kPlan)); }
 
 mc::EngineSummary Worker::run(const mc::Study& st, mc::EngineOptions eo, std::atomic<bool>* stop) {
   try {
