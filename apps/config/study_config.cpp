@@ -1,3 +1,6 @@
+// The study file reader (docs/studies.md), one function per section under
+// load_study_config. Over 600 lines as one file on purpose: the sections share
+// the key helpers and the line recovery of the anonymous namespace below.
 #include "apps/config/study_config.hpp"
 
 #include "apps/config/features_options.hpp"
@@ -200,6 +203,331 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
   throw InputError(file + ": " + message);
 }
 
+/// [study]
+void read_study_section(const DocumentReader& doc, StudyConfig& c) {
+  mc::Study& st = c.study;
+  nlohmann::json& res = c.resolved;
+  TableReader r = doc.section("study", res);
+  st.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, kLongMax));
+  st.samples = static_cast<std::uint64_t>(r.integer("samples", 1, 1, 1000000000L));
+  c.device = r.choice("device", "cpu", {"cpu", "cuda"}) == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu;
+  c.lanes = static_cast<std::size_t>(
+      r.integer("lanes", 0, 0, c.device == vtbi::Device::cuda ? static_cast<long>(vtbi::cuda::kMaxLanes) : kMaxCpuLanes));
+  const std::string ref = r.choice("reference", "baseline", {"baseline", "fresh"});
+  st.reference = ref == "fresh" ? mc::ReferenceMode::fresh : mc::ReferenceMode::baseline;
+  st.share_profile = r.choice("profile", "shared", {"shared", "independent"}) == "shared";
+  st.share_conditions = r.choice("conditions", "independent", {"independent", "shared"}) == "shared";
+  if (st.share_conditions && st.reference == mc::ReferenceMode::baseline)
+    r.fail("conditions", "'shared' needs study.reference = 'fresh' (the baseline reference runs at nominal conditions)");
+  st.newmark.dt = r.number("dt", st.newmark.dt, 0.0, 0.1, /*open_lo=*/true);
+  r.finish();
+}
+
+/// [grid]: two arrays read here, the damage cases through the strict reader.
+void read_grid(const toml::value& root, const std::string& file, mc::Study& st, nlohmann::json& res) {
+  toml::value grid = table_copy(root, "grid");
+  res["grid"] = nlohmann::json::object();
+  std::optional<toml::value> s1, s2;
+  const toml::value* speeds = take(grid, "speeds_kmh", s1);
+  const toml::value* tracks = take(grid, "track_classes", s2);
+  if (!speeds) key_fail(file, "grid.speeds_kmh", nullptr, "is required: a non-empty array of speeds in km/h");
+  if (!speeds->is_array() || speeds->as_array().empty())
+    key_fail(file, "grid.speeds_kmh", speeds, "must be a non-empty array of speeds in km/h (the grid is empty)");
+  for (const auto& v : speeds->as_array()) {
+    double x = 0;
+    if (v.is_floating()) x = v.as_floating();
+    else if (v.is_integer()) x = static_cast<double>(v.as_integer());
+    else key_fail(file, "grid.speeds_kmh", speeds, "entries must be numbers (km/h)");
+    if (!(x > 0.0 && x <= 1000.0)) key_fail(file, "grid.speeds_kmh", speeds, "entries must be in (0, 1000] km/h (got " + std::to_string(x) + ")");
+    st.speeds_kmh.push_back(x);
+  }
+  res["grid"]["speeds_kmh"] = st.speeds_kmh;
+  std::vector<std::string> names;
+  if (!tracks) {
+    names = {"none"};
+  } else {
+    if (!tracks->is_array() || tracks->as_array().empty())
+      key_fail(file, "grid.track_classes", tracks, "must be a non-empty array of 'none', 'low', 'high' (the grid is empty)");
+    for (const auto& v : tracks->as_array()) {
+      if (!v.is_string()) key_fail(file, "grid.track_classes", tracks, "entries must be 'none', 'low' or 'high'");
+      const std::string s = v.as_string().str;
+      if (s != "none" && s != "low" && s != "high")
+        key_fail(file, "grid.track_classes", tracks, "entries must be 'none', 'low' or 'high' (got '" + s + "')");
+      names.push_back(s);
+    }
+  }
+  for (const auto& s : names)
+    st.track_classes.push_back(s == "none" ? mc::TrackClass::none : (s == "low" ? mc::TrackClass::low : mc::TrackClass::high));
+  res["grid"]["track_classes"] = names;
+  TableReader r(&grid, "grid", file, res["grid"]);
+  r.hint({"speeds_kmh", "track_classes"});
+  std::set<std::string> seen;
+  for (auto d : r.tables("damage")) {
+    mc::DamageCase dc;
+    d.hint({"count"});  // read only when present
+    dc.name = d.string("name", "");
+    if (dc.name.empty()) d.fail("name", "every damage case needs a non-empty name");
+    if (dc.name.find_first_of(",\"\n") != std::string::npos) d.fail("name", "must not contain commas, quotes or newlines");
+    // A '\r' or '\0' in a CSV cell makes readers (pandas) split or cut the row.
+    if (std::any_of(dc.name.begin(), dc.name.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; }))
+      d.fail("name", "must not contain control characters (tab, carriage return, NUL, ...: it is a cell of "
+                     "scenarios.csv; see docs/limits.md)");
+    if (!seen.insert(dc.name).second) d.fail("name", "'" + dc.name + "' names two damage cases");
+    bool random = false;
+    for (auto g : damage_regions(d, "regions")) {
+      vtbi::DamageRegion region;
+      mc::RandomDamageRegion drawn;
+      random = read_damage_value(g, "position", 0.5 * st.model.bridge.span, 0.0, 1e4, false, region.position,
+                                 drawn.position) || random;
+      random = read_damage_value(g, "length", region.length, 0.0, 1e4, true, region.length, drawn.length) || random;
+      random = read_damage_value(g, "severity", 0.0, 0.0, 1.0, false, region.severity, drawn.severity) || random;
+      g.finish();
+      dc.regions.push_back(region);
+      dc.random_regions.push_back(drawn);
+    }
+    if (d.has("count")) {
+      random = true;
+      dc.count = read_distribution(d.raw("count"), d.dotted("count"), file, d.resolved_entry("count"), 1.0, false);
+      if (mc::support_high(*dc.count) > static_cast<double>(kMaxDamageRegions) + 0.5)
+        d.fail("count", dc.count->describe() + " can draw " + std::to_string(mc::support_high(*dc.count)) +
+                            " regions; at most " + std::to_string(kMaxDamageRegions) + " (see docs/limits.md)");
+    }
+    if (random) dc.regions.clear();
+    else dc.random_regions.clear();
+    d.finish();
+    st.damage.push_back(dc);
+  }
+  if (st.damage.empty())
+    throw InputError(file + ": key 'grid.damage': the grid needs at least one damage case ([[grid.damage]] with a name; "
+                            "no regions = healthy)");
+  r.finish();
+}
+
+/// [variability]
+void read_variability(const toml::value& root, const std::string& file, mc::Study& st, nlohmann::json& res) {
+  toml::value var = table_copy(root, "variability");
+  res["variability"] = nlohmann::json::object();
+  std::optional<toml::value> a, b, cc;
+  const toml::value* sj = take(var, "speed_jitter_kmh", a);
+  const toml::value* pl = take(var, "payload", b);
+  const toml::value* bs = take(var, "bridge_stiffness", cc);
+  res["variability"]["speed_jitter_kmh"] = nlohmann::json::object();
+  res["variability"]["payload"] = nlohmann::json::object();
+  res["variability"]["bridge_stiffness"] = nlohmann::json::object();
+  st.speed_jitter_kmh = read_distribution(sj, "variability.speed_jitter_kmh", file, res["variability"]["speed_jitter_kmh"], 0.0, false);
+  st.payload = read_distribution(pl, "variability.payload", file, res["variability"]["payload"], 1.0, true);
+  st.stiffness = read_distribution(bs, "variability.bridge_stiffness", file, res["variability"]["bridge_stiffness"], 1.0, true);
+  TableReader vr(&var, "variability", file, res["variability"]);
+  vr.hint({"speed_jitter_kmh", "payload", "bridge_stiffness"});
+  vr.finish();
+}
+
+/// Model sections: the grid sets the speed, the damage and the irregularity.
+void read_model_sections(const toml::value& root, const DocumentReader& doc, const std::string& file, mc::Study& st,
+                         nlohmann::json& res) {
+  refuse(table_copy(root, "vehicle"), "vehicle", file,
+       {{"speed_kmh", "speeds come from grid.speeds_kmh"}, {"payload", "payloads come from variability.payload"}});
+  refuse(table_copy(root, "track"), "track", file,
+         {{"irregularity", "track classes come from grid.track_classes"},
+          {"seed", "profiles are drawn from study.seed"},
+          {"profile_scenario", "profiles are drawn from study.seed"},
+          {"profile_sample", "profiles are drawn from study.seed"},
+          {"profile_substream", "profiles are drawn from study.seed"},
+          {"profile_crossing", "profiles are drawn from study.seed"},
+          {"profile", "a study synthesises its profiles"}});
+  refuse(table_copy(root, "bridge"), "bridge", file,
+       {{"damage", "damage cases come from [[grid.damage]]"}, {"ei_factor", "EI factors come from variability.bridge_stiffness"}});
+  read_vehicle(doc.section("vehicle", res), st.model.vehicle);
+  res["vehicle"].erase("speed_kmh");
+  IrregularityConfig irr;
+  read_track(doc.section("track", res), st.model.track, irr);
+  for (const char* k : {"irregularity", "seed", "profile"}) res["track"].erase(k);
+  st.synthesis = irr.synthesis;
+  read_bridge(doc.section("bridge", res), st.model.bridge);
+  res["bridge"].erase("damage");
+  // The model's own checks, naming the key and line that set it, before
+  // features are planned on it; the longest crossing is the slowest.
+  mc::CrossingDraw d;
+  d.speed_kmh = st.speeds_kmh.front();
+  check_model(mc::crossing_model(st, d), root, file);
+  for (std::size_t i = 0; i < st.damage.size(); ++i) {
+    if (!st.damage[i].random()) continue;
+    const std::string p = st.damage[i].random_problem(st.model.bridge);
+    if (p.empty()) continue;
+    const std::size_t colon = p.find(": ");
+    fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
+  }
+  d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + mc::support_low(st.speed_jitter_kmh);
+  if (d.speed_kmh > 0.0) {  // else check_study names the jitter
+    vtbi::CrossingOptions o;
+    o.newmark = st.newmark;
+    check_crossing_steps(vtbi::System(mc::crossing_model(st, d)), o, root, file, "study.dt");
+  }
+}
+
+/// [features] (one variant, 'default') or [[features]] (named variants):
+/// like simulate's, without what a study derives itself.
+void read_feature_variants(const toml::value& root, const std::string& file, mc::Study& st, nlohmann::json& res) {
+  const auto& top = root.as_table();
+  const auto it = top.find("features");
+  const bool array = it != top.end() && it->second.is_array();
+  if (it != top.end() && !array && !it->second.is_table())
+    key_fail(file, "features", &it->second, "must be a table ([features]) or an array of tables ([[features]])");
+  std::vector<toml::value> tables;
+  if (array) {
+    for (const auto& v : it->second.as_array()) {
+      if (!v.is_table()) key_fail(file, "features", &it->second, "[[features]] entries must be tables");
+      tables.push_back(v);
+    }
+    if (tables.empty()) key_fail(file, "features", &it->second, "needs at least one feature variant");
+  } else {
+    tables.push_back(table_copy(root, "features"));
+  }
+  res["features"] = array ? nlohmann::json::array() : nlohmann::json::object();
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < tables.size(); ++i) {
+    toml::value& ft = tables[i];
+    const std::string path = array ? "features[" + std::to_string(i + 1) + "]" : "features";
+    nlohmann::json out = nlohmann::json::object();
+    mc::FeatureVariant v;
+    std::optional<toml::value> name_store, pairing_store;
+    const toml::value* name = take(ft, "name", name_store);
+    const toml::value* pairing = take(ft, "noise_pairing", pairing_store);
+    if (array) {
+      if (!name) key_fail(file, path + ".name", nullptr, "every [[features]] variant needs a name");
+      if (!name->is_string()) key_fail(file, path + ".name", name, "must be a string");
+      v.name = name->as_string().str;
+      if (v.name.empty() || v.name.size() > 64 ||
+          v.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
+              std::string::npos)
+        key_fail(file, path + ".name", name,
+                 "'" + v.name + "': 1 to 64 letters, digits, '_' or '-' (it is a column value of samples.csv)");
+      if (!names.insert(v.name).second)
+        key_fail(file, path + ".name", name, "'" + v.name + "' names two feature variants");
+      out["name"] = v.name;
+    } else if (name) {
+      key_fail(file, "features.name", name, "only [[features]] variants have names (a single [features] is 'default')");
+    }
+    if (pairing) {
+      if (!pairing->is_string() ||
+          (pairing->as_string().str != "independent" && pairing->as_string().str != "identical"))
+        key_fail(file, path + ".noise_pairing", pairing, "must be 'independent' or 'identical'");
+      if (pairing->as_string().str == "identical") v.noise_pairing = mc::NoisePairing::identical;
+      out["noise_pairing"] = pairing->as_string().str;
+    }
+    static const std::vector<std::pair<std::string, std::string>> derived = {
+        {"enabled", "a study always computes features"},
+        {"reference", "the healthy reference is set by study.reference"},
+        {"noise_seed", "noise streams are drawn from study.seed"},
+        {"noise_substream", "noise streams are drawn from study.seed"},
+        {"noise_scenario", "noise streams are drawn from study.seed"},
+        {"noise_sample", "noise streams are drawn from study.seed"},
+        {"noise_crossing", "noise streams are drawn from study.seed"},
+        {"framing", "a study uses bridge-aligned framing"},
+        {"window", "a study uses bridge-aligned framing"},
+        {"hop", "a study uses bridge-aligned framing"},
+        {"start", "a study uses bridge-aligned framing"}};
+    refuse(ft, path, file, derived);
+    FeaturesConfig f;
+    std::vector<std::string> refused;
+    for (const auto& kv : derived) refused.push_back(kv.first);
+    read_features(&ft, file, out, f, path, array ? std::vector<std::string>{"name", "noise_pairing"} : std::vector<std::string>{"noise_pairing"},
+                  refused);
+    for (const auto& kv : derived) out.erase(kv.first);
+    v.options = f.options;
+    check_feature_car(ft, path, file, v.options, st.model.vehicle);
+    // The options checked against the nominal record (first grid speed).
+    mc::CrossingDraw d;
+    d.speed_kmh = st.speeds_kmh.front();
+    const double fs = 1.0 / st.newmark.dt;
+    std::size_t window = 0;
+    try {
+      const vtbi::System sys(mc::crossing_model(st, d));
+      vtbi::CrossingOptions o;
+      o.newmark = st.newmark;
+      const auto bf = vtbi::crossing_framing(sys, fs, static_cast<std::size_t>(vtbi::crossing_steps(sys, o) + 1),
+                                             v.options.bridge_framing(), v.options.car);
+      window = bf.framing.window;
+    } catch (const std::invalid_argument& e) {
+      throw InputError(file + ": key '" + path + ".frames': at " + std::to_string(st.speeds_kmh.front()) +
+                       " km/h: " + e.what());
+    }
+    std::string error, key;
+    if (!v.options.IsValidFor(fs, window,
+                              "the simulated record at " + std::to_string(st.speeds_kmh.front()) + " km/h", &error,
+                              &key)) {
+      nlohmann::json scratch;
+      TableReader(&ft, path, file, scratch).fail(key, error);
+    }
+    if (i > 0 && v.options.frames != st.variants.front().options.frames) {
+      nlohmann::json scratch;
+      TableReader(&ft, path, file, scratch)
+          .fail("frames", std::to_string(v.options.frames) + ": every variant needs the same number of frames (" +
+                              std::to_string(st.variants.front().options.frames) +
+                              " in features[1]): samples.csv has one row per frame");
+    }
+    if (array) res["features"].push_back(out);
+    else res["features"] = out;
+    st.variants.push_back(v);
+  }
+  st.features = st.variants.front().options;
+}
+
+/// [assessment]: crossings combined per assessment and per reference.
+void read_assessment(const toml::value& root, const std::string& file, mc::Study& st, nlohmann::json& res) {
+  toml::value at = table_copy(root, "assessment");
+  res["assessment"] = nlohmann::json::object();
+  std::optional<toml::value> store;
+  if (const toml::value* n = take(at, "crossings", store)) {
+    const std::string range = "[1, " + std::to_string(mc::kMaxAssessmentCrossings) + "]";
+    if (!n->is_array() || n->as_array().empty())
+      key_fail(file, "assessment.crossings", n,
+               "must be a non-empty array of crossings per assessment, e.g. [1, 4, 16, 64]");
+    st.assessment.crossings.clear();
+    for (const auto& e : n->as_array()) {
+      if (!e.is_integer()) key_fail(file, "assessment.crossings", n, "entries must be integers in " + range);
+      const auto x = e.as_integer();
+      if (x < 1 || x > static_cast<long>(mc::kMaxAssessmentCrossings))
+        key_fail(file, "assessment.crossings", n,
+                 "entries must be in " + range + " (got " + std::to_string(x) + ")");
+      if (!st.assessment.crossings.empty() && static_cast<std::uint64_t>(x) <= st.assessment.crossings.back())
+        key_fail(file, "assessment.crossings", n,
+                 "must be strictly ascending (" + std::to_string(x) + " after " +
+                     std::to_string(st.assessment.crossings.back()) + ")");
+      st.assessment.crossings.push_back(static_cast<std::uint64_t>(x));
+    }
+  }
+  res["assessment"]["crossings"] = st.assessment.crossings;
+  TableReader r(&at, "assessment", file, res["assessment"]);
+  st.assessment.reference_crossings = static_cast<std::uint64_t>(
+      r.integer("reference_crossings", 1, 1, static_cast<long>(mc::kMaxAssessmentCrossings)));
+  st.assessment.average =
+      r.choice("average", "mfcc", {"mfcc", "energy"}) == "energy" ? mc::AverageKind::energy : mc::AverageKind::mfcc;
+  // The gates are read only when given, so a study without them keeps its hash.
+  if (r.has("speed_window_kmh"))
+    st.assessment.speed_window_kmh = r.number("speed_window_kmh", 0.0, 0.0, 1000.0, /*open_lo=*/true);
+  if (r.has("payload_window")) st.assessment.payload_window = r.number("payload_window", 0.0, 0.0, 1.0, true);
+  r.finish();
+}
+
+/// [output]: samples.csv or samples.h5, and the features; a resume may
+/// change it, so it stays out of the study's hash.
+void read_output(const DocumentReader& doc, StudyConfig& c) {
+  nlohmann::json holder;
+  TableReader r = doc.section("output", holder);
+  c.output.format = r.choice("format", "csv", {"csv", "hdf5"}) == "hdf5" ? mc::SamplesFormat::hdf5
+                                                                        : mc::SamplesFormat::csv;
+  if (const toml::value* v = r.raw("features")) {
+    if (!v->is_boolean()) r.fail("features", "must be true or false");
+    c.output.features = v->as_boolean();
+    c.output_features_line = v->location().line();
+  }
+  c.output.chunk_rows = static_cast<std::size_t>(
+      r.integer("chunk_rows", 4096, 1, static_cast<long>(mc::kMaxChunkRows)));
+  r.finish();
+  c.output_resolved = holder["output"];
+}
+
 }  // namespace
 
 std::string fnv1a_hex(const std::string& text) {
@@ -263,329 +591,18 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
                            {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge", "scores",
                             "output"});
 
-  // [study]
-  {
-    TableReader r = doc.section("study", res);
-    st.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, kLongMax));
-    st.samples = static_cast<std::uint64_t>(r.integer("samples", 1, 1, 1000000000L));
-    c.device = r.choice("device", "cpu", {"cpu", "cuda"}) == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu;
-    c.lanes = static_cast<std::size_t>(
-        r.integer("lanes", 0, 0, c.device == vtbi::Device::cuda ? static_cast<long>(vtbi::cuda::kMaxLanes) : kMaxCpuLanes));
-    const std::string ref = r.choice("reference", "baseline", {"baseline", "fresh"});
-    st.reference = ref == "fresh" ? mc::ReferenceMode::fresh : mc::ReferenceMode::baseline;
-    st.share_profile = r.choice("profile", "shared", {"shared", "independent"}) == "shared";
-    st.share_conditions = r.choice("conditions", "independent", {"independent", "shared"}) == "shared";
-    if (st.share_conditions && st.reference == mc::ReferenceMode::baseline)
-      r.fail("conditions", "'shared' needs study.reference = 'fresh' (the baseline reference runs at nominal conditions)");
-    st.newmark.dt = r.number("dt", st.newmark.dt, 0.0, 0.1, /*open_lo=*/true);
-    r.finish();
-  }
-
-  // [grid]: two arrays read here, the damage cases through the strict reader.
-  {
-    toml::value grid = table_copy(root, "grid");
-    res["grid"] = nlohmann::json::object();
-    std::optional<toml::value> s1, s2;
-    const toml::value* speeds = take(grid, "speeds_kmh", s1);
-    const toml::value* tracks = take(grid, "track_classes", s2);
-    if (!speeds) key_fail(file, "grid.speeds_kmh", nullptr, "is required: a non-empty array of speeds in km/h");
-    if (!speeds->is_array() || speeds->as_array().empty())
-      key_fail(file, "grid.speeds_kmh", speeds, "must be a non-empty array of speeds in km/h (the grid is empty)");
-    for (const auto& v : speeds->as_array()) {
-      double x = 0;
-      if (v.is_floating()) x = v.as_floating();
-      else if (v.is_integer()) x = static_cast<double>(v.as_integer());
-      else key_fail(file, "grid.speeds_kmh", speeds, "entries must be numbers (km/h)");
-      if (!(x > 0.0 && x <= 1000.0)) key_fail(file, "grid.speeds_kmh", speeds, "entries must be in (0, 1000] km/h (got " + std::to_string(x) + ")");
-      st.speeds_kmh.push_back(x);
-    }
-    res["grid"]["speeds_kmh"] = st.speeds_kmh;
-    std::vector<std::string> names;
-    if (!tracks) {
-      names = {"none"};
-    } else {
-      if (!tracks->is_array() || tracks->as_array().empty())
-        key_fail(file, "grid.track_classes", tracks, "must be a non-empty array of 'none', 'low', 'high' (the grid is empty)");
-      for (const auto& v : tracks->as_array()) {
-        if (!v.is_string()) key_fail(file, "grid.track_classes", tracks, "entries must be 'none', 'low' or 'high'");
-        const std::string s = v.as_string().str;
-        if (s != "none" && s != "low" && s != "high")
-          key_fail(file, "grid.track_classes", tracks, "entries must be 'none', 'low' or 'high' (got '" + s + "')");
-        names.push_back(s);
-      }
-    }
-    for (const auto& s : names)
-      st.track_classes.push_back(s == "none" ? mc::TrackClass::none : (s == "low" ? mc::TrackClass::low : mc::TrackClass::high));
-    res["grid"]["track_classes"] = names;
-    TableReader r(&grid, "grid", file, res["grid"]);
-    r.hint({"speeds_kmh", "track_classes"});
-    std::set<std::string> seen;
-    for (auto d : r.tables("damage")) {
-      mc::DamageCase dc;
-      d.hint({"count"});  // read only when present
-      dc.name = d.string("name", "");
-      if (dc.name.empty()) d.fail("name", "every damage case needs a non-empty name");
-      if (dc.name.find_first_of(",\"\n") != std::string::npos) d.fail("name", "must not contain commas, quotes or newlines");
-      // A '\r' or '\0' in a CSV cell makes readers (pandas) split or cut the row.
-      if (std::any_of(dc.name.begin(), dc.name.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; }))
-        d.fail("name", "must not contain control characters (tab, carriage return, NUL, ...: it is a cell of "
-                       "scenarios.csv; see docs/limits.md)");
-      if (!seen.insert(dc.name).second) d.fail("name", "'" + dc.name + "' names two damage cases");
-      bool random = false;
-      for (auto g : damage_regions(d, "regions")) {
-        vtbi::DamageRegion region;
-        mc::RandomDamageRegion drawn;
-        random = read_damage_value(g, "position", 0.5 * st.model.bridge.span, 0.0, 1e4, false, region.position,
-                                   drawn.position) || random;
-        random = read_damage_value(g, "length", region.length, 0.0, 1e4, true, region.length, drawn.length) || random;
-        random = read_damage_value(g, "severity", 0.0, 0.0, 1.0, false, region.severity, drawn.severity) || random;
-        g.finish();
-        dc.regions.push_back(region);
-        dc.random_regions.push_back(drawn);
-      }
-      if (d.has("count")) {
-        random = true;
-        dc.count = read_distribution(d.raw("count"), d.dotted("count"), file, d.resolved_entry("count"), 1.0, false);
-        if (mc::support_high(*dc.count) > static_cast<double>(kMaxDamageRegions) + 0.5)
-          d.fail("count", dc.count->describe() + " can draw " + std::to_string(mc::support_high(*dc.count)) +
-                              " regions; at most " + std::to_string(kMaxDamageRegions) + " (see docs/limits.md)");
-      }
-      if (random) dc.regions.clear();
-      else dc.random_regions.clear();
-      d.finish();
-      st.damage.push_back(dc);
-    }
-    if (st.damage.empty())
-      throw InputError(file + ": key 'grid.damage': the grid needs at least one damage case ([[grid.damage]] with a name; "
-                              "no regions = healthy)");
-    r.finish();
-  }
-
-  // [variability]
-  {
-    toml::value var = table_copy(root, "variability");
-    res["variability"] = nlohmann::json::object();
-    std::optional<toml::value> a, b, cc;
-    const toml::value* sj = take(var, "speed_jitter_kmh", a);
-    const toml::value* pl = take(var, "payload", b);
-    const toml::value* bs = take(var, "bridge_stiffness", cc);
-    res["variability"]["speed_jitter_kmh"] = nlohmann::json::object();
-    res["variability"]["payload"] = nlohmann::json::object();
-    res["variability"]["bridge_stiffness"] = nlohmann::json::object();
-    st.speed_jitter_kmh = read_distribution(sj, "variability.speed_jitter_kmh", file, res["variability"]["speed_jitter_kmh"], 0.0, false);
-    st.payload = read_distribution(pl, "variability.payload", file, res["variability"]["payload"], 1.0, true);
-    st.stiffness = read_distribution(bs, "variability.bridge_stiffness", file, res["variability"]["bridge_stiffness"], 1.0, true);
-    TableReader vr(&var, "variability", file, res["variability"]);
-    vr.hint({"speed_jitter_kmh", "payload", "bridge_stiffness"});
-    vr.finish();
-  }
-
-  // Model sections: the grid sets the speed, the damage and the irregularity.
-  {
-    refuse(table_copy(root, "vehicle"), "vehicle", file,
-         {{"speed_kmh", "speeds come from grid.speeds_kmh"}, {"payload", "payloads come from variability.payload"}});
-    refuse(table_copy(root, "track"), "track", file,
-           {{"irregularity", "track classes come from grid.track_classes"},
-            {"seed", "profiles are drawn from study.seed"},
-            {"profile_scenario", "profiles are drawn from study.seed"},
-            {"profile_sample", "profiles are drawn from study.seed"},
-            {"profile_substream", "profiles are drawn from study.seed"},
-            {"profile_crossing", "profiles are drawn from study.seed"},
-            {"profile", "a study synthesises its profiles"}});
-    refuse(table_copy(root, "bridge"), "bridge", file,
-         {{"damage", "damage cases come from [[grid.damage]]"}, {"ei_factor", "EI factors come from variability.bridge_stiffness"}});
-    read_vehicle(doc.section("vehicle", res), st.model.vehicle);
-    res["vehicle"].erase("speed_kmh");
-    IrregularityConfig irr;
-    read_track(doc.section("track", res), st.model.track, irr);
-    for (const char* k : {"irregularity", "seed", "profile"}) res["track"].erase(k);
-    st.synthesis = irr.synthesis;
-    read_bridge(doc.section("bridge", res), st.model.bridge);
-    res["bridge"].erase("damage");
-    // The model's own checks, naming the key and line that set it, before
-    // features are planned on it; the longest crossing is the slowest.
-    mc::CrossingDraw d;
-    d.speed_kmh = st.speeds_kmh.front();
-    check_model(mc::crossing_model(st, d), root, file);
-    for (std::size_t i = 0; i < st.damage.size(); ++i) {
-      if (!st.damage[i].random()) continue;
-      const std::string p = st.damage[i].random_problem(st.model.bridge);
-      if (p.empty()) continue;
-      const std::size_t colon = p.find(": ");
-      fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
-    }
-    d.speed_kmh = *std::min_element(st.speeds_kmh.begin(), st.speeds_kmh.end()) + mc::support_low(st.speed_jitter_kmh);
-    if (d.speed_kmh > 0.0) {  // else check_study names the jitter
-      vtbi::CrossingOptions o;
-      o.newmark = st.newmark;
-      check_crossing_steps(vtbi::System(mc::crossing_model(st, d)), o, root, file, "study.dt");
-    }
-  }
-
-  // [features] (one variant, 'default') or [[features]] (named variants):
-  // like simulate's, without what a study derives itself.
-  {
-    const auto& top = root.as_table();
-    const auto it = top.find("features");
-    const bool array = it != top.end() && it->second.is_array();
-    if (it != top.end() && !array && !it->second.is_table())
-      key_fail(file, "features", &it->second, "must be a table ([features]) or an array of tables ([[features]])");
-    std::vector<toml::value> tables;
-    if (array) {
-      for (const auto& v : it->second.as_array()) {
-        if (!v.is_table()) key_fail(file, "features", &it->second, "[[features]] entries must be tables");
-        tables.push_back(v);
-      }
-      if (tables.empty()) key_fail(file, "features", &it->second, "needs at least one feature variant");
-    } else {
-      tables.push_back(table_copy(root, "features"));
-    }
-    res["features"] = array ? nlohmann::json::array() : nlohmann::json::object();
-    std::set<std::string> names;
-    for (std::size_t i = 0; i < tables.size(); ++i) {
-      toml::value& ft = tables[i];
-      const std::string path = array ? "features[" + std::to_string(i + 1) + "]" : "features";
-      nlohmann::json out = nlohmann::json::object();
-      mc::FeatureVariant v;
-      std::optional<toml::value> name_store, pairing_store;
-      const toml::value* name = take(ft, "name", name_store);
-      const toml::value* pairing = take(ft, "noise_pairing", pairing_store);
-      if (array) {
-        if (!name) key_fail(file, path + ".name", nullptr, "every [[features]] variant needs a name");
-        if (!name->is_string()) key_fail(file, path + ".name", name, "must be a string");
-        v.name = name->as_string().str;
-        if (v.name.empty() || v.name.size() > 64 ||
-            v.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
-                std::string::npos)
-          key_fail(file, path + ".name", name,
-                   "'" + v.name + "': 1 to 64 letters, digits, '_' or '-' (it is a column value of samples.csv)");
-        if (!names.insert(v.name).second)
-          key_fail(file, path + ".name", name, "'" + v.name + "' names two feature variants");
-        out["name"] = v.name;
-      } else if (name) {
-        key_fail(file, "features.name", name, "only [[features]] variants have names (a single [features] is 'default')");
-      }
-      if (pairing) {
-        if (!pairing->is_string() ||
-            (pairing->as_string().str != "independent" && pairing->as_string().str != "identical"))
-          key_fail(file, path + ".noise_pairing", pairing, "must be 'independent' or 'identical'");
-        if (pairing->as_string().str == "identical") v.noise_pairing = mc::NoisePairing::identical;
-        out["noise_pairing"] = pairing->as_string().str;
-      }
-      static const std::vector<std::pair<std::string, std::string>> derived = {
-          {"enabled", "a study always computes features"},
-          {"reference", "the healthy reference is set by study.reference"},
-          {"noise_seed", "noise streams are drawn from study.seed"},
-          {"noise_substream", "noise streams are drawn from study.seed"},
-          {"noise_scenario", "noise streams are drawn from study.seed"},
-          {"noise_sample", "noise streams are drawn from study.seed"},
-          {"noise_crossing", "noise streams are drawn from study.seed"},
-          {"framing", "a study uses bridge-aligned framing"},
-          {"window", "a study uses bridge-aligned framing"},
-          {"hop", "a study uses bridge-aligned framing"},
-          {"start", "a study uses bridge-aligned framing"}};
-      refuse(ft, path, file, derived);
-      FeaturesConfig f;
-      std::vector<std::string> refused;
-      for (const auto& kv : derived) refused.push_back(kv.first);
-      read_features(&ft, file, out, f, path, array ? std::vector<std::string>{"name", "noise_pairing"} : std::vector<std::string>{"noise_pairing"},
-                    refused);
-      for (const auto& kv : derived) out.erase(kv.first);
-      v.options = f.options;
-      check_feature_car(ft, path, file, v.options, st.model.vehicle);
-      // The options checked against the nominal record (first grid speed).
-      mc::CrossingDraw d;
-      d.speed_kmh = st.speeds_kmh.front();
-      const double fs = 1.0 / st.newmark.dt;
-      std::size_t window = 0;
-      try {
-        const vtbi::System sys(mc::crossing_model(st, d));
-        vtbi::CrossingOptions o;
-        o.newmark = st.newmark;
-        const auto bf = vtbi::crossing_framing(sys, fs, static_cast<std::size_t>(vtbi::crossing_steps(sys, o) + 1),
-                                               v.options.bridge_framing(), v.options.car);
-        window = bf.framing.window;
-      } catch (const std::invalid_argument& e) {
-        throw InputError(file + ": key '" + path + ".frames': at " + std::to_string(st.speeds_kmh.front()) +
-                         " km/h: " + e.what());
-      }
-      std::string error, key;
-      if (!v.options.IsValidFor(fs, window,
-                                "the simulated record at " + std::to_string(st.speeds_kmh.front()) + " km/h", &error,
-                                &key)) {
-        nlohmann::json scratch;
-        TableReader(&ft, path, file, scratch).fail(key, error);
-      }
-      if (i > 0 && v.options.frames != st.variants.front().options.frames) {
-        nlohmann::json scratch;
-        TableReader(&ft, path, file, scratch)
-            .fail("frames", std::to_string(v.options.frames) + ": every variant needs the same number of frames (" +
-                                std::to_string(st.variants.front().options.frames) +
-                                " in features[1]): samples.csv has one row per frame");
-      }
-      if (array) res["features"].push_back(out);
-      else res["features"] = out;
-      st.variants.push_back(v);
-    }
-    st.features = st.variants.front().options;
-  }
-
-  // [assessment]: crossings combined per assessment and per reference.
-  {
-    toml::value at = table_copy(root, "assessment");
-    res["assessment"] = nlohmann::json::object();
-    std::optional<toml::value> store;
-    if (const toml::value* n = take(at, "crossings", store)) {
-      const std::string range = "[1, " + std::to_string(mc::kMaxAssessmentCrossings) + "]";
-      if (!n->is_array() || n->as_array().empty())
-        key_fail(file, "assessment.crossings", n,
-                 "must be a non-empty array of crossings per assessment, e.g. [1, 4, 16, 64]");
-      st.assessment.crossings.clear();
-      for (const auto& e : n->as_array()) {
-        if (!e.is_integer()) key_fail(file, "assessment.crossings", n, "entries must be integers in " + range);
-        const auto x = e.as_integer();
-        if (x < 1 || x > static_cast<long>(mc::kMaxAssessmentCrossings))
-          key_fail(file, "assessment.crossings", n,
-                   "entries must be in " + range + " (got " + std::to_string(x) + ")");
-        if (!st.assessment.crossings.empty() && static_cast<std::uint64_t>(x) <= st.assessment.crossings.back())
-          key_fail(file, "assessment.crossings", n,
-                   "must be strictly ascending (" + std::to_string(x) + " after " +
-                       std::to_string(st.assessment.crossings.back()) + ")");
-        st.assessment.crossings.push_back(static_cast<std::uint64_t>(x));
-      }
-    }
-    res["assessment"]["crossings"] = st.assessment.crossings;
-    TableReader r(&at, "assessment", file, res["assessment"]);
-    st.assessment.reference_crossings = static_cast<std::uint64_t>(
-        r.integer("reference_crossings", 1, 1, static_cast<long>(mc::kMaxAssessmentCrossings)));
-    st.assessment.average =
-        r.choice("average", "mfcc", {"mfcc", "energy"}) == "energy" ? mc::AverageKind::energy : mc::AverageKind::mfcc;
-    // The gates are read only when given, so a study without them keeps its hash.
-    if (r.has("speed_window_kmh"))
-      st.assessment.speed_window_kmh = r.number("speed_window_kmh", 0.0, 0.0, 1000.0, /*open_lo=*/true);
-    if (r.has("payload_window")) st.assessment.payload_window = r.number("payload_window", 0.0, 0.0, 1.0, true);
-    r.finish();
-  }
-
+  // The order of the sections matters: the model is checked at the grid's
+  // speeds and jitter, the features on the model, the scores on the
+  // assessment. [grid] comes before [bridge], so a damage region without a
+  // position defaults to half the default span, not the study's.
+  read_study_section(doc, c);
+  read_grid(root, file, st, res);
+  read_variability(root, file, st, res);
+  read_model_sections(root, doc, file, st, res);
+  read_feature_variants(root, file, st, res);
+  read_assessment(root, file, st, res);
   read_scores(root, file, st, res);
-
-  // [output]: samples.csv or samples.h5, and the features; a resume may
-  // change it, so it stays out of the study's hash.
-  {
-    nlohmann::json holder;
-    TableReader r = doc.section("output", holder);
-    c.output.format = r.choice("format", "csv", {"csv", "hdf5"}) == "hdf5" ? mc::SamplesFormat::hdf5
-                                                                          : mc::SamplesFormat::csv;
-    if (const toml::value* v = r.raw("features")) {
-      if (!v->is_boolean()) r.fail("features", "must be true or false");
-      c.output.features = v->as_boolean();
-      c.output_features_line = v->location().line();
-    }
-    c.output.chunk_rows = static_cast<std::size_t>(
-        r.integer("chunk_rows", 4096, 1, static_cast<long>(mc::kMaxChunkRows)));
-    r.finish();
-    c.output_resolved = holder["output"];
-  }
+  read_output(doc, c);
 
   try {
     mc::check_study(st);
