@@ -2,15 +2,13 @@
 // Every message goes over a duplicate of MPI_COMM_WORLD, point to point,
 // whose order MPI keeps per pair of ranks: a worker's chunks and its end
 // marker arrive at rank 0 in the order it sent them, and rank 0's stop
-// request reaches a worker before its exit code.
-#include "apps/study/study_mpi.hpp"
+// request reaches a worker before its exit code. Built only with MPI
+// (one_rank.cpp stands in without it).
+#include "montecarlo/cluster/study_mpi.hpp"
 
-#include "apps/common/input_error.hpp"
-#include "apps/study/sample_wire.hpp"
+#include "montecarlo/cluster/sample_wire.hpp"
 
-#include <nlohmann/json.hpp>
-
-#include <sys/resource.h>
+#include <mpi.h>
 
 #include <chrono>
 #include <cstdio>
@@ -22,40 +20,22 @@
 #include <string>
 #include <string_view>
 
-#if DRIVEBY_HAVE_MPI
-#include <mpi.h>
-#endif
-
-namespace driveby::app::cluster {
+namespace driveby::montecarlo::cluster {
 
 namespace mc = driveby::montecarlo;
 
-namespace {
-
-/// The ranks an MPI launcher says it started (1 when none did).
-long launched_ranks() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
-    if (const char* s = std::getenv(v)) return std::max(1L, std::strtol(s, nullptr, 10));
-  return 1;
-}
-
-}  // namespace
-
-long peak_rss_kib() {
-  rusage u{};
-  ::getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss;  // KiB on Linux
-}
-
-bool built_with_mpi() {
-#if DRIVEBY_HAVE_MPI
-  return true;
-#else
-  return false;
-#endif
-}
-
-#if DRIVEBY_HAVE_MPI
+// The messages of the start (study_mpi.hpp), member by member as the samples.
+template <>
+struct FieldList<Hello> {
+  static constexpr auto members =
+      std::tuple{&Hello::error, &Hello::version, &Hello::instruction_set, &Hello::lanes, &Hello::study_hash};
+};
+template <>
+struct FieldList<Plan> {
+  static constexpr auto members = std::tuple{&Plan::refused, &Plan::first, &Plan::stop_after, &Plan::lanes};
+};
+static_assert(lists_every_member<Hello>(), "cluster::Hello has a member that FieldList<Hello> (study_mpi.cpp) does not list");
+static_assert(lists_every_member<Plan>(), "cluster::Plan has a member that FieldList<Plan> (study_mpi.cpp) does not list");
 
 namespace {
 
@@ -145,42 +125,26 @@ bool exchange_training(std::vector<mc::TrainingCrossing>& set, bool stopped, con
   std::abort();
 }
 
-std::string to_bytes(const Hello& h) {
-  return nlohmann::json{{"error", h.error},
-                        {"version", h.version},
-                        {"instruction_set", h.instruction_set},
-                        {"lanes", h.lanes},
-                        {"study_hash", h.study_hash}}
-      .dump();
+/// A message of the start or the end as bytes (its FieldList, or its bytes
+/// when it is a plain value), and back.
+template <class T>
+std::string to_bytes(const T& v) {
+  std::string b;
+  wire::append(b, v);
+  return b;
 }
-Hello hello_of(const std::string& bytes) {
-  const auto j = nlohmann::json::parse(bytes);
-  return {j.at("error"), j.at("version"), j.at("instruction_set"), j.at("lanes"), j.at("study_hash")};
-}
-std::string to_bytes(const Plan& p) {
-  return nlohmann::json{{"refused", p.refused}, {"first", p.first}, {"stop_after", p.stop_after}, {"lanes", p.lanes}}
-      .dump();
-}
-Plan plan_of(const std::string& bytes) {
-  const auto j = nlohmann::json::parse(bytes);
-  return {j.at("refused"), j.at("first"), j.at("stop_after"), j.at("lanes")};
+template <class T>
+T from_bytes(const std::string& bytes) {
+  std::size_t pos = 0;
+  return wire::read<T>(bytes, pos);
 }
 
-/// A worker's end marker: the chunk it would have sent next and its counts.
+/// A worker's end marker: the chunk it would have sent next and its counts
+/// (plain values: it travels as its bytes, every member with it).
 struct End {
   std::uint64_t next_chunk = 0, crossings = 0, structures = 0, training_crossings = 0;
   long rss_kib = 0;
 };
-std::string to_bytes(const End& e) {
-  std::string b;
-  wire::append_value(b, e);
-  return b;
-}
-End end_of(const std::string& bytes) {
-  std::size_t pos = 0;
-  return wire::read_value<End>(bytes, pos);
-}
-
 /// The chunks of a run every rank agrees on (the engine's own arithmetic).
 struct Chunks {
   std::uint64_t total = 0, first = 0, limit = 0, size = 1, count = 0;
@@ -218,7 +182,7 @@ Session::~Session() {
 World world() {
   if (g_comm != MPI_COMM_NULL) return g_world;
   if (launched_ranks() > 1)
-    throw InputError("started as one of " + std::to_string(launched_ranks()) +
+    throw std::invalid_argument("started as one of " + std::to_string(launched_ranks()) +
                      " ranks by an MPI launcher, but MPI was not initialised in this process (no cluster::Session): "
                      "every rank would run the whole study");
   return {};
@@ -239,7 +203,7 @@ Coordinator::~Coordinator() = default;
 
 void Coordinator::greet(const Hello& mine) {
   std::vector<Hello> theirs;
-  for (int w = 1; w < s_->world.size; ++w) theirs.push_back(hello_of(receive(w, kHello)));
+  for (int w = 1; w < s_->world.size; ++w) theirs.push_back(from_bytes<Hello>(receive(w, kHello)));
   s_->stage = State::Stage::greeted;
   std::string why;
   for (int w = 1; w < s_->world.size && why.empty(); ++w) {
@@ -260,7 +224,7 @@ void Coordinator::greet(const Hello& mine) {
   }
   if (!why.empty()) {
     refuse(2);
-    throw InputError(why + " (nothing was changed)");
+    throw std::invalid_argument(why + " (nothing was changed)");
   }
 }
 
@@ -346,7 +310,7 @@ mc::EngineSummary Coordinator::run(const mc::Study& st, mc::EngineOptions eo, co
       if (!own) report();
     };
     auto ended_with = [&](int w, const std::string& bytes) {
-      const End e = end_of(bytes);
+      const auto e = from_bytes<End>(bytes);
       const auto i = static_cast<std::size_t>(w);
       ended[i] = 1;
       crossings[i] = e.crossings;
@@ -443,7 +407,7 @@ Worker::~Worker() = default;
 
 void Worker::greet(const Hello& mine) { send(to_bytes(mine), 0, kHello); }
 
-Plan Worker::plan() { return plan_of(receive(0, kPlan)); }
+Plan Worker::plan() { return from_bytes<Plan>(receive(0, kPlan)); }
 
 mc::EngineSummary Worker::run(const mc::Study& st, mc::EngineOptions eo, std::atomic<bool>* stop) {
   try {
@@ -500,41 +464,4 @@ int Worker::finish() {
   }
 }
 
-#else  // without MPI: one rank, and nothing here is ever constructed
-
-Session::Session(int*, char***) {}
-Session::~Session() = default;
-
-World world() {
-  if (launched_ranks() > 1)
-    throw InputError("started as one of " + std::to_string(launched_ranks()) +
-                     " ranks by an MPI launcher, but this driveby was built without MPI (DRIVEBY_MPI=OFF): every rank "
-                     "would run the whole study; rebuild with MPI or run one process");
-  return {};
-}
-
-namespace {
-[[noreturn]] void no_mpi() { throw std::logic_error("driveby was built without MPI"); }
-}  // namespace
-
-struct Coordinator::State {};
-Coordinator::Coordinator(World) { no_mpi(); }
-Coordinator::~Coordinator() = default;
-void Coordinator::greet(const Hello&) { no_mpi(); }
-mc::EngineSummary Coordinator::run(const mc::Study&, mc::EngineOptions, const mc::SampleSink&, std::atomic<bool>*) {
-  no_mpi();
-}
-void Coordinator::finish(int) { no_mpi(); }
-void Coordinator::refuse(int) noexcept {}
-
-struct Worker::State {};
-Worker::Worker(World) { no_mpi(); }
-Worker::~Worker() = default;
-void Worker::greet(const Hello&) { no_mpi(); }
-Plan Worker::plan() { no_mpi(); }
-mc::EngineSummary Worker::run(const mc::Study&, mc::EngineOptions, std::atomic<bool>*) { no_mpi(); }
-int Worker::finish() { no_mpi(); }
-
-#endif
-
-}  // namespace driveby::app::cluster
+}  // namespace driveby::montecarlo::cluster
