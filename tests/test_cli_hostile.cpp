@@ -178,13 +178,17 @@ TEST_F(CliHostile, AResumedRunWhoseSamplesAllFailIsNotComplete) {
   ASSERT_GT(third, 0u);
   std::ofstream(out / "samples.csv", std::ios::binary | std::ios::trunc) << ok_csv.substr(0, third);
   std::ofstream(out / "study.json", std::ios::binary | std::ios::trunc) << meta;
+  // Some ok, some failed: `complete`, as the same samples computed in one go
+  // end (the status must not depend on where the study was resumed), with a
+  // warning that this run's samples all failed.
   r = study(cfg.string() + " --out " + out.string() + " --resume");
-  EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_NE(r.err.find("every one of the 2 samples this run computed (2 to 3) failed, while 2 of the 2 samples of "
-                       "the earlier runs are ok"),
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: every one of the 2 samples this run computed (2 to 3) failed, while 2 of the 2 "
+                       "samples of the earlier runs are ok"),
             std::string::npos)
       << r.err;
-  EXPECT_EQ(json_of(out / "study.json")["status"], "failed");
+  EXPECT_NE(r.err.find("2 of the 4 samples failed"), std::string::npos) << r.err;
+  EXPECT_EQ(json_of(out / "study.json")["status"], "complete");
 }
 
 TEST_F(CliHostile, AnalyzeLocksItsOutputFolder) {

@@ -638,14 +638,16 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                      "crossings differ ([features] noise, [variability]), or drop [scores]:" + why);
   }
   // Which samples failed (ok = 0), the earlier runs' included: a study whose
-  // every sample failed, or a resumed run whose every sample failed, ends
-  // `failed`; some failed samples among ok ones end `complete` with a
-  // warning (docs/studies.md, "Failed samples").
+  // every sample failed ends `failed`; some failed samples among ok ones end
+  // `complete` with a warning, however the study was cut into runs, so that
+  // the status, like the samples, does not depend on where it was resumed
+  // (docs/studies.md, "Failed samples"). A resumed run whose own samples all
+  // failed gets a warning of its own: a machine, build or device that fails
+  // every crossing is the likely cause.
   const std::uint64_t failed_total = scan.samples_failed + sum.failures;
   const bool all_failed = complete && failed_total == total;
-  const bool run_failed = complete && !all_failed && scan.samples_done > 0 && sum.committed > 0 &&
-                          sum.failures == sum.committed;
-  write_meta(all_failed || run_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
+  const bool run_failed = !all_failed && scan.samples_done > 0 && sum.committed > 0 && sum.failures == sum.committed;
+  write_meta(all_failed ? "failed" : (complete ? "complete" : "interrupted"), this_run);
   if (all_failed)
     throw InputError(a.config + ": every one of the " + std::to_string(total) + " samples failed (ok = 0 in " +
                      samples_file.string() + (scan.samples_done > 0
@@ -654,13 +656,13 @@ StudyRunOutcome run_in_directory(const StudyRunRequest& a, cluster::Coordinator*
                      "; study.json says status 'failed')" +
                      (first_failure.empty() ? std::string() : "; the first of this run: " + first_failure));
   if (run_failed)
-    throw InputError(a.config + ": every one of the " + std::to_string(sum.committed) + " samples this run computed (" +
-                     std::to_string(scan.samples_done) + " to " + std::to_string(total - 1) + ") failed, while " +
-                     std::to_string(scan.samples_done - scan.samples_failed) + " of the " +
-                     std::to_string(scan.samples_done) + " samples of the earlier runs are ok (ok = 0 in " +
-                     samples_file.string() + "; study.json says status 'failed'; analyze reads the samples with a "
-                     "warning); a machine, build or device that fails every crossing is the likely cause; the first: " +
-                     first_failure);
+    std::fprintf(stderr,
+                 "driveby study: warning: every one of the %ju samples this run computed (%ju to %ju) failed, while "
+                 "%ju of the %ju samples of the earlier runs are ok (ok = 0 in %s); a machine, build or device that "
+                 "fails every crossing is the likely cause; the first: %s\n",
+                 sum.committed, scan.samples_done, scan.samples_done + sum.committed - 1,
+                 scan.samples_done - scan.samples_failed, scan.samples_done, samples_file.c_str(),
+                 first_failure.c_str());
   if (failed_total > 0)
     std::fprintf(stderr, "driveby study: warning: %ju of the %ju samples failed (ok = 0 in %s)\n", failed_total,
                  complete ? total : sum.next, samples_file.c_str());
