@@ -10,6 +10,15 @@
 // at once), the corrector. Only lookups stay per lane: each lane's profile
 // nodes and its contact element's DOFs and rows of P (scalar loads).
 //
+// The step's leaf stages (the vehicle, the wheels' terms, the damage
+// columns, the capacitance and its LU, Woodbury, the vehicle's corrector) are
+// the templates of lane_stages.hpp, instantiated here with Block<Pack> (a
+// pack of lanes, or one double) and by the portable one-lane step
+// (lane_step.hpp, which the GPU runs) with one lane: one source for both.
+// Written here alone: the structure-wide loops shaped by the packs' loads
+// (the mat-vec by slices of rows, the sweeps, the correctors), the packed
+// kinematics, the columns a block couples and the P blocks kept per block.
+//
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
 // wheels' mass-dominated couplings, close to I + (positive definite), and a
@@ -18,7 +27,7 @@
 
 #include "kernels/linalg/skyline_sweep.hpp"
 #include "kernels/simd/lanes.hpp"
-#include "kernels/vtbi/wheel_physics.hpp"
+#include "kernels/vtbi/lane_stages.hpp"
 
 #include <xsimd/xsimd.hpp>
 
@@ -92,38 +101,82 @@ struct BlockLayout {
   }
 };
 
-/// One pack of lanes starting at lane l0: views into the scratch.
-template <class Pack>
+/// One pack of lanes starting at lane l0, as a block of lanes of the shared
+/// stages (kernels/vtbi/lane_stages.hpp: the operations listed there): views
+/// into the scratch, the lanes' slice of the problem's per-lane arrays, the
+/// columns some lane of the block couples.
+template <class PackT>
 struct Block {
-  static constexpr std::size_t w = Lanes<Pack>::width;
+  using Pack = PackT;
+  using T = Lanes<Pack>;
+  static constexpr std::size_t w = T::width;
   std::size_t l0 = 0;
   double* d = nullptr;         // doubles of this block
   std::int64_t* i = nullptr;   // indices of this block
   const BlockLayout* at = nullptr;
+  std::size_t Lp = 0, ns = 0;  // the problem's lanes and structure DOFs
+  int* failed = nullptr;       // the block's lanes' failure flags
 
+  static Pack madd(const Pack& a, const Pack& b, const Pack& c) { return simd::madd<kFused>(a, b, c); }
+  static Pack nmadd(const Pack& a, const Pack& b, const Pack& c) { return simd::nmadd<kFused>(a, b, c); }
+
+  /// Items of a scratch field, w lanes each, through a local pointer.
+  struct Items {
+    double* base;
+    Pack get(std::size_t k) const { return T::load(base + k * w); }
+    void set(std::size_t k, const Pack& v) const { T::store(base + k * w, v); }
+  };
+  /// An index field's items, one value for the block (its first lane's).
+  struct IndexItems {
+    std::int64_t* base;
+    std::int64_t get(std::size_t k) const { return base[k * w]; }
+    void set(std::size_t k, std::size_t v) const { base[k * w] = static_cast<std::int64_t>(v); }
+  };
+  /// The columns some lane of the block couples (mark_coupled_columns), in
+  /// order, and each column's place among them (-1: none).
+  struct Columns {
+    const std::int64_t* active;  // item 1 of the active field
+    const std::int64_t* slots;
+    int n;
+    int count() const { return n; }
+    int column(int s) const { return static_cast<int>(active[static_cast<std::size_t>(s) * w]); }
+    int slot(int c) const { return static_cast<int>(slots[static_cast<std::size_t>(c) * w]); }
+  };
+
+  const BlockLayout& layout() const { return *at; }
   double* D(std::size_t field, std::size_t item) const { return d + (field + item) * w; }
   std::int64_t* I(std::size_t field, std::size_t item) const { return i + (field + item) * w; }
-  Pack get(std::size_t field, std::size_t item) const { return Lanes<Pack>::load(D(field, item)); }
-  void set(std::size_t field, std::size_t item, const Pack& v) const { Lanes<Pack>::store(D(field, item), v); }
-  // The columns some lane of the block couples (couple_block), in order, and
-  // each column's place among them (-1: none).
+  Pack get(std::size_t field, std::size_t item) const { return T::load(D(field, item)); }
+  void set(std::size_t field, std::size_t item, const Pack& v) const { T::store(D(field, item), v); }
+  Items items(std::size_t field) const { return {D(field, 0)}; }
+  IndexItems index_items(std::size_t field) const { return {I(field, 0)}; }
+  Pack in(const std::vector<double>& x, std::size_t item) const { return T::load(x.data() + item * Lp + l0); }
+  void put(std::vector<double>& x, std::size_t item, const Pack& v) const { T::store(x.data() + item * Lp + l0, v); }
+  Pack gather(const double* x, std::size_t k) const { return T::gather(x, I(at->idx, k)); }
+  void scatter(double* x, std::size_t k, const Pack& v) const { T::scatter(x, I(at->idx, k), v); }
   int active_count() const { return static_cast<int>(I(at->active, 0)[0]); }
-  int active(int k) const { return static_cast<int>(I(at->active, 1 + static_cast<std::size_t>(k))[0]); }
   int slot(int c) const { return static_cast<int>(I(at->slot, static_cast<std::size_t>(c))[0]); }
+  bool coupled(int c) const { return slot(c) >= 0; }
+  Columns columns() const { return {I(at->active, 1), I(at->slot, 0), active_count()}; }
+  Pack usable_pivot(const Pack& piv) const {
+    alignas(64) double pv[w];
+    T::store(pv, piv);
+    for (std::size_t q = 0; q < w; ++q)
+      if (!(std::isfinite(pv[q]) && pv[q] != 0.0)) {
+        failed[q] = 1;
+        pv[q] = 1.0;
+      }
+    return T::load(pv);
+  }
+  void clear_zero_row(double* x) const {
+    for (std::size_t k = 0; k < w; ++k) x[ns * Lp + l0 + k] = 0.0;
+  }
 };
 
 /// Per-lane data of Problem (item-major, Lp lanes each) for this block's lanes.
 template <class Pack>
 Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, std::size_t l0) {
   return Lanes<Pack>::load(x.data() + item * Lp + l0);
-}
-
-/// The Newmark predictors of one pack of state: u~ = u + dt v + pred_a a,
-/// v~ = v + pred_v a (structure and vehicle alike).
-template <class Pack>
-void predict(const Problem& p, const Pack& u, const Pack& v, const Pack& a, Pack& u_pred, Pack& v_pred) {
-  u_pred = madd<kFused>(Pack(p.pred_a), a, madd<kFused>(Pack(p.dt), v, u));
-  v_pred = madd<kFused>(Pack(p.pred_v), a, v);
 }
 
 /// Newmark predictors of the structure from its state, all lanes.
@@ -135,7 +188,7 @@ void predict_structure(const Problem& p, double* __restrict pu, double* __restri
   const double* __restrict a = p.a.data();
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
     Pack up, vp;
-    predict(p, T::load(&u[k]), T::load(&v[k]), T::load(&a[k]), up, vp);
+    stages::predict<Block<Pack>>(p, T::load(&u[k]), T::load(&v[k]), T::load(&a[k]), up, vp);
     T::store(&pu[k], up);
     T::store(&pv[k], vp);
   }
@@ -208,44 +261,6 @@ void structure_forces(const Problem& p, const double* __restrict pu, const doubl
     if (l0 < Lp) slice_forces<Pack, 1>(slice, value + slice.first, offset + slice.first, pu + l0, pv + l0, r + l0);
   }
   for (std::size_t l = 0; l < Lp; ++l) r[p.ns * Lp + l] = 0.0;
-}
-
-/// y = M x (or y -= M x) for the lanes' nv x nv matrices (lane-innermost,
-/// on their common pattern vehicle_start/col) and packed x.
-template <class Pack>
-void vehicle_matvec(const Problem& p, const std::vector<double>& M, std::size_t l0, const double* x, double* y,
-                    bool subtract) {
-  using T = Lanes<Pack>;
-  const int nv = p.nv;
-  for (int j = 0; j < nv; ++j) {
-    Pack s = subtract ? T::load(y + j * T::width) : Pack(0.0);
-    for (int e = p.vehicle_start[j]; e < p.vehicle_start[j + 1]; ++e) {
-      const int k = p.vehicle_col[e];
-      const Pack m = lane_load<Pack>(M, static_cast<std::size_t>(j) * nv + k, p.Lp, l0);
-      s = subtract ? nmadd<kFused>(m, T::load(x + k * T::width), s) : madd<kFused>(m, T::load(x + k * T::width), s);
-    }
-    T::store(y + j * T::width, s);
-  }
-}
-
-template <class Pack>
-void factor_capacitance(Problem& p, const Block<Pack>& b);
-
-/// r_v += E f (or -= with subtract), f the wheels' forces in the block's fv,
-/// then z = A_vv^{-1} r_v.
-template <class Pack>
-void wheel_forces_on_vehicle(const Problem& p, const Block<Pack>& b, bool subtract) {
-  const BlockLayout& L = *b.at;
-  const int W = p.W, nv = p.nv;
-  for (int j = 0; j < nv; ++j) {
-    Pack s = b.get(L.rv, j);
-    for (int i = 0; i < W; ++i) {
-      const Pack e = lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + i, p.Lp, b.l0);
-      s = subtract ? nmadd<kFused>(e, b.get(L.fv, i), s) : madd<kFused>(e, b.get(L.fv, i), s);
-    }
-    b.set(L.rv, j, s);
-  }
-  vehicle_matvec<Pack>(p, p.A_vv_inv, b.l0, b.D(L.rv, 0), b.D(L.z, 0), false);
 }
 
 /// What refresh_p_block reads and keeps, looked up once per block: held in locals,
@@ -331,18 +346,18 @@ void refresh_p_block(const PBlockArrays& a, int c1, int c2) {
     if (was[k] != where1[k] || was[w + k] != where2[k]) refresh(k);
 }
 
-/// The moving coupling of one block at `time`: wheel kinematics and terms,
-/// their part of r, the vehicle eliminated, the damage's part of r, and the
-/// capacitance cap = I + V^T A^{-1} U factorised. Returns the lowest
-/// structure row a wheel or damage column of the block touches (ns: none).
+/// The wheels' kinematics at `step`: position, contact element, its DOFs
+/// (idx, prow, mask), irregularity (r, dr, ddr), and whether some lane's
+/// wheel entered or left an element (moved). Returns the lowest structure row
+/// a wheel of the block touches (ns: none).
 template <class Pack>
-std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
+std::int64_t wheel_kinematics(const Problem& p, const Block<Pack>& b, long step) {
   using T = Lanes<Pack>;
   constexpr std::size_t w = T::width;
   const BlockLayout& L = *b.at;
   const std::size_t Lp = p.Lp, ns = p.ns, l0 = b.l0;
   auto lowest = static_cast<std::int64_t>(ns);
-  const int W = p.W, R = p.R, nv = p.nv;
+  const int W = p.W;
   const double time = static_cast<double>(step) * p.dt;
   const double x1 = p.beam_x0 + p.beam_h * p.beam_elements;
 
@@ -424,17 +439,13 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
       }
     }
     b.I(L.moved, wi)[0] = moved_any;
-    // The cubic Hermite of interpolate(), term for term.
-    const Pack t = u - T::load(cell), s = one - t;
-    const Pack pr = T::load(node[0]), pdr = T::load(node[1]), pddr = T::load(node[2]);
-    const Pack qr = T::load(node[3]), qdr = T::load(node[4]), qddr = T::load(node[5]);
-    const Pack h00 = (one + Pack(2.0) * t) * s * s, h10 = t * s * s;
-    const Pack h01 = t * t * (Pack(3.0) - Pack(2.0) * t), h11 = -t * t * s;
-    const Pack d00 = Pack(-6.0) * t * s, d10 = s * (one - Pack(3.0) * t);
-    const Pack d01 = Pack(6.0) * t * s, d11 = t * (Pack(3.0) * t - Pack(2.0));
-    b.set(L.r, wi, h00 * pr + h10 * gh * pdr + h01 * qr + h11 * gh * qdr);
-    b.set(L.dr, wi, h00 * pdr + h10 * gh * pddr + h01 * qdr + h11 * gh * qddr);
-    b.set(L.ddr, wi, (d00 * pdr + d01 * qdr) / gh + d10 * pddr + d11 * qddr);
+    // The cubic Hermite of interpolate(), the same function.
+    Pack r, dr, ddr;
+    irregularity::hermite(u - T::load(cell), gh, T::load(node[0]), T::load(node[1]), T::load(node[2]),
+                          T::load(node[3]), T::load(node[4]), T::load(node[5]), r, dr, ddr);
+    b.set(L.r, wi, r);
+    b.set(L.dr, wi, dr);
+    b.set(L.ddr, wi, ddr);
     for (std::size_t k = 0; k < w; ++k)
       if (edge >> k & 1u) {
         const irregularity::Sample sm = exists_of[k] != 0.0 ? p.profile[l0 + k]->at(x_of[k]) : irregularity::Sample{};
@@ -443,7 +454,15 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         b.D(L.ddr, wi)[k] = sm.ddr;
       }
   }
+  return lowest;
+}
 
+/// The columns the block couples (Block::columns), after the kinematics.
+template <class Pack>
+void mark_coupled_columns(const Problem& p, const Block<Pack>& b) {
+  constexpr std::size_t w = Block<Pack>::w;
+  const BlockLayout& L = *b.at;
+  const int W = p.W, R = p.R;
   // ---- the columns the block couples: the wheels some lane has on the beam,
   // and the damage columns. A column no lane couples has U = V = B = 0
   // exactly (its shape is masked), so its capacitance column is e_c, and its
@@ -460,76 +479,18 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
     if (live) b.I(L.active, 1 + static_cast<std::size_t>(active_count++))[0] = c;
   }
   b.I(L.active, 0)[0] = active_count;
+}
 
-  // ---- wheel terms, all lanes at once ----
-  const Pack v = lane_load<Pack>(p.speed, 0, Lp, l0);
-  for (int j = 0; j < nv; ++j) {  // vehicle predictors
-    Pack up, vp;
-    predict(p, lane_load<Pack>(p.u_v, j, Lp, l0), lane_load<Pack>(p.v_v, j, Lp, l0), lane_load<Pack>(p.a_v, j, Lp, l0),
-            up, vp);
-    b.set(L.pv, j, up);
-    b.set(L.qv, j, vp);
-  }
-  // r_v = F_v - K_vv p_v - C_vv q_v (+ the wheels' forces below)
-  for (int j = 0; j < nv; ++j) b.set(L.rv, j, lane_load<Pack>(p.F_v, j, Lp, l0));
-  vehicle_matvec<Pack>(p, p.K_vv, l0, b.D(L.pv, 0), b.D(L.rv, 0), true);
-  vehicle_matvec<Pack>(p, p.C_vv, l0, b.D(L.qv, 0), b.D(L.rv, 0), true);
-  for (int i = 0; i < W; ++i) {
-    const std::size_t wi = static_cast<std::size_t>(i);
-    HermiteShapeOf<Pack> shape = hermite_shape(b.get(L.xi, wi), p.beam_h);
-    for (int a = 0; a < 4; ++a) {
-      const Pack m = b.get(L.mask, 4 * wi + a);
-      shape.N[a] = shape.N[a] * m;
-      shape.dN[a] = shape.dN[a] * m;
-      shape.ddN[a] = shape.ddN[a] * m;
-    }
-    const WheelTermsOf<Pack> tm =
-        wheel_terms(lane_load<Pack>(p.wheel_mass, wi, Lp, l0), lane_load<Pack>(p.wheel_k, wi, Lp, l0),
-                    lane_load<Pack>(p.wheel_c, wi, Lp, l0), lane_load<Pack>(p.wheel_force, wi, Lp, l0), v,
-                    lane_load<Pack>(p.gravity, 0, Lp, l0), shape, b.get(L.r, wi), b.get(L.dr, wi), b.get(L.ddr, wi));
-    // Moving parts of F - C v~ - K u~ (P = u~, Q = v~).
-    Pack ku(0.0), cv(0.0), kvu(0.0), cvv(0.0), eu(0.0), ev(0.0);
-    for (int a = 0; a < 4 && b.slot(i) >= 0; ++a) {  // off the beam in every lane: rows of zeros
-      const std::int64_t* id = b.I(L.idx, 4 * wi + a);
-      const Pack Pd = T::gather(pu, id), Qd = T::gather(pv, id);
-      ku = madd<kFused>(tm.k_row[a], Pd, ku);
-      cv = madd<kFused>(tm.c_row[a], Qd, cv);
-      kvu = madd<kFused>(tm.kv_row[a], Pd, kvu);
-      cvv = madd<kFused>(tm.cv_row[a], Qd, cvv);
-    }
-    for (int j = 0; j < nv; ++j) {
-      const Pack e = lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + wi, Lp, l0);
-      eu = madd<kFused>(e, b.get(L.pv, j), eu);
-      ev = madd<kFused>(e, b.get(L.qv, j), ev);
-    }
-    b.set(L.beam, wi, tm.f_beam - (ku + tm.k_att * eu) - (cv + tm.c_att * ev));
-    b.set(L.fv, wi, tm.f_vehicle - (kvu + cvv));
-    const Pack kappa = p.cC * tm.c_att + p.cK * tm.k_att;
-    b.set(L.kappa, wi, kappa);
-    for (int a = 0; a < 4; ++a) {
-      b.set(L.uw, 4 * wi + a, shape.N[a]);
-      b.set(L.vw, 4 * wi + a, p.cM * tm.m_row[a] + p.cC * tm.c_row[a] + p.cK * tm.k_row[a]);
-      b.set(L.bw, 4 * wi + a, p.cC * tm.cv_row[a] + p.cK * tm.kv_row[a]);
-    }
-  }
-  wheel_forces_on_vehicle(p, b, false);
-  // r[d] += N (beam - kappa e^T z)
-  for (int i = 0; i < W; ++i) {
-    if (b.slot(i) < 0) continue;  // U = 0
-    const std::size_t wi = static_cast<std::size_t>(i);
-    Pack ez(0.0);
-    for (int j = 0; j < nv; ++j)
-      ez = madd<kFused>(lane_load<Pack>(p.E, static_cast<std::size_t>(j) * W + wi, Lp, l0), b.get(L.z, j), ez);
-    const Pack f = nmadd<kFused>(b.get(L.kappa, wi), ez, b.get(L.beam, wi));
-    for (int a = 0; a < 4; ++a) {
-      const std::int64_t* id = b.I(L.idx, 4 * wi + a);
-      T::scatter(r, id, madd<kFused>(b.get(L.uw, 4 * wi + a), f, T::gather(r, id)));
-    }
-  }
-
-  // ---- damage columns: constant U, V; -dK u~ on the right-hand side ----
-  for (int c = W; c < R; ++c) {
-    const std::size_t dc = static_cast<std::size_t>(c - W), cc = static_cast<std::size_t>(c);
+/// The damage columns' DOFs (fixed: never moved after step 1). Returns the
+/// lowest structure row they touch (ns: none).
+template <class Pack>
+std::int64_t damage_dofs(const Problem& p, const Block<Pack>& b, long step) {
+  constexpr std::size_t w = Block<Pack>::w;
+  const BlockLayout& L = *b.at;
+  const std::size_t Lp = p.Lp, l0 = b.l0;
+  auto lowest = static_cast<std::int64_t>(p.ns);
+  for (int c = p.W; c < p.R; ++c) {
+    const std::size_t dc = static_cast<std::size_t>(c - p.W), cc = static_cast<std::size_t>(c);
     b.I(L.moved, cc)[0] = step == 1;
     for (std::size_t k = 0; k < w; ++k) b.I(L.where, cc)[k] = -2;  // fixed DOFs
     for (int a = 0; a < 4; ++a)
@@ -540,226 +501,58 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
         b.I(L.idx, 4 * cc + a)[k] = dof * static_cast<std::int64_t>(Lp) + static_cast<std::int64_t>(l);
         b.I(L.prow, 4 * cc + a)[k] = p.coupled[dof];
       }
-    const Pack lambda = lane_load<Pack>(p.damage_lambda, dc, Lp, l0);
-    Pack phiu(0.0);
-    for (int a = 0; a < 4; ++a) {
-      const Pack phi = lane_load<Pack>(p.damage_phi, dc * 4 + a, Lp, l0);
-      phiu = madd<kFused>(phi, T::gather(pu, b.I(L.idx, 4 * cc + a)), phiu);
-      b.set(L.uw, 4 * cc + a, phi);
-      b.set(L.vw, 4 * cc + a, (p.cK * lambda) * phi);
-      b.set(L.bw, 4 * cc + a, Pack(0.0));
-    }
-    b.set(L.kappa, cc, Pack(0.0));
-    const Pack f = lambda * phiu;
-    for (int a = 0; a < 4; ++a) {
-      const std::int64_t* id = b.I(L.idx, 4 * cc + a);
-      T::scatter(r, id, nmadd<kFused>(b.get(L.uw, 4 * cc + a), f, T::gather(r, id)));
-    }
   }
-  for (std::size_t k = 0; k < w; ++k) r[ns * Lp + l0 + k] = 0.0;
-
-  // ---- capacitance of the active columns (slots s1, s2 of columns c1, c2):
-  // cap(s1, s2) = [s1 = s2] + X(c1, c2) - kappa_c1 sum_c G(c1, c) Y(c, c2)
-  // with X = V-row^T P-block U-col and Y = B-row^T P-block U-col; P is
-  // symmetric, so one P block serves (c1, c2) and (c2, c1) ----
-  const std::size_t RR = static_cast<std::size_t>(R);
-  auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
-  {
-    const PBlockArrays pa = p_block_arrays(p, b);
-    const double* const uw = b.D(L.uw, 0);
-    const double* const vw = b.D(L.vw, 0);
-    const double* const bw = b.D(L.bw, 0);
-    double* const cap = b.D(L.cap, 0);
-    double* const ymat = b.D(L.ymat, 0);
-    const std::int64_t* const active = b.I(L.active, 1);
-    auto item = [](const double* base, std::size_t k) { return T::load(base + k * w); };
-    // The P blocks of the pairs with a column that moved, refreshed first: a
-    // pair of two columns that stayed on their elements keeps its block
-    // (refresh_p_block), and the loop below then takes the blocks without a check
-    // (a branch per pair that mispredicted whenever a wheel moved on).
-    for (int s1 = 0; s1 < active_count; ++s1) {
-      const int c = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
-      if (b.I(L.moved, static_cast<std::size_t>(c))[0] == 0) continue;
-      for (int s2 = 0; s2 < active_count; ++s2) {
-        const int other = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        refresh_p_block<Pack>(pa, std::min(c, other), std::max(c, other));
-      }
-    }
-    for (int s1 = 0; s1 < active_count; ++s1)
-      for (int s2 = s1; s2 < active_count; ++s2) {
-        const int c1 = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
-        const int c2 = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
-        const double* P4 = pa.block(c1, c2, w);
-        Pack B[4][4];
-        for (int a = 0; a < 4; ++a)
-          for (int e = 0; e < 4; ++e) B[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
-        // (ca, cb): q = P[dofs_ca, dofs_cb] U_cb, then X = V_ca . q, Y = B_ca . q.
-        auto pair = [&](int ca, int cb, int sa, int sb, bool transpose) {
-          Pack q[4];
-          for (int a = 0; a < 4; ++a) {
-            Pack s(0.0);
-            for (int e = 0; e < 4; ++e) s = madd<kFused>(transpose ? B[e][a] : B[a][e], item(uw, col(cb, e)), s);
-            q[a] = s;
-          }
-          Pack x(0.0), y(0.0);
-          for (int a = 0; a < 4; ++a) {
-            x = madd<kFused>(item(vw, col(ca, a)), q[a], x);
-            y = madd<kFused>(item(bw, col(ca, a)), q[a], y);
-          }
-          T::store(cap + (static_cast<std::size_t>(sa) * RR + sb) * w, x);
-          T::store(ymat + (static_cast<std::size_t>(sa) * RR + sb) * w, y);
-        };
-        pair(c1, c2, s1, s2, false);
-        if (s2 != s1) pair(c2, c1, s2, s1, true);
-      }
-  }
-  // Row s1's sums over G, g(s2) = sum_c G(c1, c) Y(c, s2), each summed in a
-  // register in G's order, from the row's terms (G and Y's row) gathered
-  // once per row: accumulated in memory for all s2 at once, every term
-  // waited on the store of the one before.
-  {
-    double* const g_terms = b.D(L.g_terms, 0);
-    const double* const ymat = b.D(L.ymat, 0);
-    double* const cap = b.D(L.cap, 0);
-    std::int64_t* const g_rows = b.I(L.g_rows, 0);
-    for (int s1 = 0; s1 < active_count; ++s1) {
-      const int c1 = b.active(s1);
-      const std::size_t row = static_cast<std::size_t>(s1) * RR;
-      if (c1 < W) {
-        std::size_t terms = 0;
-        for (int e = p.g_start[c1]; e < p.g_start[c1 + 1]; ++e) {
-          const int sc = b.slot(p.g_col[e]);
-          if (sc < 0) continue;  // Y = 0
-          T::store(g_terms + terms * w, lane_load<Pack>(p.G, static_cast<std::size_t>(c1) * W + p.g_col[e], Lp, l0));
-          g_rows[terms++ * w] = static_cast<std::int64_t>(static_cast<std::size_t>(sc) * RR);
-        }
-        const Pack kappa = b.get(L.kappa, static_cast<std::size_t>(c1));
-        for (int s2 = 0; s2 < active_count; ++s2) {
-          Pack g(0.0);
-          for (std::size_t t = 0; t < terms; ++t)
-            g = madd<kFused>(T::load(g_terms + t * w), T::load(ymat + (static_cast<std::size_t>(g_rows[t * w]) + s2) * w), g);
-          double* const at = cap + (row + static_cast<std::size_t>(s2)) * w;
-          T::store(at, nmadd<kFused>(kappa, g, T::load(at)));
-        }
-      }
-      b.set(L.cap, row + s1, b.get(L.cap, row + s1) + Pack(1.0));
-    }
-  }
-  factor_capacitance(p, b);
   return lowest;
 }
 
-/// LU without pivoting of every lane's capacitance, in place (unit L below
-/// the diagonal, U on and above it, 1 / U_kk kept apart).
+/// The P blocks of the pairs with a column that moved, refreshed before the
+/// capacitance: a pair of two columns that stayed on their elements keeps
+/// its block (refresh_p_block), and the capacitance then takes the blocks
+/// without a check (a branch per pair that mispredicted whenever a wheel
+/// moved on).
 template <class Pack>
-void factor_capacitance(Problem& p, const Block<Pack>& b) {
-  using T = Lanes<Pack>;
+void refresh_moved_p_blocks(const Problem& p, const Block<Pack>& b) {
+  constexpr std::size_t w = Block<Pack>::w;
   const BlockLayout& L = *b.at;
-  const std::size_t RR = static_cast<std::size_t>(p.R), R = static_cast<std::size_t>(b.active_count());
-  for (std::size_t k = 0; k < R; ++k) {
-    Pack piv = b.get(L.cap, k * RR + k);
-    alignas(64) double pv[T::width];
-    T::store(pv, piv);
-    for (std::size_t q = 0; q < T::width; ++q)
-      if (!(std::isfinite(pv[q]) && pv[q] != 0.0)) {
-        p.failed[b.l0 + q] = 1;
-        pv[q] = 1.0;
-      }
-    const Pack inv = Pack(1.0) / T::load(pv);
-    b.set(L.inv_piv, k, inv);
-    for (std::size_t i = k + 1; i < R; ++i) {
-      const Pack l = b.get(L.cap, i * RR + k) * inv;
-      b.set(L.cap, i * RR + k, l);
-      for (std::size_t j = k + 1; j < R; ++j) b.set(L.cap, i * RR + j, nmadd<kFused>(l, b.get(L.cap, k * RR + j), b.get(L.cap, i * RR + j)));
-    }
-  }
-}
-
-/// t = cap^{-1} s with the factors of factor_capacitance (by slot).
-template <class Pack>
-void solve_capacitance(const Problem& p, const Block<Pack>& b) {
-  const BlockLayout& L = *b.at;
-  const std::size_t RR = static_cast<std::size_t>(p.R), R = static_cast<std::size_t>(b.active_count());
-  for (std::size_t i = 0; i < R; ++i) {
-    Pack x = b.get(L.s, i);
-    for (std::size_t j = 0; j < i; ++j) x = nmadd<kFused>(b.get(L.cap, i * RR + j), b.get(L.t, j), x);
-    b.set(L.t, i, x);
-  }
-  for (std::size_t i = R; i-- > 0;) {
-    Pack x = b.get(L.t, i);
-    for (std::size_t j = i + 1; j < R; ++j) x = nmadd<kFused>(b.get(L.cap, i * RR + j), b.get(L.t, j), x);
-    b.set(L.t, i, x * b.get(L.inv_piv, i));
-  }
-}
-
-/// With y = A^{-1} r: s = V^T y, t = cap^{-1} s, r -= U t, so that
-/// A^{-1} r is then S^{-1} of the original r (Woodbury).
-template <class Pack>
-void woodbury_block(Problem& p, const Block<Pack>& b, const double* y, double* r) {
-  using T = Lanes<Pack>;
-  const BlockLayout& L = *b.at;
-  const int W = p.W;
-  auto col = [](int c, int a) { return 4 * static_cast<std::size_t>(c) + static_cast<std::size_t>(a); };
+  const PBlockArrays pa = p_block_arrays(p, b);
   const int active_count = b.active_count();
-  for (int sc = 0; sc < active_count; ++sc) {
-    const int c = b.active(sc);
-    Pack sv(0.0), sb(0.0);
-    for (int a = 0; a < 4; ++a) {
-      const Pack yd = T::gather(y, b.I(L.idx, col(c, a)));
-      sv = madd<kFused>(b.get(L.vw, col(c, a)), yd, sv);
-      sb = madd<kFused>(b.get(L.bw, col(c, a)), yd, sb);
-    }
-    b.set(L.s, static_cast<std::size_t>(sc), sv);
-    if (c < W) b.set(L.yb, static_cast<std::size_t>(c), sb);
-  }
-  for (int sc = 0; sc < active_count; ++sc) {
-    const int c = b.active(sc);
-    if (c >= W) break;  // wheels first
-    Pack g(0.0);
-    for (int e = p.g_start[c]; e < p.g_start[c + 1]; ++e) {
-      const int c2 = p.g_col[e];
-      if (b.slot(c2) < 0) continue;  // B = 0
-      g = madd<kFused>(lane_load<Pack>(p.G, static_cast<std::size_t>(c) * W + c2, p.Lp, b.l0),
-                       b.get(L.yb, static_cast<std::size_t>(c2)), g);
-    }
-    b.set(L.s, static_cast<std::size_t>(sc),
-          nmadd<kFused>(b.get(L.kappa, static_cast<std::size_t>(c)), g, b.get(L.s, static_cast<std::size_t>(sc))));
-  }
-  solve_capacitance(p, b);
-  for (int sc = 0; sc < active_count; ++sc) {
-    const int c = b.active(sc);
-    const Pack t = b.get(L.t, static_cast<std::size_t>(sc));
-    for (int a = 0; a < 4; ++a) {
-      const std::int64_t* id = b.I(L.idx, col(c, a));
-      T::scatter(r, id, nmadd<kFused>(b.get(L.uw, col(c, a)), t, T::gather(r, id)));
+  const std::int64_t* const active = b.I(L.active, 1);
+  for (int s1 = 0; s1 < active_count; ++s1) {
+    const int c = static_cast<int>(active[static_cast<std::size_t>(s1) * w]);
+    if (b.I(L.moved, static_cast<std::size_t>(c))[0] == 0) continue;
+    for (int s2 = 0; s2 < active_count; ++s2) {
+      const int other = static_cast<int>(active[static_cast<std::size_t>(s2) * w]);
+      refresh_p_block<Pack>(pa, std::min(c, other), std::max(c, other));
     }
   }
-  for (std::size_t k = 0; k < T::width; ++k) r[p.ns * p.Lp + b.l0 + k] = 0.0;
 }
 
-/// The vehicle's new acceleration a_v = A_vv^{-1} (r_v - sum_w e_w b_w^T un)
-/// and its Newmark corrector.
+/// The moving coupling of one block at `step`: wheel kinematics and terms,
+/// their part of r, the vehicle eliminated, the damage's part of r, and the
+/// capacitance cap = I + V^T A^{-1} U factorised. Returns the lowest
+/// structure row a wheel or damage column of the block touches (ns: none).
+/// The stages after the kinematics are the shared ones (lane_stages.hpp),
+/// which the one-lane step runs as well.
 template <class Pack>
-void correct_vehicle(Problem& p, const Block<Pack>& b, const double* un) {
+std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
   using T = Lanes<Pack>;
-  const BlockLayout& L = *b.at;
-  const int W = p.W, nv = p.nv;
-  const std::size_t Lp = p.Lp, l0 = b.l0;
-  if (nv == 0) return;
-  for (int i = 0; i < W; ++i) {
-    Pack bu(0.0);
-    for (int a = 0; a < 4 && b.slot(i) >= 0; ++a)  // B = 0 off the beam
-      bu = madd<kFused>(b.get(L.bw, 4 * static_cast<std::size_t>(i) + a),
-                        T::gather(un, b.I(L.idx, 4 * static_cast<std::size_t>(i) + a)), bu);
-    b.set(L.fv, static_cast<std::size_t>(i), bu);
-  }
-  wheel_forces_on_vehicle(p, b, true);
-  for (int j = 0; j < nv; ++j) {
-    const Pack an = b.get(L.z, j);
-    T::store(&p.a_v[static_cast<std::size_t>(j) * Lp + l0], an);
-    T::store(&p.u_v[static_cast<std::size_t>(j) * Lp + l0], madd<kFused>(Pack(p.cK), an, b.get(L.pv, j)));
-    T::store(&p.v_v[static_cast<std::size_t>(j) * Lp + l0], madd<kFused>(Pack(p.cC), an, b.get(L.qv, j)));
-  }
+  constexpr std::size_t w = T::width;
+  const std::int64_t lowest = std::min(wheel_kinematics(p, b, step), damage_dofs(p, b, step));
+  mark_coupled_columns(p, b);
+  stages::vehicle_predictors(b, p);
+  stages::wheel_coupling(b, p, pu, pv);
+  stages::wheel_forces_on_vehicle(b, p, false);
+  stages::wheel_forces_on_structure(b, p, r);
+  stages::damage_columns(b, p, pu, r);
+  refresh_moved_p_blocks(p, b);
+  const PBlockArrays pa = p_block_arrays(p, b);
+  stages::capacitance(b, p, [&pa](int c1, int c2, Pack (&block)[4][4]) {
+    const double* P4 = pa.block(c1, c2, w);
+    for (int a = 0; a < 4; ++a)
+      for (int e = 0; e < 4; ++e) block[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);
+  });
+  stages::factor_capacitance(b, p);
+  return lowest;
 }
 
 /// Structure correctors, all lanes: u = u~ + cK a, v = v~ + cC a; and,
@@ -772,25 +565,36 @@ void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv,
   double* __restrict u = p.u.data();
   double* __restrict v = p.v.data();
   double* __restrict a = p.a.data();
-  const Pack cK(p.cK), cC(p.cC);
+  using B = Block<Pack>;
+  // The constants by value: read through p, they would be loaded again
+  // after every pack store (vector types may alias anything).
+  const struct {
+    double cK, cC;
+  } k_corr{p.cK, p.cC};
+  const struct {
+    double dt, pred_a, pred_v;
+  } k_pred{p.dt, p.pred_a, p.pred_v};
   if (!Full)
     for (const std::int64_t row : p.watched)
       for (std::size_t k = static_cast<std::size_t>(row) * p.Lp; k < static_cast<std::size_t>(row + 1) * p.Lp; k += T::width) {
         const Pack an = T::load(&un[k]);
-        T::store(&u[k], madd<kFused>(cK, an, T::load(&pu[k])));
-        T::store(&v[k], madd<kFused>(cC, an, T::load(&pv[k])));
+        Pack uu, vv;
+        stages::correct<B>(k_corr, an, T::load(&pu[k]), T::load(&pv[k]), uu, vv);
+        T::store(&u[k], uu);
+        T::store(&v[k], vv);
         T::store(&a[k], an);
       }
   for (std::size_t k = 0; k < (p.ns + 1) * p.Lp; k += T::width) {
     const Pack an = T::load(&un[k]);
-    const Pack uu = madd<kFused>(cK, an, T::load(&pu[k])), vv = madd<kFused>(cC, an, T::load(&pv[k]));
+    Pack uu, vv;
+    stages::correct<B>(k_corr, an, T::load(&pu[k]), T::load(&pv[k]), uu, vv);
     if (Full) {
       T::store(&u[k], uu);
       T::store(&v[k], vv);
       T::store(&a[k], an);
     }
     Pack up, vp;
-    predict(p, uu, vv, an, up, vp);
+    stages::predict<B>(k_pred, uu, vv, an, up, vp);
     T::store(&pu[k], up);
     T::store(&pv[k], vp);
   }
@@ -814,13 +618,16 @@ void run_with(Problem& p) {
   for (std::size_t k = 0; k < blocks; ++k)  // no P block kept yet
     std::fill_n(iscratch + k * w * layout.indices + layout.p_where * w, 2 * BlockLayout::pairs(p.R) * w,
                 std::numeric_limits<std::int64_t>::min());
+  auto block = [&](std::size_t k) {
+    return Block<Pack>{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout, p.Lp, p.ns,
+                       p.failed.data() + k * w};
+  };
   auto next_full = p.full_state_steps.begin();
   for (long step = 1; step <= p.max_steps; ++step) {
     structure_forces<Pack>(p, pu, pv, r);
     auto lowest_row = static_cast<std::int64_t>(p.ns);
     for (std::size_t k = 0; k < blocks; ++k) {
-      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
-      lowest_row = std::min(lowest_row, couple_block(p, b, step, pu, pv, r));
+      lowest_row = std::min(lowest_row, couple_block(p, block(k), step, pu, pv, r));
     }
     // y = A^{-1} r is read at the coupled rows only, all at or after
     // `lowest`; the second solve's right-hand side differs from r there only,
@@ -832,14 +639,12 @@ void run_with(Problem& p) {
     linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r);
     linalg::backward<Pack, kFused>(p.factor, un, p.Lp, un, lowest);
     for (std::size_t k = 0; k < blocks; ++k) {
-      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
-      woodbury_block(p, b, un, r);
+      stages::woodbury(block(k), p, un, r);
     }
     linalg::forward<Pack, kFused>(p.factor, un, p.Lp, r, lowest);
     linalg::backward<Pack, kFused>(p.factor, un, p.Lp, un);  // a_new = A^{-1} r
     for (std::size_t k = 0; k < blocks; ++k) {
-      const Block<Pack> b{k * w, scratch + k * w * layout.doubles, iscratch + k * w * layout.indices, &layout};
-      correct_vehicle(p, b, un);
+      stages::correct_vehicle(block(k), p, un);
     }
     while (next_full != p.full_state_steps.end() && *next_full < step) ++next_full;
     if (p.full_state_always || (p.full_state_every > 0 && step % p.full_state_every == 0) ||
