@@ -545,8 +545,10 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
   stages::wheel_forces_on_structure(b, p, r);
   stages::damage_columns(b, p, pu, r);
   refresh_moved_p_blocks(p, b);
+  // The P blocks' arrays by value (in the closure too): read through a
+  // reference, they would be loaded again after every pack store.
   const PBlockArrays pa = p_block_arrays(p, b);
-  stages::capacitance(b, p, [&pa](int c1, int c2, Pack (&block)[4][4]) {
+  stages::capacitance(b, p, [pa](int c1, int c2, Pack (&block)[4][4]) {
     const double* P4 = pa.block(c1, c2, w);
     for (int a = 0; a < 4; ++a)
       for (int e = 0; e < 4; ++e) block[a][e] = T::load(P4 + static_cast<std::size_t>(4 * a + e) * w);

@@ -15,7 +15,12 @@
 //   B::Pack                       the lanes' numbers (xsimd batch or double)
 //   B::madd(a, b, c), B::nmadd    a b + c, c - a b: fused or not, as the
 //                                 instruction set's kernel chose (lanes.hpp)
-//   b.layout()                    the scratch's item offsets (rv, fv, cap, ...)
+//   b.layout()                    the scratch's item offsets (rv, fv, cap, ...),
+//                                 copied by the stages: a local copy's
+//                                 offsets stay in registers, where the
+//                                 block's own would be read again after
+//                                 every pack store (vector types may alias
+//                                 anything)
 //   b.get(f, k), b.set(f, k, x)   scratch item k of field f, all lanes
 //   b.items(f)                    the same through a local view (get, set):
 //                                 for loops, which would otherwise read the
@@ -35,10 +40,13 @@
 // lanes::Problem (fast_solver_lanes.hpp) or step::StepView (lane_step.hpp)
 // under the same names.
 //
-// The stages are always inlined: the SIMD kernel is compiled once per
-// instruction set, and a stage instantiated in two of those objects must not
-// become one out-of-line symbol with two bodies (kernels/simd/lanes.hpp); its
-// Block types sit in an unnamed namespace for the same reason.
+// Every stage takes the block type B as a template argument, and the SIMD
+// kernel's Block types sit in an unnamed namespace: an instantiation is
+// internal to its instruction set's object, so a stage can never become one
+// out-of-line symbol with two bodies in two of those objects
+// (kernels/simd/lanes.hpp says why that would be wrong). Inlining is left to
+// the compiler, as it was when these stages were written in the kernel; only
+// the few-operation leaves are always inlined.
 //
 // What stays written per side, and why: the loops over the whole structure
 // (K u~ + C v~, the skyline sweeps, the correctors' sweep), which the SIMD
@@ -75,8 +83,7 @@ template <class B, class Q, class P>
 /// y = M x, or y -= M x, for the lanes' nv x nv matrices on their common
 /// pattern (vehicle_start/col); x, y scratch fields.
 template <class B, class Q, class M, class F>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void vehicle_matvec(const B& b, Q& p, const M& matrix, F x, F y,
-                                                                     bool subtract) {
+DRIVEBY_HOST_DEVICE inline void vehicle_matvec(const B& b, Q& p, const M& matrix, F x, F y, bool subtract) {
   using P = typename B::Pack;
   const auto X = b.items(x);
   const auto Y = b.items(y);
@@ -96,9 +103,9 @@ template <class B, class Q, class M, class F>
 /// r_v += E f (or -= with subtract), f the wheels' forces in fv, then
 /// z = A_vv^{-1} r_v.
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void wheel_forces_on_vehicle(const B& b, Q& p, bool subtract) {
+DRIVEBY_HOST_DEVICE inline void wheel_forces_on_vehicle(const B& b, Q& p, bool subtract) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const auto rv = b.items(L.rv);
   const auto fv = b.items(L.fv);
   const int W = p.W, nv = p.nv;
@@ -117,9 +124,9 @@ template <class B, class Q>
 /// The vehicle's predictors p_v, q_v and r_v = F_v - K_vv p_v - C_vv q_v
 /// (the wheels' forces are added by wheel_forces_on_vehicle).
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void vehicle_predictors(const B& b, Q& p) {
+DRIVEBY_HOST_DEVICE inline void vehicle_predictors(const B& b, Q& p) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const int nv = p.nv;
   for (int j = 0; j < nv; ++j) {
     const std::size_t k = static_cast<std::size_t>(j);
@@ -138,10 +145,9 @@ template <class B, class Q>
 /// (wheel_physics.hpp), its part of F - C v~ - K u~ on the beam (beam) and on
 /// the vehicle (fv), and its low-rank columns U (uw), V (vw), B (bw), kappa.
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void wheel_coupling(const B& b, Q& p, const double* pu,
-                                                                     const double* pv) {
+DRIVEBY_HOST_DEVICE inline void wheel_coupling(const B& b, Q& p, const double* pu, const double* pv) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const int W = p.W, nv = p.nv;
   const P v = b.in(p.speed, 0), g = b.in(p.gravity, 0);
   for (int i = 0; i < W; ++i) {
@@ -185,9 +191,9 @@ template <class B, class Q>
 /// r[d] += N (beam - kappa e^T z): the wheels' forces on the structure once
 /// the vehicle is eliminated (z from wheel_forces_on_vehicle).
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void wheel_forces_on_structure(const B& b, Q& p, double* r) {
+DRIVEBY_HOST_DEVICE inline void wheel_forces_on_structure(const B& b, Q& p, double* r) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const int W = p.W, nv = p.nv;
   for (int i = 0; i < W; ++i) {
     if (!b.coupled(i)) continue;  // U = 0
@@ -207,9 +213,9 @@ template <class B, class Q>
 /// V = cK lambda phi, B = 0, and -dK u~ on the right-hand side; then r's
 /// zero row cleared (masked DOFs point at it).
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void damage_columns(const B& b, Q& p, const double* pu, double* r) {
+DRIVEBY_HOST_DEVICE inline void damage_columns(const B& b, Q& p, const double* pu, double* r) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const int W = p.W, R = p.R;
   for (int c = W; c < R; ++c) {
     const std::size_t dc = static_cast<std::size_t>(c - W), cc = static_cast<std::size_t>(c);
@@ -261,9 +267,9 @@ template <class B, class I, class P>
 /// X = V-row^T P-block U-col, Y = B-row^T P-block U-col. P is symmetric, so
 /// one block (block_of(c1, c2, out) for c1 <= c2) serves (c1, c2) and (c2, c1).
 template <class B, class Q, class Blocks>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void capacitance(const B& b, Q& p, const Blocks& block_of) {
+DRIVEBY_HOST_DEVICE inline void capacitance(const B& b, Q& p, const Blocks& block_of) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const auto cols = b.columns();
   const int n = cols.count(), W = p.W;
   const std::size_t R = static_cast<std::size_t>(p.R);
@@ -314,9 +320,9 @@ template <class B, class Q, class Blocks>
 /// diagonal, U on and above it, 1 / U_kk kept apart): every lane of a pack
 /// follows the same operations; a zero or non-finite pivot fails its lane.
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void factor_capacitance(const B& b, Q& p) {
+DRIVEBY_HOST_DEVICE inline void factor_capacitance(const B& b, Q& p) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const std::size_t RR = static_cast<std::size_t>(p.R), n = static_cast<std::size_t>(b.columns().count());
   const auto cap = b.items(L.cap);
   const auto inv_piv = b.items(L.inv_piv);
@@ -333,9 +339,9 @@ template <class B, class Q>
 
 /// t = cap^{-1} s with the factors of factor_capacitance (by slot).
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void solve_capacitance(const B& b, Q& p) {
+DRIVEBY_HOST_DEVICE inline void solve_capacitance(const B& b, Q& p) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const std::size_t RR = static_cast<std::size_t>(p.R), n = static_cast<std::size_t>(b.columns().count());
   const auto cap = b.items(L.cap);
   const auto s = b.items(L.s);
@@ -357,9 +363,9 @@ template <class B, class Q>
 /// t = cap^{-1} s, r -= U t, so that A^{-1} r is then S^{-1} of the original
 /// r (Woodbury).
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void woodbury(const B& b, Q& p, const double* y, double* r) {
+DRIVEBY_HOST_DEVICE inline void woodbury(const B& b, Q& p, const double* y, double* r) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const auto cols = b.columns();
   const int n = cols.count(), W = p.W;
   for (int sc = 0; sc < n; ++sc) {
@@ -400,9 +406,9 @@ template <class B, class Q>
 /// The vehicle's new acceleration a_v = A_vv^{-1} (r_v - sum_w e_w b_w^T un)
 /// and its Newmark corrector.
 template <class B, class Q>
-[[gnu::always_inline]] DRIVEBY_HOST_DEVICE inline void correct_vehicle(const B& b, Q& p, const double* un) {
+DRIVEBY_HOST_DEVICE inline void correct_vehicle(const B& b, Q& p, const double* un) {
   using P = typename B::Pack;
-  const auto& L = b.layout();
+  const auto L = b.layout();
   const int W = p.W, nv = p.nv;
   if (nv == 0) return;
   for (int i = 0; i < W; ++i) {
