@@ -19,6 +19,12 @@
 // (the mat-vec by slices of rows, the sweeps, the correctors), the packed
 // kinematics, the columns a block couples and the P blocks kept per block.
 //
+// Longer than ~600 lines on purpose: it is the whole of what runs per
+// instruction set, one translation unit compiled three times; the stages
+// shared with the one-lane step already live in lane_stages.hpp, and what is
+// left (the kinematics, the P blocks, the structure-wide loops) is this
+// kernel's own.
+//
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
 // wheels' mass-dominated couplings, close to I + (positive definite), and a
