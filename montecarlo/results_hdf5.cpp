@@ -316,6 +316,36 @@ void attach_scale(hid_t dset, hid_t scale, unsigned dim, const std::string& name
   ok(H5DSattach_scale(dset, scale, dim), file, "attach a dimension scale to " + name, 0);
 }
 
+Handle open_dataset(hid_t group, const char* name, const std::string& file) {
+  return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file, std::string("open ") + name), H5Dclose);
+}
+
+/// A fixed dimension of n entries whose coordinate is the index 0..n-1.
+Handle index_scale(hid_t group, const char* name, std::size_t n, const std::string& file) {
+  const hsize_t dims = n;
+  Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
+  Handle d(ok(H5Dcreate2(group, name, H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file,
+              std::string("create ") + name),
+           H5Dclose);
+  std::vector<std::uint64_t> index(n);
+  for (std::size_t i = 0; i < n; ++i) index[i] = i;
+  if (n) ok(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, index.data()), file, name, 0);
+  ok(H5DSset_scale(d.get(), name), file, std::string("dimension scale ") + name, 0);
+  return d;
+}
+
+/// A dimension that grows with the rows written (uint64, chunked).
+Handle growing_scale(hid_t group, const char* name, hsize_t chunk, const std::string& file) {
+  const hsize_t zero = 0, unlimited = H5S_UNLIMITED;
+  Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
+  Handle dcpl = chunked_plist(1, &chunk, file);
+  Handle d(ok(H5Dcreate2(group, name, H5T_STD_U64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file,
+              std::string("create ") + name),
+           H5Dclose);
+  ok(H5DSset_scale(d.get(), name), file, std::string("dimension scale ") + name, 0);
+  return d;
+}
+
 /// The conditions of a crossing over a dimension (`sample` of the grid,
 /// `crossing` of /features): the coordinates xarray attaches to the arrays
 /// along it (the `coordinates` attribute, CF conventions).
@@ -423,20 +453,10 @@ class SampleGrid {
   std::uint64_t in_file() const { return in_file_; }
 
   void create(hid_t root) {
-    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
-    {
-      Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
-      Handle dcpl = chunked_plist(1, &chunk, file_);
-      sample_ = Handle(ok(H5Dcreate2(root, "sample", H5T_STD_U64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
-                          file_, "create sample"),
-                       H5Dclose);
-      ok(H5DSset_scale(sample_.get(), "sample"), file_, "dimension scale sample", 0);
-      write_string_attribute(sample_.get(), "long_name", "global sample index: scenario x samples + sample", file_);
-    }
-    Handle frame = fixed_scale(root, "frame", frames_);
-    std::vector<std::uint64_t> index(frames_);
-    for (std::size_t j = 0; j < frames_; ++j) index[j] = j;
-    write_all(frame.get(), H5T_NATIVE_UINT64, index.data(), "frame");
+    const hsize_t chunk = chunk_;
+    sample_ = growing_scale(root, "sample", chunk, file_);
+    write_string_attribute(sample_.get(), "long_name", "global sample index: scenario x samples + sample", file_);
+    const Handle frame = index_scale(root, "frame", frames_, file_);
     Handle assessment = fixed_strings(root, "assessment", labels());
     ok(H5DSset_scale(assessment.get(), "assessment"), file_, "dimension scale assessment", 0);
     {
@@ -478,10 +498,10 @@ class SampleGrid {
   /// Resume: false for a file written before the grid (it goes on without).
   bool open(hid_t root) {
     if (H5Lexists(root, "di", H5P_DEFAULT) <= 0) return false;
-    sample_ = open_dataset(root, "sample");
-    position_ = open_dataset(root, "position");
-    ok_ = open_dataset(root, "ok");
-    for (const std::string& a : arrays_) arrays_dset_.push_back(open_dataset(root, a.c_str()));
+    sample_ = open_dataset(root, "sample", file_);
+    position_ = open_dataset(root, "position", file_);
+    ok_ = open_dataset(root, "ok", file_);
+    for (const std::string& a : arrays_) arrays_dset_.push_back(open_dataset(root, a.c_str(), file_));
     if (!conditions_.open(root, file_)) throw ResultsError(file_ + ": /di without /speed_kmh (damaged file?)");
     std::vector<double> p(frames_);
     ok(H5Dread(position_.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()), file_, "read position",
@@ -564,9 +584,6 @@ class SampleGrid {
     for (std::size_t a = 0; a < assessments(); ++a) out.push_back(feature_[a] + ":n" + std::to_string(crossings_[a]));
     return out;
   }
-  Handle open_dataset(hid_t group, const char* name) {
-    return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file_, std::string("open ") + name), H5Dclose);
-  }
   Handle fixed_dataset(hid_t group, const char* name, hid_t type, std::size_t n) {
     const hsize_t dims = n;
     Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
@@ -576,11 +593,6 @@ class SampleGrid {
   }
   void write_all(hid_t d, hid_t mem_t, const void* data, const char* name) {
     ok(H5Dwrite(d, mem_t, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), file_, std::string("write ") + name, 0);
-  }
-  Handle fixed_scale(hid_t group, const char* name, std::size_t n) {
-    Handle d = fixed_dataset(group, name, H5T_STD_U64LE, n);
-    ok(H5DSset_scale(d.get(), name), file_, std::string("dimension scale ") + name, 0);
-    return d;
   }
   Handle fixed_strings(hid_t group, const char* name, const std::vector<std::string>& values) {
     const Handle t = vlen_string();
@@ -756,9 +768,7 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   }
 
  private:
-  Handle open_dataset(hid_t group, const char* name) {
-    return Handle(ok(H5Dopen2(group, name, H5P_DEFAULT), file_, std::string("open ") + name), H5Dclose);
-  }
+  Handle open_dataset(hid_t group, const char* name) { return montecarlo::open_dataset(group, name, file_); }
 
   /// Crossings per /features chunk: about 1 MiB (HDF5's chunk cache) of the widest variant.
   std::size_t feature_chunk() const {
@@ -802,11 +812,12 @@ class Hdf5SamplesWriter final : public SamplesWriter {
     ok(H5DSset_scale(crossing_.get(), "crossing"), file_, "dimension scale crossing", 0);
     crossing_conditions_.create(group, crossing_.get(), chunk, file_);
     const std::string coordinates = "sample " + Conditions::names();
-    const Handle frame = index_scale(group, "frame", frames_);
+    const Handle frame = index_scale(group, "frame", frames_, file_);
     attach(sample_.get(), crossing_.get(), 0, "sample");
     for (std::size_t v = 0; v < coefficients_.size(); ++v) {
       const std::string name = features_dataset(study_, v, "mfcc");
-      const Handle coefficient = index_scale(group, features_dataset(study_, v, "coefficient").c_str(), coefficients_[v]);
+      const Handle coefficient =
+          index_scale(group, features_dataset(study_, v, "coefficient").c_str(), coefficients_[v], file_);
       attach(mfcc_[v].get(), crossing_.get(), 0, name);
       attach(mfcc_[v].get(), frame.get(), 1, name);
       attach(mfcc_[v].get(), coefficient.get(), 2, name);
@@ -817,34 +828,11 @@ class Hdf5SamplesWriter final : public SamplesWriter {
   }
 
   void attach(hid_t dset, hid_t scale, unsigned dim, const std::string& name) {
-    ok(H5DSattach_scale(dset, scale, dim), file_, "attach a dimension scale to " + name, 0);
-  }
-
-  /// A fixed dimension of n entries whose coordinate is the index 0..n-1.
-  Handle index_scale(hid_t group, const char* name, std::size_t n) {
-    const hsize_t dims = n;
-    Handle space(H5Screate_simple(1, &dims, nullptr), H5Sclose);
-    Handle d(ok(H5Dcreate2(group, name, H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_,
-                std::string("create ") + name),
-             H5Dclose);
-    std::vector<std::uint64_t> index(n);
-    for (std::size_t i = 0; i < n; ++i) index[i] = i;
-    if (n) ok(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, index.data()), file_, name, 0);
-    ok(H5DSset_scale(d.get(), name), file_, std::string("dimension scale ") + name, 0);
-    return d;
+    attach_scale(dset, scale, dim, name, file_);
   }
 
   /// /row, growing with the columns: their common dimension.
-  Handle create_row_scale(hid_t group) {
-    const hsize_t zero = 0, unlimited = H5S_UNLIMITED, chunk = chunk_;
-    Handle space(H5Screate_simple(1, &zero, &unlimited), H5Sclose);
-    Handle dcpl = chunked_plist(1, &chunk, file_);
-    Handle d(ok(H5Dcreate2(group, "row", H5T_STD_U64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), file_,
-                "create row"),
-             H5Dclose);
-    ok(H5DSset_scale(d.get(), "row"), file_, "dimension scale row", 0);
-    return d;
-  }
+  Handle create_row_scale(hid_t group) { return growing_scale(group, "row", chunk_, file_); }
 
   void push(const SampleRow& row) {
     std::size_t k = 0;

@@ -4,7 +4,8 @@ Every function calls the C++ code behind the matching command (see
 docs/python.md): ``simulate`` and ``modes`` (``driveby simulate`` /
 ``driveby modes``), ``mfcc`` and ``di`` (``driveby mfcc`` / ``driveby di``),
 ``run_study`` (``driveby study``) and ``analyze`` (``driveby analyze``);
-``load_study`` reads a study's output directory into pandas.
+``load_study`` reads a study's output directory into pandas,
+``load_features`` samples.h5's per-crossing MFCC into xarray.
 
 Bad input raises :class:`InputError` (a ``ValueError``) with the message the
 command line prints; an argument of the wrong type raises ``TypeError``
