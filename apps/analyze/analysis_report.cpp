@@ -47,13 +47,6 @@ const char* gpd_status(st::GpdStatus g) {
 
 const char* interval_name(st::AucInterval i) { return i == st::AucInterval::logit ? "logit" : "clamp"; }
 
-/// One status per POD fit: the fit's own when it has no estimate, else what it supports about a90.
-const char* pod_status_name(const st::PodFit& f) {
-  return f.status == st::PodStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
-}
-const char* ahat_status_name(const st::AhatFit& f) {
-  return f.status == st::AhatStatus::ok ? st::to_string(f.a_p_status) : st::to_string(f.status);
-}
 
 // ---------------------------------------------------------------- rows of each table
 /// The variant a row belongs to (its feature name and n).
@@ -309,7 +302,7 @@ const Fields<PodRow> kPod = condition_fields<PodRow>({
     {"slope_p_value", [](const PodRow& x) { return CsvCell(x.est(x.p.fit.slope_p_value)); }},
     {"severity_min_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_min); }},
     {"severity_max_fraction", [](const PodRow& x) { return CsvCell(x.p.fit.severity_max); }},
-    {"a90_status", [](const PodRow& x) { return CsvCell(pod_status_name(x.p.fit)); }},
+    {"a90_status", [](const PodRow& x) { return CsvCell(st::reported_status(x.p.fit)); }},
     {"a90_fraction", [](const PodRow& x) { return CsvCell(x.rep().a_p); }},
     {"se_log_a90", [](const PodRow& x) { return CsvCell(std::isfinite(x.rep().a_p) ? x.p.fit.se_log_a_p : kNaN); }},
     {"a90_95_method", [](const PodRow&) { return CsvCell("likelihood_ratio"); }},
@@ -551,7 +544,7 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
     if (!cr.pod) continue;
     // A fit without an estimate says why in its own warnings.
     if (cr.pod->fit.status == st::PodStatus::ok && cr.pod->fit.a_p_status != st::PodApStatus::ok)
-      w.push_back(group_text(c, r, k) + ": POD: " + pod_status_name(cr.pod->fit));
+      w.push_back(group_text(c, r, k) + ": POD: " + st::reported_status(cr.pod->fit));
     for (const auto& x : cr.pod->warnings) w.push_back(group_text(c, r, k) + ": POD: " + x);
   }
   for (const auto& x : c.extra_warnings) w.push_back(x);
@@ -770,7 +763,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"severity_min", jnum(f.severity_min)},
                     {"severity_max", jnum(f.severity_max)},
                     {"slope_p_value", est(f.slope_p_value)},
-                    {"a90_status", pod_status_name(f)},
+                    {"a90_status", st::reported_status(f)},
                     {"a90", jnum(rp.a_p)},
                     {"a90_95", jnum(rp.a_p_conf_lr)},
                     {"a90_95_method", "likelihood_ratio"},
@@ -951,20 +944,31 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
   const auto& scen = c.study.scenarios;
   const auto& o = c.options;
   std::map<std::size_t, std::vector<std::string>> lines_by_condition;
+  std::map<std::size_t, bool> all_drawn;  // by group: every damaged scenario a random case
   for (const auto& d : r.damaged) {
     const Scenario& sc = scen[r.cell_scenario(d.scenario)];
     const std::size_t k = group_of(c, r, d.scenario);
     const double thr = r.conditions[k].threshold_value();
     const auto& w = d.localisation.within_tolerance;
-    std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage + " (severity " + num(sc.severity) +
-                       " at " + num(sc.position) + " m, n = " + std::to_string(r.scenarios[d.scenario].records.size()) +
-                       "):";
-    line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
-            num(w.wilson_lower) + ", " + num(w.wilson_upper) + "], median error " + num(d.localisation.median_error) +
-            " m";
-    if (d.max_localisation)
-      line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
-              ", median error " + num(d.max_localisation->median_error) + " m";
+    // A random case's scenario row holds the bounds of its draws, not one
+    // damage: its localisation and POD are against the draws (random damage line).
+    const bool drawn = sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario];
+    if (!drawn) all_drawn[k] = false;
+    else if (!all_drawn.count(k)) all_drawn[k] = true;
+    std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage +
+                       (drawn ? std::string(" (damage drawn per sample") :
+                                " (severity " + num(sc.severity) + " at " + num(sc.position) + " m") +
+                       ", n = " + std::to_string(r.scenarios[d.scenario].records.size()) + "):";
+    if (drawn) {
+      line += "\n      localisation and POD against the drawn damage: the random damage line below";
+    } else {
+      line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
+              num(w.wilson_lower) + ", " + num(w.wilson_upper) + "] (" + num(o.confidence) +
+              " Wilson), median error " + num(d.localisation.median_error) + " m";
+      if (d.max_localisation)
+        line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
+                ", median error " + num(d.max_localisation->median_error) + " m";
+    }
     if (!d.detection) {
       lines_by_condition[k].push_back(line + "\n      no healthy samples at this condition: no AUC");
       continue;
@@ -974,7 +978,9 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     line += "\n      AUC " + num(A.auc) + " [" + num(A.delong_lower) + ", " + num(A.delong_upper) + "] DeLong";
     if (A.bootstrap_replicates > 0)
       line += ", [" + num(A.bootstrap_lower) + ", " + num(A.bootstrap_upper) + "] bootstrap";
-    line += "; TPR at FAR " + num(o.far) + ": " + num(d.detection->at_far.tpr) + "; detected above the threshold " +
+    // The ROC's best vertex with in-sample FPR <= far: not the threshold's detection rate beside it.
+    line += "; ROC TPR at in-sample FPR <= " + num(o.far) + ": " + num(d.detection->at_far.tpr) +
+            "; detected above the threshold " +
             num(thr) + ": " + std::to_string(det.successes) + "/" + std::to_string(det.trials) + " = " +
             num(det.estimate) + " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "] (" +
             num(o.confidence) + " Wilson)";
@@ -994,7 +1000,8 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
       t += threshold_text(*cr.threshold, o, score_name(c));
     for (const auto& l : lines_by_condition[k]) t += l + "\n";
     if (!cr.pod) continue;
-    t += pod_text(*cr.pod, o);
+    if (all_drawn.count(k) && all_drawn[k]) t += "  POD: against the drawn severities, in the random damage line below\n";
+    else t += pod_text(*cr.pod, o);
   }
   if (show_labels(c, r)) {
     t += "frontier (crossings needed for a detection rate whose " + num(o.confidence) + " lower bound reaches " +
@@ -1074,7 +1081,7 @@ const Fields<RandomGroupRow> kPodSeverity = condition_fields<RandomGroupRow>({
     {"sigma", [](const RandomGroupRow& x) { return CsvCell(x.pod(x.g.pod ? x.g.pod->sigma : kNaN)); }},
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
-    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? pod_status_name(*x.g.pod) : "no_fit"); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::reported_status(*x.g.pod) : "no_fit"); }},
     {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.pod ? st::pod_reported(*x.g.pod).a_p : kNaN); }},
     {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("likelihood_ratio"); }},
     {"a90_95_fraction",
@@ -1107,7 +1114,7 @@ const Fields<RandomGroupRow> kAhat = condition_fields<RandomGroupRow>({
     {"pod_level", [](const RandomGroupRow& x) { return CsvCell(x.o.pod_level); }},
     {"confidence", [](const RandomGroupRow& x) { return CsvCell(x.o.confidence); }},
     {"slope_p_value", [](const RandomGroupRow& x) { return CsvCell(x.fit(x.g.ahat ? x.g.ahat->slope_p_value : kNaN)); }},
-    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? ahat_status_name(*x.g.ahat) : "no_fit"); }},
+    {"a90_status", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::reported_status(*x.g.ahat) : "no_fit"); }},
     {"a90_fraction", [](const RandomGroupRow& x) { return CsvCell(x.g.ahat ? st::ahat_reported(*x.g.ahat).a_p : kNaN); }},
     {"a90_95_method", [](const RandomGroupRow&) { return CsvCell("wald"); }},
     {"a90_95_fraction",
@@ -1234,14 +1241,14 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
       const bool ok = g.pod->estimable();
       const st::PodReported rp = st::pod_reported(*g.pod);
       (void)ok;
-      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", pod_status_name(*g.pod)},
+      e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", st::reported_status(*g.pod)},
                        {"n_hits", g.pod->n_hits}, {"a90", jnum(rp.a_p)}, {"a90_95", jnum(rp.a_p_conf_lr)},
                        {"a90_95_method", "likelihood_ratio"}, {"a90_95_wald", jnum(rp.a_p_conf_wald)}};
     }
     if (g.ahat) {
       const bool ok = g.ahat->estimable();
       const st::AhatReported ra = st::ahat_reported(*g.ahat);
-      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"a90_status", ahat_status_name(*g.ahat)},
+      e["ahat"] = {{"status", st::to_string(g.ahat->status)}, {"a90_status", st::reported_status(*g.ahat)},
                    {"b0", jnum(g.ahat->b0)}, {"b1", jnum(g.ahat->b1)}, {"tau", jnum(g.ahat->tau)},
                    {"slope_p_value", jnum(g.ahat->slope_p_value)}, {"a90", jnum(ra.a_p)},
                    {"a90_95", jnum(ra.a_p_conf)}, {"a90_95_method", "wald"},
@@ -1296,13 +1303,13 @@ std::string random_damage_summary(const AnalysisContext& c, const st::AnalysisRe
     t += "random damage, " + group_text(c, r, g.group) + ": " + std::to_string(g.records.size()) + " assessments";
     if (g.pod) {
       const st::PodReported rp = st::pod_reported(*g.pod);
-      if (std::string_view(pod_status_name(*g.pod)) == "ok")
+      if (std::string_view(st::reported_status(*g.pod)) == "ok")
         t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95 " + num(rp.a_p_conf_lr) + " (likelihood ratio" +
              (std::isfinite(rp.a_p_conf_wald) ? "; Wald " + num(rp.a_p_conf_wald) : std::string()) + ")";
       else if (std::isfinite(rp.a_p))
-        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95: " + pod_status_name(*g.pod);
+        t += "; hit/miss a90 " + num(rp.a_p) + ", a90/95: " + st::reported_status(*g.pod);
       else
-        t += std::string("; hit/miss POD: ") + pod_status_name(*g.pod);
+        t += std::string("; hit/miss POD: ") + st::reported_status(*g.pod);
     }
     if (g.ahat) t += ahat_text(*g.ahat, c.options);
     if (g.localisation)
