@@ -5,6 +5,8 @@
 // scan keeps whole committed samples, and a damaged file is a ResultsError.
 #include "montecarlo/results.hpp"
 
+#include "hdf5_reader.hpp"
+
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -172,4 +174,41 @@ TEST_F(ResultsHdf5, DamagedFilesAreResultsErrorsNamingTheFile) {
   // A samples.csv is no samples.h5, and the reverse.
   std::ofstream(dir_ / "text.h5") << "scenario,sample\n";
   EXPECT_THROW(read_all(dir_ / "text.h5", st_), ResultsError);
+}
+
+TEST_F(ResultsHdf5, RootArraysHoldEachSamplesAssessmentsFailedOnesNaN) {
+  // di[sample, assessment, frame] and ok[sample, assessment] against the
+  // results written (sample 3's variant "low" failed), after a resume that
+  // cuts a chunk (7 rows per chunk: 2 samples' arrays per chunk here).
+  const fs::path one = dir_ / "arrays.h5";
+  write(one, SamplesFormat::hdf5, 0, 3, {}, 7);
+  SamplesOutput o;
+  o.format = SamplesFormat::hdf5;
+  write(one, SamplesFormat::hdf5, 3, 5, scan_samples(one, st_, o), 7);
+  namespace h5 = driveby::test::h5;
+  const h5::File f(one);
+  ASSERT_TRUE(f.ok());
+  const std::size_t S = 5, A = 4, F = kFrames;
+  ASSERT_EQ(h5::dims(f, "/di"), (std::vector<hsize_t>{S, A, F}));
+  EXPECT_EQ(h5::read_strings(f, "/assessment"),
+            (std::vector<std::string>{"paper:n1", "paper:n2", "low:n1", "low:n2"}));
+  EXPECT_EQ(h5::read<std::uint64_t>(f, "/crossings"), (std::vector<std::uint64_t>{1, 2, 1, 2}));
+  EXPECT_EQ(h5::read<std::uint64_t>(f, "/sample"), (std::vector<std::uint64_t>{0, 1, 2, 3, 4}));
+  const std::vector<double> di = h5::read<double>(f, "/di"), speed = h5::read<double>(f, "/speed_kmh");
+  const std::vector<std::uint8_t> ok = h5::read<std::uint8_t>(f, "/ok");
+  const std::vector<double> position = h5::read<double>(f, "/position");
+  for (std::size_t j = 0; j < F; ++j) EXPECT_EQ(position[j], 0.7 * static_cast<double>(j));
+  for (std::uint64_t s = 0; s < S; ++s) {
+    const SampleResult r = result(s);
+    EXPECT_EQ(speed[s], r.draw.test.speed_kmh);
+    for (std::size_t a = 0; a < A; ++a) {
+      const AssessmentResult& x = r.assessments[a];
+      EXPECT_EQ(ok[s * A + a], x.ok ? 1 : 0) << s << " " << a;
+      for (std::size_t j = 0; j < F; ++j) {
+        const double got = di[(s * A + a) * F + j];
+        if (x.ok) EXPECT_EQ(got, x.di[j]) << s << " " << a << " " << j;
+        else EXPECT_TRUE(std::isnan(got)) << s << " " << a << " " << j;
+      }
+    }
+  }
 }
