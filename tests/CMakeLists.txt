@@ -132,6 +132,37 @@ add_test(NAME Layering.EngineCheckRefusesAClusterInclude
 set_tests_properties(Layering.EngineCheckRefusesAClusterInclude PROPERTIES
                      PASS_REGULAR_EXPRESSION "reaches_cluster.hpp: #include \"montecarlo/cluster/study_mpi.hpp\" \\(the engine")
 
+# One owner per file kind (docs/design.md, "Results files"): the schema, the
+# file primitives and each samples format build on the schema alone, never on
+# the front door results.hpp that picks between them (the old results.cpp <->
+# results_hdf5.cpp cycle), and neither format includes the other. The
+# fixture, the old include, shows the check fails.
+set(DRIVEBY_RESULTS_OWNERS "montecarlo/results_schema.*;montecarlo/result_files.*;montecarlo/csv_rows.hpp;montecarlo/samples_csv.*;montecarlo/samples_hdf5.*")
+add_test(NAME Layering.ResultsOwnersIncludeNoFrontDoor
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=${DRIVEBY_RESULTS_OWNERS}"
+                 "-DFORBIDDEN=^montecarlo/results\\.hpp$" "-DWHY=results.hpp dispatches to this file"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.ResultsCheckRefusesTheOldCycle
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/includes_violation
+                 "-DSOURCES=${DRIVEBY_RESULTS_OWNERS}"
+                 "-DFORBIDDEN=^montecarlo/results\\.hpp$" "-DWHY=results.hpp dispatches to this file"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+set_tests_properties(Layering.ResultsCheckRefusesTheOldCycle PROPERTIES
+                     PASS_REGULAR_EXPRESSION "samples_hdf5.hpp: #include \"montecarlo/results.hpp\" \\(results.hpp dispatches")
+add_test(NAME Layering.SamplesCsvIncludesNoHdf5
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/samples_csv.*;montecarlo/csv_rows.hpp"
+                 "-DFORBIDDEN=^montecarlo/samples_hdf5\\.hpp$" "-DWHY=each samples format has one owner"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.SamplesHdf5IncludesNoCsv
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/samples_hdf5.*"
+                 "-DFORBIDDEN=^montecarlo/(samples_csv|csv_rows)\\.hpp$" "-DWHY=each samples format has one owner"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.ResultsSchemaIncludesNoFormat
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/results_schema.*"
+                 "-DFORBIDDEN=^montecarlo/(samples_csv|samples_hdf5|csv_rows|result_files|results)\\.hpp$"
+                 "-DWHY=the schema is format-free"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+
 # The installed package works for another project: install into a scratch
 # prefix, then configure and build a consumer that links driveby::kernels.
 add_test(NAME Install.FindPackageConsumer

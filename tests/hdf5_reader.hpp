@@ -1,6 +1,6 @@
 #pragma once
 // A reader of samples.h5 for tests, on the HDF5 C API directly (not through
-// montecarlo/results_hdf5): what the tests compare is what the file holds.
+// montecarlo/samples_hdf5): what the tests compare is what the file holds.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 

@@ -1,4 +1,4 @@
-// montecarlo/results_hdf5 through the format-free SamplesWriter and
+// montecarlo/samples_hdf5 through the format-free SamplesWriter and
 // read_samples: samples.h5 reads back as the very rows samples.csv does
 // (every cell, bit for bit: empty ids, the 2^64 - 1 baseline id, failed
 // assessments, several (variant, n), commits that cut chunks), the resume

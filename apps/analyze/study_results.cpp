@@ -3,7 +3,7 @@
 #include "apps/common/csv_table.hpp"
 #include "apps/common/directory_lock.hpp"
 #include "apps/common/input_error.hpp"
-#include "montecarlo/results_hdf5.hpp"
+#include "montecarlo/samples_hdf5.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -115,9 +115,10 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
     throw InputError(dir.string() + ": not a directory (give the --out directory of `driveby study`)");
   const fs::path sj = dir / "study.json", sc = dir / "scenarios.csv";
   // samples.h5 when the study wrote HDF5 ([output] format), else samples.csv.
-  const fs::path sm = options.source == "h5" || (options.source != "csv" && fs::exists(dir / "samples.h5"))
-                         ? dir / "samples.h5"
-                         : dir / "samples.csv";
+  const mc::SamplesFormat format = options.source == "h5"    ? mc::SamplesFormat::hdf5
+                                   : options.source == "csv" ? mc::SamplesFormat::csv
+                                                             : mc::format_of(dir);
+  const fs::path sm = dir / mc::samples_file_name(format);
   for (const auto& p : {sj, sc, sm})
     if (!fs::exists(p))
       throw InputError(dir.string() + ": not a study's output directory: no " + p.filename().string() +
@@ -144,7 +145,7 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
                          "killed; analysing the samples written so far (--resume continues it)");
   else if (status != "complete")
     s.warnings.push_back("study status is '" + status + "', not 'complete': analysing the samples written so far");
-  if (sm.extension() == ".h5") check_samples_hash(sm, s.meta["study_hash"].get<std::string>(), running);
+  if (format == mc::SamplesFormat::hdf5) check_samples_hash(sm, s.meta["study_hash"].get<std::string>(), running);
   s.frames = s.meta["frames"].get<std::size_t>();
   if (s.frames < 1) throw InputError(sj.string() + ": frames must be >= 1");
   const std::uint64_t per = s.meta["samples_per_scenario"].get<std::uint64_t>();

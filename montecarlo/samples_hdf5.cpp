@@ -1,4 +1,4 @@
-#include "montecarlo/results_hdf5.hpp"
+#include "montecarlo/samples_hdf5.hpp"
 
 #include <hdf5.h>
 #include <hdf5_hl.h>  // H5DS: dimension scales
@@ -991,13 +991,6 @@ struct ReadColumn {
   std::vector<std::string> t;
 };
 
-bool optional_column(std::string_view name) {
-  if (name == "feature" || name == "crossings" || name.starts_with("damage_")) return true;
-  for (ScoreKind k : kScoreKinds)
-    if (name == to_string(k)) return true;
-  return false;
-}
-
 void read_block(ReadColumn& c, hsize_t at, hsize_t n, const std::string& file, const std::string& name) {
   Handle fs(ok(H5Dget_space(c.dset.get()), file, name), H5Sclose);
   ok(H5Sselect_hyperslab(fs.get(), H5S_SELECT_SET, &at, nullptr, &n, nullptr), file, name, 0);
@@ -1070,7 +1063,7 @@ SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const Sa
     if (H5Lexists(g.get(), name, H5P_DEFAULT) <= 0) {
       if (scored)
         throw ResultsError(file + ": malformed: no dataset /samples/" + name + " although study.json lists that score");
-      if (optional_column(name)) return;
+      if (may_be_absent(name)) return;
       throw ResultsError(file + ": malformed: no dataset /samples/" + std::string(name) +
                          "; not a driveby study's output?");
     }

@@ -1,8 +1,8 @@
 #pragma once
-// samples.h5: the HDF5 form of samples.csv (layout: docs/studies.md), beside
-// results.hpp, which owns the columns and the row checks; use the format-free
-// entry points there (read_samples, scan_samples, open_samples_writer),
-// which come here for a path ending in .h5.
+// samples.h5: the HDF5 form of samples.csv (layout: docs/studies.md), built
+// on results_schema.hpp (the columns and the row checks) alone; use the
+// format-free entry points of results.hpp (read_samples, scan_samples,
+// open_samples_writer), which come here for samples.h5 (format_of).
 //
 // Durability: rows reach the file a chunk at a time (SamplesOutput::
 // chunk_rows). After each write the root attributes rows_committed and
@@ -12,7 +12,7 @@
 // a chunk a crash left half written is reported, never read as numbers.
 // HDF5's own error printing is turned off: every failure is a ResultsError
 // naming the file.
-#include "montecarlo/results.hpp"
+#include "montecarlo/results_schema.hpp"
 
 #include <cstdint>
 #include <filesystem>
