@@ -354,6 +354,11 @@ void read_model_sections(const toml::value& root, const DocumentReader& doc, con
   st.synthesis = irr.synthesis;
   read_bridge(bridge, st.model.bridge);
   res["bridge"].erase("damage");
+}
+
+/// The model's own checks at the grid's speeds, after [grid] and
+/// [variability] are read.
+void check_model_sections(const toml::value& root, const std::string& file, mc::Study& st) {
   // The model's own checks, naming the key and line that set it, before
   // features are planned on it; the longest crossing is the slowest.
   mc::CrossingDraw d;
@@ -613,14 +618,15 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
   const DocumentReader doc(sections, file,
                            {"study", "grid", "variability", "features", "assessment", "vehicle", "track", "bridge", "scores",
                             "output"});
-  // The order of the sections matters: the model is checked at the grid's
-  // speeds and jitter, the features on the model, the scores on the
-  // assessment. [grid] comes before [bridge], so a damage region without a
-  // position defaults to half the default span, not the study's.
+  // The order of the sections matters: the model before [grid], whose
+  // damage regions default to the middle of the study's span; the model
+  // checked at the grid's speeds and jitter; the features on the model; the
+  // scores on the assessment.
   read_study_section(doc, c);
+  read_model_sections(root, doc, file, st, res);
   read_grid(root, file, st, res);
   read_variability(root, file, st, res);
-  read_model_sections(root, doc, file, st, res);
+  check_model_sections(root, file, st);
   read_feature_variants(root, file, st, res);
   read_assessment(root, file, st, res);
   read_scores(root, file, st, res);
