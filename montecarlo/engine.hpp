@@ -122,7 +122,7 @@ struct Progress {
 };
 
 /// A static share of the chunks among cooperating processes (the MPI ranks
-/// of apps/study_mpi): chunk k, the samples [first + k c, first + (k + 1) c)
+/// of montecarlo/cluster/study_mpi): chunk k, the samples [first + k c, first + (k + 1) c)
 /// with c = chunk_samples(study, lanes), is computed by rank k % ranks. A
 /// rank's sink receives its own chunks only, in order; every rank must use
 /// the same study, lanes, first and stop_after, or the chunks do not tile.
@@ -169,7 +169,7 @@ struct EngineOptions {
   /// /features); off, nothing is copied.
   bool keep_features = false;
   /// With a partition of several ranks: each rank simulates its share of the
-  /// training crossings and this completes the set (apps/study_mpi: an
+  /// training crossings and this completes the set (montecarlo/cluster/study_mpi: an
   /// MPI_Allgatherv). Empty: every rank simulates all of them.
   TrainingExchange share_training;
 };
