@@ -66,8 +66,8 @@ struct BridgeFramingOptions {
   double window_over_hop = kPaperWindowOverHop;    ///< window / hop (paper 64/30)
   /// > 0: every frame is this many samples long, whatever the speed (the
   /// centres stay on x_j); 0: the paper's round(hop_samples x window_over_hop),
-  /// a whole number of samples that steps with the speed (223..234 samples
-  /// over 144 +- 3 km/h at 1 kHz), so features jump between speeds.
+  /// a whole number of samples that steps with the speed (about 224..234 samples
+  /// over 144 +- 3 km/h at fs = 2 kHz, dt = 0.5 ms), so features jump between speeds.
   std::size_t window = 0;
 };
 
