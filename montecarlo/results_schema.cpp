@@ -10,10 +10,7 @@ namespace driveby::montecarlo {
 
 namespace cell {
 void put(std::string& out, double v) {
-  if (std::isnan(v)) return;
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, r.ptr);
+  if (!std::isnan(v)) append_shortest(out, v);  // NaN: an empty cell
 }
 void put(std::string& out, std::uint64_t v) {
   char buf[32];

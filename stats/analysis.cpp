@@ -1,7 +1,8 @@
 #include "stats/analysis.hpp"
 
+#include "kernels/common/format.hpp"
+
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -23,12 +24,7 @@ std::string num(double v) {
 }
 
 /// A value as typed back to the user (shortest round trip; nan, inf spelled out).
-std::string text(double v) {
-  if (std::isnan(v)) return "nan";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string text(double v) { return shortest_number(v); }
 
 }  // namespace
 

@@ -1,9 +1,9 @@
 #include "apps/common/csv_table.hpp"
 
 #include "kernels/common/csv_cells.hpp"
+#include "kernels/common/format.hpp"
 #include "montecarlo/results.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -104,12 +104,7 @@ const std::vector<double>& CsvTable::column(std::string_view name) const {
   throw InputError(source_ + ": no column '" + std::string(name) + "' (available: " + avail + ")");
 }
 
-std::string format_number(double v) {
-  if (std::isnan(v)) return {};
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string format_number(double v) { return std::isnan(v) ? std::string() : shortest_number(v); }
 
 CsvCell::CsvCell(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) {

@@ -1,0 +1,48 @@
+#pragma once
+// What is wrong with a set of options, and where: the one validation idiom
+// of the project. Every options struct answers
+//
+//     bool IsValid(Problem* problem = nullptr) const;
+//
+// (Ceres' Options::IsValid, with the failing key carried beside the text).
+// `key` is the name a user sets, relative to the struct ("frames",
+// "residual.ridge", "damage[2].severity"); a caller that knows where the
+// struct came from prefixes it (Problem::under) and names the file or flag,
+// so no message is ever parsed back into its key. `what` reads after the
+// key: "0.7 must lie in (0, 1)".
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+
+namespace driveby {
+
+struct Problem {
+  std::string key;   ///< dotted key of the option at fault, relative to the checked struct; empty: the whole
+  std::string what;  ///< why, to be read after the key
+
+  /// "key: what", or `what` alone when no key is named.
+  std::string message() const { return key.empty() ? what : key + ": " + what; }
+  /// The same problem seen from an enclosing struct or section: `prefix.key`.
+  Problem under(std::string_view prefix) const {
+    if (prefix.empty()) return *this;
+    return {key.empty() ? std::string(prefix) : std::string(prefix) + "." + key, what};
+  }
+};
+
+/// For IsValid's bodies: sets *out (when given) and returns false.
+inline bool fail(Problem* out, std::string key, std::string what) {
+  if (out) *out = Problem{std::move(key), std::move(what)};
+  return false;
+}
+
+/// For callers that cannot go on: throws std::invalid_argument with
+/// "context: key: what" when `options` is not valid.
+template <class Options>
+void require_valid(const Options& options, std::string_view context) {
+  Problem p;
+  if (!options.IsValid(&p))
+    throw std::invalid_argument(context.empty() ? p.message() : std::string(context) + ": " + p.message());
+}
+
+}  // namespace driveby
