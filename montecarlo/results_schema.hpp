@@ -11,6 +11,7 @@
 // column (a feature variant, crossings per assessment, another score) is one
 // line there plus where its value comes from.
 #include "montecarlo/engine.hpp"
+#include "montecarlo/results_error.hpp"
 
 #include <array>
 #include <concepts>
@@ -161,13 +162,6 @@ struct CrossingRow {
 #define DRIVEBY_FIELD(name, kind, ...) cell::kind name{};
   DRIVEBY_CROSSINGS_COLUMNS(DRIVEBY_FIELD)
 #undef DRIVEBY_FIELD
-};
-
-/// A result file that is not what a study writes: the message names the
-/// file, the line (where known) and what is wrong.
-class ResultsError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
 };
 
 /// Appends a cell as text: a number as the shortest text that reads back to
