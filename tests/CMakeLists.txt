@@ -137,7 +137,7 @@ set_tests_properties(Layering.EngineCheckRefusesAClusterInclude PROPERTIES
 # the front door results.hpp that picks between them (the old results.cpp <->
 # results_hdf5.cpp cycle), and neither format includes the other. The
 # fixture, the old include, shows the check fails.
-set(DRIVEBY_RESULTS_OWNERS "montecarlo/results_schema.*;montecarlo/result_files.*;montecarlo/csv_rows.hpp;montecarlo/samples_csv.*;montecarlo/samples_hdf5.*")
+set(DRIVEBY_RESULTS_OWNERS "montecarlo/results_schema.*;montecarlo/result_files.*;montecarlo/csv_rows.hpp;montecarlo/samples_csv.*;montecarlo/samples_hdf5.*;montecarlo/samples_hdf5_*;montecarlo/hdf5_file.*")
 add_test(NAME Layering.ResultsOwnersIncludeNoFrontDoor
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=${DRIVEBY_RESULTS_OWNERS}"
                  "-DFORBIDDEN=^montecarlo/results\\.hpp$" "-DWHY=results.hpp dispatches to this file"
@@ -154,9 +154,25 @@ add_test(NAME Layering.SamplesCsvIncludesNoHdf5
                  "-DFORBIDDEN=^montecarlo/samples_hdf5\\.hpp$" "-DWHY=each samples format has one owner"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
 add_test(NAME Layering.SamplesHdf5IncludesNoCsv
-         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/samples_hdf5.*"
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/samples_hdf5.*;montecarlo/samples_hdf5_*"
                  "-DFORBIDDEN=^montecarlo/(samples_csv|csv_rows)\\.hpp$" "-DWHY=each samples format has one owner"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+# The HDF5 helpers know no file layout (OpenMC's hdf5_interface under its
+# state_point): hdf5_file.* includes no study, engine, schema or samples
+# header, only the error they throw (results_error.hpp). The fixture, the
+# helpers reaching up into samples.h5's header, shows the check fails.
+set(DRIVEBY_FORMAT_HEADERS "^montecarlo/(study|engine|results|results_schema|result_files|csv_rows|samples_[a-z0-9_]+)\\.hpp$")
+add_test(NAME Layering.Hdf5FileKnowsNoFormat
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/hdf5_file.*"
+                 "-DFORBIDDEN=${DRIVEBY_FORMAT_HEADERS}" "-DWHY=the HDF5 helpers are format-free"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.Hdf5FileCheckRefusesASamplesInclude
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/includes_violation
+                 "-DSOURCES=montecarlo/hdf5_file.*"
+                 "-DFORBIDDEN=${DRIVEBY_FORMAT_HEADERS}" "-DWHY=the HDF5 helpers are format-free"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+set_tests_properties(Layering.Hdf5FileCheckRefusesASamplesInclude PROPERTIES
+                     PASS_REGULAR_EXPRESSION "hdf5_file.hpp: #include \"montecarlo/samples_hdf5.hpp\" \\(the HDF5 helpers")
 add_test(NAME Layering.ResultsSchemaIncludesNoFormat
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/results_schema.*"
                  "-DFORBIDDEN=^montecarlo/(samples_csv|samples_hdf5|csv_rows|result_files|results)\\.hpp$"
