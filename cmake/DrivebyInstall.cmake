@@ -7,9 +7,14 @@ include(CMakePackageConfigHelpers)
 
 set(DRIVEBY_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/driveby)
 # montecarlo/cluster/ (the MPI study driver) is the command line's, as driveby_app is.
+# montecarlo's internal headers (montecarlo::detail and ::hdf5, shared by its
+# own files only) stay out: the HDF5 ones include <hdf5.h>, which the
+# installed package does not promise.
 foreach(layer kernels stats montecarlo)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${layer} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/driveby
-          FILES_MATCHING PATTERN "*.hpp" PATTERN "cluster" EXCLUDE)
+          FILES_MATCHING PATTERN "*.hpp" PATTERN "cluster" EXCLUDE
+          PATTERN "first_failure.hpp" EXCLUDE PATTERN "crossing_context.hpp" EXCLUDE
+          PATTERN "assessment.hpp" EXCLUDE PATTERN "hdf5_file.hpp" EXCLUDE PATTERN "samples_hdf5_*.hpp" EXCLUDE)
 endforeach()
 install(TARGETS driveby_kernels driveby_stats driveby_montecarlo EXPORT driveby-targets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

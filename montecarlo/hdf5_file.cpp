@@ -76,22 +76,23 @@ void set_u64_attribute(hid_t obj, const char* name, std::uint64_t v, const std::
   write_attribute(obj, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, &v, 0, file);
 }
 
-std::uint64_t read_u64_attribute(hid_t obj, const char* name, const std::string& file) {
-  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not a driveby samples.h5");
+std::uint64_t read_u64_attribute(hid_t obj, const char* name, const std::string& file, std::string_view expected) {
+  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not " + std::string(expected));
   Handle a(ok(H5Aopen(obj, name, H5P_DEFAULT), file, std::string("open attribute ") + name), H5Aclose);
   std::uint64_t v = 0;
   ok(H5Aread(a.get(), H5T_NATIVE_UINT64, &v), file, std::string("read attribute ") + name, 0);
   return v;
 }
 
-std::vector<std::string> read_strings_attribute(hid_t obj, const char* name, const std::string& file) {
-  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not a driveby samples.h5");
+std::vector<std::string> read_strings_attribute(hid_t obj, const char* name, const std::string& file,
+                                                std::string_view expected) {
+  if (H5Aexists(obj, name) <= 0) throw ResultsError(file + ": no attribute '" + name + "': not " + std::string(expected));
   Handle a(ok(H5Aopen(obj, name, H5P_DEFAULT), file, std::string("open attribute ") + name), H5Aclose);
   Handle space(ok(H5Aget_space(a.get()), file, name), H5Sclose);
   const hssize_t n = H5Sget_simple_extent_npoints(space.get());
   Handle ft(ok(H5Aget_type(a.get()), file, name), H5Tclose);
   if (n < 0 || H5Tget_class(ft.get()) != H5T_STRING || H5Tis_variable_str(ft.get()) <= 0)
-    throw ResultsError(file + ": attribute '" + name + "' is not a list of strings: not a driveby samples.h5");
+    throw ResultsError(file + ": attribute '" + name + "' is not a list of strings: not " + std::string(expected));
   const Handle t = vlen_string();
   std::vector<char*> p(static_cast<std::size_t>(n), nullptr);
   ok(H5Aread(a.get(), t.get(), p.data()), file, std::string("read attribute ") + name, 0);
@@ -101,8 +102,8 @@ std::vector<std::string> read_strings_attribute(hid_t obj, const char* name, con
   return out;
 }
 
-std::string read_string_attribute(hid_t obj, const char* name, const std::string& file) {
-  const auto v = read_strings_attribute(obj, name, file);
+std::string read_string_attribute(hid_t obj, const char* name, const std::string& file, std::string_view expected) {
+  const auto v = read_strings_attribute(obj, name, file, expected);
   if (v.size() != 1) throw ResultsError(file + ": attribute '" + name + "' is not one string");
   return v.front();
 }

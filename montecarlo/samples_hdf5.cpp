@@ -427,7 +427,7 @@ SamplesReadSummary read_samples_hdf5(const std::filesystem::path& path, const Sa
   }
   if (H5Lexists(h5.get(), kSamplesGroup, H5P_DEFAULT) <= 0)
     throw ResultsError(file + ": no group /samples: not a driveby samples.h5");
-  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file);
+  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file, kSamplesFile);
   Handle g(ok(H5Gopen2(h5.get(), kSamplesGroup, H5P_DEFAULT), file, "open /samples"), H5Gclose);
   std::vector<ReadColumn> columns;
   std::size_t index = 0;
@@ -530,13 +530,13 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
   quiet();
   const std::string file = path.string();
   Handle h5 = open_file(path, H5F_ACC_RDONLY);
-  const std::vector<std::string> columns = read_strings_attribute(h5.get(), "columns", file);
+  const std::vector<std::string> columns = read_strings_attribute(h5.get(), "columns", file, kSamplesFile);
   if (columns != samples_columns(study))
     throw ResultsError(file + ": its columns (root attribute 'columns') are not those of this study's samples.h5");
-  const std::string hash = read_string_attribute(h5.get(), "study_hash", file);
+  const std::string hash = read_string_attribute(h5.get(), "study_hash", file, kSamplesFile);
   if (!output.study_hash.empty() && hash != output.study_hash)
     throw ResultsError(file + ": study_hash " + hash + " is not this study's (" + output.study_hash + ")");
-  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file);
+  const std::uint64_t rows = read_u64_attribute(h5.get(), "rows_committed", file, kSamplesFile);
   // What a kill left past rows_committed counts too: the rows a resume drops.
   std::uint64_t extent = rows;
   if (H5Lexists(h5.get(), kSamplesGroup, H5P_DEFAULT) > 0) {
@@ -552,7 +552,7 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
   }
   if (rows > 0 && H5Lexists(h5.get(), "di", H5P_DEFAULT) > 0) {
     // The arrays of the root group grow with the samples: the chunk a resume appends to must read back.
-    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file);
+    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file, kSamplesFile);
     std::vector<std::string> names{"sample", "ok", "di"};
     for (ScoreKind k : study.scores.kinds) names.emplace_back(to_string(k));
     for (const auto& [name, kind] : Conditions::specs()) names.emplace_back(name);
@@ -578,7 +578,7 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
                                    : ": has no /features (the study was started without output.features = true); "
                                      "resume with output.features = false"));
   if (rows > 0 && has) {
-    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file);
+    const std::uint64_t samples = read_u64_attribute(h5.get(), "samples_committed", file, kSamplesFile);
     Handle fg(ok(H5Gopen2(h5.get(), kFeaturesGroup, H5P_DEFAULT), file, "open /features"), H5Gclose);
     std::vector<std::string> names{"crossing", "sample"};
     for (std::size_t v = 0; v < feature_variants(study).size(); ++v)
@@ -603,7 +603,7 @@ std::uint64_t check_hdf5_for_resume(const std::filesystem::path& path, const Stu
 std::string hdf5_study_hash(const std::filesystem::path& path) {
   quiet();
   const Handle h5 = open_file(path, H5F_ACC_RDONLY);
-  return read_string_attribute(h5.get(), "study_hash", path.string());
+  return read_string_attribute(h5.get(), "study_hash", path.string(), kSamplesFile);
 }
 
 std::unique_ptr<SamplesWriter> open_hdf5_writer(const std::filesystem::path& path, const Study& study,

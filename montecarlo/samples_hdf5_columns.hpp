@@ -28,6 +28,8 @@ Kind kind_of(const cell::Text&);
 hid_t file_type(Kind k);
 hid_t memory_type(Kind k);
 
+/// What a file read as samples.h5 must be (hdf5::read_*_attribute).
+constexpr std::string_view kSamplesFile = "a driveby samples.h5";
 constexpr const char* kSamplesGroup = "samples";
 constexpr const char* kFeaturesGroup = "features";
 
