@@ -134,8 +134,8 @@ void Context::run_batch(const StructureKey& key, std::vector<Crossing*>& cs) {
     fail_all(cs, "factorisation: " + s->batch->status().message);
     return;
   }
-  // Each crossing's model and track profile, built at once (a few ms each;
-  // a GPU batch has thousands); a crossing whose model fails is left out.
+  // Each crossing's model and track profile, built in parallel (a GPU batch
+  // has thousands); a crossing whose model fails is left out.
   std::vector<std::unique_ptr<vtbi::System>> built(cs.size());
   std::vector<std::optional<irregularity::Profile>> drawn(cs.size());
   tbb::parallel_for(std::size_t{0}, cs.size(), [&](std::size_t i) {

@@ -5,13 +5,14 @@
 // and hands finished samples to a sink strictly in sample order.
 //
 // Scheduling: the samples (in global order g = scenario * samples + sample)
-// are cut into chunks of 2 x lanes samples. A tbb::parallel_pipeline takes
-// chunks in order (serial stage), computes them in parallel (each chunk's
-// crossings grouped by structure and run as lane batches in a nested
-// parallel_for), and commits them in order (serial stage): at most
-// 2 x threads + 2 chunks are alive, so memory does not grow with the number
-// of samples. With a Partition, a process computes only chunks k with
-// k % ranks == rank (the MPI driver of apps/ shares a study so).
+// are cut into chunks of chunk_samples() samples (2 x lanes of the paper's
+// pairing). A tbb::parallel_pipeline takes chunks in order (serial stage),
+// computes them in parallel (each chunk's crossings grouped by structure
+// and run as lane batches, one task each), and commits them in order
+// (serial stage): at most threads + 1 chunks are alive, so memory does not
+// grow with the number of samples. With a Partition, a process computes
+// only chunks k with k % ranks == rank (montecarlo/cluster/, the MPI
+// driver, shares a study so).
 // Factorised structures are cached (16 entries, oldest dropped first): a
 // (damage, EI) key is factorised once while it is cached, by the first
 // batch that needs it, however many threads ask at once (the
@@ -20,6 +21,11 @@
 // damage) are grouped on the healthy structure of their EI factor; a lane
 // the group's batch does not accept (FastCrossingBatch::accepts) runs on a
 // batch factorised for its sample's own system, cached like any other.
+//
+// One stage per file: engine.cpp the pipeline (run_study), crossing_context
+// the batches, the cache and the features of each crossing, assessment the
+// references, the detectors' training and each sample's DIs and scores,
+// study_checks the checks before any crossing runs (check_study).
 //
 // Every crossing's numbers are bit-identical whatever lane it rides in and
 // whatever else shares its batch (kernel property), and every draw is a

@@ -1,10 +1,12 @@
 #pragma once
-// Result files of a study, written and read here only: samples.csv or
-// samples.h5 (one row per sample and frame), scenarios.csv, crossings.csv,
-// and the resume scan of an existing samples file. Columns: docs/studies.md.
-// The front door: the columns and checks are results_schema.hpp's, each
-// samples format has one owner (samples_csv.hpp, samples_hdf5.hpp), and the
-// functions here pick between them by format_of.
+// The front door to a study's result files: scenarios.csv, crossings.csv,
+// and samples.csv or samples.h5 (one row per sample, assessment and frame)
+// with the resume scan of an existing samples file; the command line and
+// the Python module's load_study read samples through it (python/driveby
+// reads scenarios.csv with pandas and samples.h5's /features with h5py
+// itself). Columns: docs/studies.md. The columns and checks are
+// results_schema.hpp's, each samples format has one owner (samples_csv.hpp,
+// samples_hdf5.hpp), and the functions here pick between them by format_of.
 #include "montecarlo/result_files.hpp"
 #include "montecarlo/results_schema.hpp"
 #include "montecarlo/samples_csv.hpp"

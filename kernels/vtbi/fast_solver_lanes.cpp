@@ -23,7 +23,10 @@
 // instruction set, one translation unit compiled three times; the stages
 // shared with the one-lane step already live in lane_stages.hpp, and what is
 // left (the kinematics, the P blocks, the structure-wide loops) is this
-// kernel's own.
+// kernel's own. Split into several .cpp files per set, those parts would be
+// out-of-line calls across units inside the step (and exported symbols per
+// set, which Layering.LaneKernelsShareNoSymbols watches); split into headers
+// included here only, it would still be this one unit.
 //
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
@@ -295,11 +298,11 @@ PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
 /// Brings the block of P[dofs of c1, dofs of c2] (PBlockArrays::block) up to
 /// the columns' elements now: kept from the step that last read it for each
 /// lane whose columns c1, c2 sit on the same elements (a wheel stays on one
-/// for about 30 steps), read from P otherwise. The
-/// values are P's own, so the capacitance's bits do not depend on it; it
-/// saves the 16 gathers a pair costs, which miss the cache as often as not
-/// (P is nc x nc, 12.5 MB in the paper model, and at 16 lanes the state
-/// vectors push its lines out of L2 every step).
+/// for many steps), read from P otherwise. The values are P's own, so the
+/// capacitance's bits do not depend on it; it saves the 16 gathers a pair
+/// costs, which the cache cannot be counted on to hold (P is nc x nc, and
+/// the lanes' state vectors push its lines out of L2 every step). What it
+/// saves: docs/performance.md ("P blocks kept").
 template <class Pack>
 void refresh_p_block(const PBlockArrays& a, int c1, int c2) {
   constexpr std::size_t w = Lanes<Pack>::width;
@@ -369,9 +372,10 @@ std::int64_t wheel_kinematics(const Problem& p, const Block<Pack>& b, long step)
 
   // ---- kinematics: position, contact element, irregularity, as packs over
   // the lanes: the same operations, in the same order, as BeamMesh::locate
-  // and irregularity::interpolate lane by lane (a quarter of the coupling at
-  // 8 lanes when done so). Only the lookups stay per lane: the mesh's DOFs
-  // of each lane's element and the grid values of each lane's own profile. ----
+  // and irregularity::interpolate lane by lane (what that saves:
+  // docs/performance.md, "Kinematics as packs"). Only the lookups stay per
+  // lane: the mesh's DOFs of each lane's element and the grid values of
+  // each lane's own profile. ----
   using Mask = typename T::Mask;
   const Pack speed = lane_load<Pack>(p.speed, 0, Lp, l0);
   const Pack beam_x0(p.beam_x0), beam_h(p.beam_h), zero(0.0), one(1.0);
@@ -474,8 +478,8 @@ void mark_coupled_columns(const Problem& p, const Block<Pack>& b) {
   // exactly (its shape is masked), so its capacitance column is e_c, and its
   // t is multiplied by U = 0: the capacitance of the other columns alone
   // gives the same bits (the terms left out are exact zeros added to sums
-  // that start at +0, and pivots that are exactly 1). In the quickstart 8.7
-  // of its 12 columns are coupled on average. ----
+  // that start at +0, and pivots that are exactly 1). How many are coupled
+  // in the quickstart: docs/performance.md. ----
   int active_count = 0;
   for (int c = 0; c < R; ++c) {
     bool live = c >= W;
