@@ -126,17 +126,39 @@ inline std::string group_text(const AnalysisContext& c, const st::AnalysisResult
   return t;
 }
 
+/// A cell's scenario, and its variant when there are several to tell apart.
+inline std::string cell_text(const AnalysisContext& c, const st::AnalysisResult& r, std::size_t cell) {
+  std::string t = "scenario " + std::to_string(c.study.scenarios[r.cell_scenario(cell)].scenario);
+  if (show_labels(c, r)) {
+    const Label l = label_of(c, r.cell_variant(cell));
+    t += " (feature " + std::string(l.feature) + ", n = " + std::to_string(l.crossings) + ")";
+  }
+  return t;
+}
+
 /// The group (condition x variant) of a damaged cell.
 inline std::size_t group_of(const AnalysisContext& c, const st::AnalysisResult& r, std::size_t cell) {
   return r.group_of_cell(cell, c.study.condition_of[r.cell_scenario(cell)]);
 }
 
-}  // namespace driveby::app::report_detail
+/// Whether a scenario is a random damage case (damage drawn per sample): its
+/// scenario row then holds the bounds of the draws, not one damage.
+inline bool is_drawn(const AnalysisContext& c, const Scenario& sc) {
+  return sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario];
+}
 
-namespace driveby::app {
+/// A report.json entry `j` with the variant's keys (feature, crossings) when
+/// the study has variants to tell apart.
+inline json tagged(const AnalysisContext& c, const st::AnalysisResult& r, json j, const st::Variant& v) {
+  if (!show_labels(c, r)) return j;
+  json t = {{"feature", c.input.features.at(v.feature)}, {"crossings", v.crossings}};
+  t.update(j);
+  return t;
+}
 
-/// One line per kind of warning (analysis_warnings.cpp).
-std::string collapsed_warnings(const AnalysisContext& c, const stats::AnalysisResult& r,
+/// The printed form of `warnings` (analysis_warnings.cpp): one line per kind
+/// of warning with the groups or cells it concerns.
+std::string collapsed_warnings(const AnalysisContext& c, const st::AnalysisResult& r,
                                const std::vector<std::string>& warnings);
 
-}  // namespace driveby::app
+}  // namespace driveby::app::report_detail

@@ -1,5 +1,8 @@
-// report.json of `driveby analyze` (docs/analysis.md).
+// report.json of `driveby analyze` (docs/analysis.md): one function per
+// top-level entry.
 #include "apps/analyze/analysis_internal.hpp"
+
+#include <utility>
 
 namespace driveby::app {
 
@@ -7,42 +10,39 @@ namespace st = driveby::stats;
 using nlohmann::json;
 using namespace report_detail;
 
-json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, const std::vector<std::string>& outputs,
-                     const std::vector<std::string>& warnings) {
+namespace {
+
+/// "inputs": the study and the options the analysis ran with.
+json inputs_json(const AnalysisContext& c, const st::AnalysisResult& r) {
   const auto& meta = c.study.meta;
   const auto& o = c.options;
-  json report;
-  report["driveby_version"] = DRIVEBY_VERSION;
-  report["inputs"] = {{"study_dir", c.study_dir},
-                      {"study_hash", meta["study_hash"]},
-                      {"study_file", meta.value("study_file", std::string())},
-                      {"study_status", meta.value("status", std::string("unknown"))},
-                      {"seed", o.seed},
-                      {"frames", meta["frames"]},
-                      {"reference", meta.value("reference", json::object())},
-                      {"samples_analysed", c.study.samples()},
-                      {"samples_failed", c.study.failed},
-                      {"far", o.far},
-                      {"summary", c.summary},
-                      {"summary_axis", c.summary_axis},
-                      {"confidence", o.confidence},
-                      {"tolerance_m", r.tolerance},
-                      {"tolerance_default", !o.tolerance.has_value()},
-                      {"bootstrap_replicates", o.bootstrap_replicates},
-                      {"bootstrap_seed", o.seed},
-                      {"pod_link", st::to_string(o.pod_link)},
-                      {"pod_level", o.pod_level}};
-  report["inputs"]["pod"] = o.frontier_pod;
-  if (!c.frontier_scores.empty() || c.score != "di") report["inputs"]["score"] = c.score;
+  json inputs = {{"study_dir", c.study_dir},
+                {"study_hash", meta["study_hash"]},
+                {"study_file", meta.value("study_file", std::string())},
+                {"study_status", meta.value("status", std::string("unknown"))},
+                {"seed", o.seed},
+                {"frames", meta["frames"]},
+                {"reference", meta.value("reference", json::object())},
+                {"samples_analysed", c.study.samples()},
+                {"samples_failed", c.study.failed},
+                {"far", o.far},
+                {"summary", c.summary},
+                {"summary_axis", c.summary_axis},
+                {"confidence", o.confidence},
+                {"tolerance_m", r.tolerance},
+                {"tolerance_default", !o.tolerance.has_value()},
+                {"bootstrap_replicates", o.bootstrap_replicates},
+                {"bootstrap_seed", o.seed},
+                {"pod_link", st::to_string(o.pod_link)},
+                {"pod_level", o.pod_level}};
+  inputs["pod"] = o.frontier_pod;
+  if (!c.frontier_scores.empty() || c.score != "di") inputs["score"] = c.score;
+  return inputs;
+}
+
+/// "scenarios": per cell, its damage case and the spread of its summaries.
+json scenarios_json(const AnalysisContext& c, const st::AnalysisResult& r) {
   const auto& scen = c.study.scenarios;
-  const bool show = show_labels(c, r);
-  // The variant keys lead an entry when the study has variants to tell apart.
-  auto tag = [&](json j, const st::Variant& v) {
-    if (!show) return j;
-    json t = {{"feature", c.input.features.at(v.feature)}, {"crossings", v.crossings}};
-    t.update(j);
-    return t;
-  };
   json jsc = json::array();
   for (std::size_t s = 0; s < r.scenarios.size(); ++s) {
     const Scenario& sc = scen[r.cell_scenario(s)];
@@ -61,11 +61,15 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     }
     // A random damage case: severity and position above describe its
     // support (scenarios.csv), not one damage; figures label it as drawn.
-    if (sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario]) j["random"] = true;
-    jsc.push_back(tag(j, r.cell_variant(s)));
+    if (is_drawn(c, sc)) j["random"] = true;
+    jsc.push_back(tagged(c, r, j, r.cell_variant(s)));
   }
-  report["scenarios"] = jsc;
+  return jsc;
+}
 
+/// "thresholds": per group with healthy samples.
+json thresholds_json(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& o = c.options;
   json jthr = json::array();
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     if (!r.conditions[k].threshold) continue;
@@ -75,7 +79,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     const auto& g = t.report.tail_fit;
     const auto& tail = t.report.tail;
     const bool gok = g.status == st::GpdStatus::ok;
-    jthr.push_back(tag({{"speed_kmh", cd.speed},
+    jthr.push_back(tagged(c, r, {{"speed_kmh", cd.speed},
                     {"track_class", cd.track},
                     {"n_null", e.n},
                     {"threshold", t.report.recommended},
@@ -118,8 +122,13 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"warnings", t.warnings}},
                        r.group_variant(k)));
   }
-  report["thresholds"] = jthr;
+  return jthr;
+}
 
+/// "auc" and "localisation": per damaged cell.
+std::pair<json, json> damaged_json(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& scen = c.study.scenarios;
+  const auto& o = c.options;
   json jauc = json::array(), jloc = json::array();
   for (const auto& d : r.damaged) {
     const Scenario& sc = scen[r.cell_scenario(d.scenario)];
@@ -127,7 +136,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     const auto& l = d.localisation;
     const auto& w = l.within_tolerance;
     const st::LocalisationSummary* ld = d.detected ? &*d.detected : nullptr;
-    json jl = tag({{"scenario", sc.scenario},
+    json jl = tagged(c, r, {{"scenario", sc.scenario},
                     {"damage", sc.damage},
                     {"true_position", sc.position},
                     {"tolerance", r.tolerance},
@@ -162,7 +171,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     const st::AucResult& A = d.detection->auc;
     const st::OperatingPoint& op = d.detection->at_far;
     const st::Proportion& det = d.detection->rate;
-    jauc.push_back(tag({{"scenario", sc.scenario},
+    jauc.push_back(tagged(c, r, {{"scenario", sc.scenario},
                     {"damage", sc.damage},
                     {"speed_kmh", sc.speed_kmh},
                     {"track_class", sc.track_class},
@@ -191,9 +200,12 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"warnings", A.warnings}},
                        v));
   }
-  report["auc"] = jauc;
-  report["localisation"] = jloc;
+  return {jauc, jloc};
+}
 
+/// "pod": per group with a POD.
+json pod_json(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& o = c.options;
   json jpod = json::array();
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
@@ -203,7 +215,7 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
     const st::PodFit& f = p.fit;
     auto est = [&](double v) { return jnum(p.has_estimates ? v : kNaN); };
     const st::PodReported rp = st::pod_reported(f);
-    jpod.push_back(tag({{"speed_kmh", cd.speed},
+    jpod.push_back(tagged(c, r, {{"speed_kmh", cd.speed},
                     {"track_class", cd.track},
                     {"threshold", cr.threshold_value()},
                     {"n", f.n},
@@ -237,7 +249,12 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                     {"warnings", p.warnings}},
                        r.group_variant(k)));
   }
-  report["pod"] = jpod;
+  return jpod;
+}
+
+/// "frontier": per frontier series, its points by n.
+json frontier_json(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& scen = c.study.scenarios;
   json jfr = json::array();
   for (const auto& fs : r.frontier) {
     json pts = json::array();
@@ -258,7 +275,23 @@ json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, cons
                    {"points", pts},
                    {"crossings_needed", fs.crossings_needed ? json(*fs.crossings_needed) : json(nullptr)}});
   }
-  report["frontier"] = jfr;
+  return jfr;
+}
+
+}  // namespace
+
+json analysis_report(const AnalysisContext& c, const st::AnalysisResult& r, const std::vector<std::string>& outputs,
+                     const std::vector<std::string>& warnings) {
+  json report;
+  report["driveby_version"] = DRIVEBY_VERSION;
+  report["inputs"] = inputs_json(c, r);
+  report["scenarios"] = scenarios_json(c, r);
+  report["thresholds"] = thresholds_json(c, r);
+  auto [auc, localisation] = damaged_json(c, r);
+  report["auc"] = std::move(auc);
+  report["localisation"] = std::move(localisation);
+  report["pod"] = pod_json(c, r);
+  report["frontier"] = frontier_json(c, r);
   report["outputs"] = outputs;
   report["warnings"] = warnings;
   report["figures"] = {{"status", c.no_figures ? "skipped" : "pending"}, {"files", json::array()}};

@@ -2,7 +2,10 @@
 // The writers of `driveby analyze`: CSV tables, report.json and the printed
 // summary, all from one stats::AnalysisResult (docs/analysis.md lists every
 // column). Each CSV table's columns are one field list (name and value
-// together), so a header and its rows cannot drift apart.
+// together), so a header and its rows cannot drift apart. One file per family:
+// analysis_tables.cpp, analysis_warnings.cpp, analysis_report.cpp (report.json),
+// analysis_summary.cpp and random_damage_report.cpp; their shared helpers are
+// in analysis_internal.hpp.
 #include "apps/analyze/study_results.hpp"
 #include "stats/analysis.hpp"
 #include "stats/random_damage.hpp"
@@ -35,15 +38,18 @@ struct AnalysisContext {
 std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisContext& c,
                                                                   const stats::AnalysisResult& r);
 
-/// Everything flagged, in a fixed order: the study's, then per scenario,
-/// per condition (threshold), per damaged scenario (AUC) and per condition (POD).
+/// Everything flagged, in a fixed order: the study's, then per cell (no
+/// samples), per group (threshold), per damaged cell (AUC), per group (POD),
+/// then the context's extra_warnings.
 std::vector<std::string> analysis_warnings(const AnalysisContext& c, const stats::AnalysisResult& r);
 
 /// report.json (figures: "skipped" or "pending"; the caller updates them).
 nlohmann::json analysis_report(const AnalysisContext& c, const stats::AnalysisResult& r,
                                const std::vector<std::string>& outputs, const std::vector<std::string>& warnings);
 
-/// The printed summary, up to the warnings.
+/// The printed summary: per group its threshold, damaged cells and POD, the
+/// frontier when the study has variants, then the warnings collapsed by kind
+/// (the random damage lines, the condition tail and written_line follow it).
 std::string analysis_summary(const AnalysisContext& c, const stats::AnalysisResult& r,
                              const std::vector<std::string>& warnings);
 /// The closing line: exactly the files written (`outputs`, as report.json lists them) in out_dir.
@@ -58,7 +64,8 @@ struct RandomDamageContext {
 };
 
 /// pod_severity.csv, pod_severity_curve.csv, ahat.csv,
-/// localisation_position.csv and random_damage_data.csv (docs/analysis.md).
+/// localisation_position.csv, random_damage_data.csv and
+/// frontier_severity.csv (docs/analysis.md).
 std::vector<std::pair<std::string, std::string>> random_damage_tables(const AnalysisContext& c,
                                                                        const stats::AnalysisResult& r,
                                                                        const RandomDamageContext& d);

@@ -6,7 +6,6 @@
 namespace driveby::app {
 
 namespace st = driveby::stats;
-using nlohmann::json;
 using namespace report_detail;
 
 namespace {
@@ -47,8 +46,6 @@ std::string threshold_text(const st::ThresholdResult& t, const st::AnalysisOptio
          num(rep.empirical.upper_bound, 6) + ", order statistic " + std::to_string(rep.empirical.bound_rank) + ")\n";
   return s;
 }
-
-}  // namespace
 
 /// The POD lines of a group: a90 and a90/95 only where the data support
 /// them, else the status and the observed hit rate at the largest severity.
@@ -101,58 +98,76 @@ std::string pod_text(const st::PodResult& p, const st::AnalysisOptions& o) {
          num(f.severity_max) + "; hit/miss model, " + st::to_string(o.pod_link) + " link)\n";
 }
 
+/// The lines of one damaged cell: its localisation (or a pointer to the
+/// random damage line when its damage is drawn), AUC and detection rate.
+std::string damaged_text(const AnalysisContext& c, const st::AnalysisResult& r, const st::DamagedResult& d) {
+  const auto& o = c.options;
+  const Scenario& sc = c.study.scenarios[r.cell_scenario(d.scenario)];
+  const auto& w = d.localisation.within_tolerance;
+  // A random case's scenario row holds the bounds of its draws, not one
+  // damage: its localisation and POD are against the draws (random damage line).
+  const bool drawn = is_drawn(c, sc);
+  std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage +
+                     (drawn ? std::string(" (damage drawn per sample") :
+                              " (severity " + num(sc.severity) + " at " + num(sc.position) + " m") +
+                     ", n = " + std::to_string(r.scenarios[d.scenario].records.size()) + "):";
+  if (drawn) {
+    line += "\n      localisation and POD against the drawn damage: the random damage line below";
+  } else {
+    line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
+            num(w.wilson_lower) + ", " + num(w.wilson_upper) + "] (" + num(o.confidence) +
+            " Wilson), median error " + num(d.localisation.median_error) + " m";
+    if (d.max_localisation)
+      line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
+              ", median error " + num(d.max_localisation->median_error) + " m";
+  }
+  if (!d.detection) return line + "\n      no healthy samples at this condition: no AUC";
+  const st::AucResult& A = d.detection->auc;
+  const st::Proportion& det = d.detection->rate;
+  line += "\n      AUC " + num(A.auc) + " [" + num(A.delong_lower) + ", " + num(A.delong_upper) + "] DeLong";
+  if (A.bootstrap_replicates > 0)
+    line += ", [" + num(A.bootstrap_lower) + ", " + num(A.bootstrap_upper) + "] bootstrap";
+  // The ROC's best vertex with in-sample FPR <= far: not the threshold's detection rate beside it.
+  line += "; ROC TPR at in-sample FPR <= " + num(o.far) + ": " + num(d.detection->at_far.tpr) +
+          "; detected above the threshold " + num(r.conditions[group_of(c, r, d.scenario)].threshold_value()) +
+          ": " + std::to_string(det.successes) + "/" + std::to_string(det.trials) + " = " + num(det.estimate) +
+          " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "] (" + num(o.confidence) + " Wilson)";
+  return line;
+}
+
+/// The frontier lines: per series, the n needed (studies with variants).
+std::string frontier_text(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& o = c.options;
+  std::string t = "frontier (crossings needed for a detection rate whose " + num(o.confidence) +
+                  " lower bound reaches " + num(o.frontier_pod) + " at FAR " + num(o.far) +
+                  (c.frontier_scores.empty() ? std::string() : ", score " + c.score) + "):\n";
+  for (const auto& fs : r.frontier) {
+    const Scenario& sc = c.study.scenarios[fs.scenario];
+    t += "  " + format_number(sc.speed_kmh) + " km/h, track " + sc.track_class + ", feature " +
+         c.input.features.at(fs.feature) + ", scenario " + std::to_string(sc.scenario) + " " + sc.damage + ": " +
+         (fs.crossings_needed ? std::to_string(*fs.crossings_needed) : std::string("none of the n tested")) + "\n";
+  }
+  return t;
+}
+
+}  // namespace
+
 std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult& r,
                              const std::vector<std::string>& warnings) {
-  const auto& scen = c.study.scenarios;
   const auto& o = c.options;
   std::map<std::size_t, std::vector<std::string>> lines_by_condition;
   std::map<std::size_t, bool> all_drawn;  // by group: every damaged scenario a random case
   for (const auto& d : r.damaged) {
-    const Scenario& sc = scen[r.cell_scenario(d.scenario)];
     const std::size_t k = group_of(c, r, d.scenario);
-    const double thr = r.conditions[k].threshold_value();
-    const auto& w = d.localisation.within_tolerance;
-    // A random case's scenario row holds the bounds of its draws, not one
-    // damage: its localisation and POD are against the draws (random damage line).
-    const bool drawn = sc.scenario < c.study.scenario_random.size() && c.study.scenario_random[sc.scenario];
-    if (!drawn) all_drawn[k] = false;
+    if (!is_drawn(c, c.study.scenarios[r.cell_scenario(d.scenario)])) all_drawn[k] = false;
     else if (!all_drawn.count(k)) all_drawn[k] = true;
-    std::string line = "  scenario " + std::to_string(sc.scenario) + " " + sc.damage +
-                       (drawn ? std::string(" (damage drawn per sample") :
-                                " (severity " + num(sc.severity) + " at " + num(sc.position) + " m") +
-                       ", n = " + std::to_string(r.scenarios[d.scenario].records.size()) + "):";
-    if (drawn) {
-      line += "\n      localisation and POD against the drawn damage: the random damage line below";
-    } else {
-      line += "\n      localisation: P(|error| <= " + num(r.tolerance) + " m) = " + num(w.estimate) + " [" +
-              num(w.wilson_lower) + ", " + num(w.wilson_upper) + "] (" + num(o.confidence) +
-              " Wilson), median error " + num(d.localisation.median_error) + " m";
-      if (d.max_localisation)
-        line += " (" + c.summary + "); from the DI maximum: " + num(d.max_localisation->within_tolerance.estimate) +
-                ", median error " + num(d.max_localisation->median_error) + " m";
-    }
-    if (!d.detection) {
-      lines_by_condition[k].push_back(line + "\n      no healthy samples at this condition: no AUC");
-      continue;
-    }
-    const st::AucResult& A = d.detection->auc;
-    const st::Proportion& det = d.detection->rate;
-    line += "\n      AUC " + num(A.auc) + " [" + num(A.delong_lower) + ", " + num(A.delong_upper) + "] DeLong";
-    if (A.bootstrap_replicates > 0)
-      line += ", [" + num(A.bootstrap_lower) + ", " + num(A.bootstrap_upper) + "] bootstrap";
-    // The ROC's best vertex with in-sample FPR <= far: not the threshold's detection rate beside it.
-    line += "; ROC TPR at in-sample FPR <= " + num(o.far) + ": " + num(d.detection->at_far.tpr) +
-            "; detected above the threshold " +
-            num(thr) + ": " + std::to_string(det.successes) + "/" + std::to_string(det.trials) + " = " +
-            num(det.estimate) + " [" + num(det.wilson_lower) + ", " + num(det.wilson_upper) + "] (" +
-            num(o.confidence) + " Wilson)";
-    lines_by_condition[k].push_back(line);
+    lines_by_condition[k].push_back(damaged_text(c, r, d));
   }
 
   std::string t = "driveby analyze: " + c.study_dir + " (study " + c.study.meta["study_hash"].get<std::string>() +
                   ", " + std::to_string(c.study.samples()) +
-                  (show_labels(c, r) ? " assessments (sample x feature x n)" : " samples") + ", summary " + c.summary + ", FAR " + num(o.far) +
-                  ", confidence " + num(o.confidence) + ")\n";
+                  (show_labels(c, r) ? " assessments (sample x feature x n)" : " samples") + ", summary " +
+                  c.summary + ", FAR " + num(o.far) + ", confidence " + num(o.confidence) + ")\n";
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     t += group_text(c, r, k) + ": ";
@@ -165,17 +180,7 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     if (all_drawn.count(k) && all_drawn[k]) t += "  POD: against the drawn severities, in the random damage line below\n";
     else t += pod_text(*cr.pod, o);
   }
-  if (show_labels(c, r)) {
-    t += "frontier (crossings needed for a detection rate whose " + num(o.confidence) + " lower bound reaches " +
-         num(o.frontier_pod) + " at FAR " + num(o.far) +
-         (c.frontier_scores.empty() ? std::string() : ", score " + c.score) + "):\n";
-    for (const auto& fs : r.frontier) {
-      const Scenario& sc = scen[fs.scenario];
-      t += "  " + format_number(sc.speed_kmh) + " km/h, track " + sc.track_class + ", feature " +
-           c.input.features.at(fs.feature) + ", scenario " + std::to_string(sc.scenario) + " " + sc.damage + ": " +
-           (fs.crossings_needed ? std::to_string(*fs.crossings_needed) : std::string("none of the n tested")) + "\n";
-    }
-  }
+  if (show_labels(c, r)) t += frontier_text(c, r);
   t += collapsed_warnings(c, r, warnings);
   return t;
 }

@@ -13,23 +13,27 @@ using namespace report_detail;
 namespace {
 
 // ---------------------------------------------------------------- rows of each table
-struct CrossingRow {
+/// assessments.csv: one assessment (sample x feature x n) and its summary.
+struct AssessmentRow {
   const Scenario& sc;
   const st::AssessmentRecord& r;
   Label lab;
 };
+/// distributions.csv: one point of a cell's kernel density.
 struct DistributionRow {
   const Scenario& sc;
   const st::Kde& kde;
   std::size_t i;
   Label lab;
 };
+/// span.csv: one frame of a cell's DI along the span.
 struct SpanRow {
   const Scenario& sc;
   std::size_t frame;
   const st::SpanPoint& p;
   Label lab;
 };
+/// thresholds.csv: one group's threshold.
 struct ThresholdRow {
   const Condition& cd;
   const st::ThresholdResult& t;
@@ -38,12 +42,14 @@ struct ThresholdRow {
   double gpd(double v) const { return gpd_ok() ? v : kNaN; }
   Label lab;
 };
+/// roc.csv: one vertex of a damaged cell's ROC.
 struct RocRow {
   const Scenario& sc;
   std::size_t point;
   const st::RocPoint& p;
   Label lab;
 };
+/// auc.csv and localisation.csv: one damaged cell.
 struct DamagedRow {
   const Scenario& sc;
   const st::DamagedResult& d;
@@ -53,6 +59,7 @@ struct DamagedRow {
   const st::LocalisationSummary* detected() const { return d.detected ? &*d.detected : nullptr; }
   Label lab;
 };
+/// pod.csv: one group's hit/miss POD fit.
 struct PodRow {
   const Condition& cd;
   double threshold;
@@ -64,23 +71,25 @@ struct PodRow {
   double at_largest(double st::Proportion::*m) const { return largest() ? largest()->rate.*m : kNaN; }
   Label lab;
 };
+/// pod_curve.csv: one point of a group's fitted POD curve.
 struct PodCurveRow {
   const Condition& cd;
   const st::PodCurvePoint& p;
   Label lab;
 };
+/// pod_data.csv: one severity of a group's hits and misses.
 struct PodDataRow {
   const Condition& cd;
   const st::PodBin& b;
   Label lab;
 };
 // ---------------------------------------------------------------- field lists
-const Fields<CrossingRow> kCrossings{
-    {"scenario", [](const CrossingRow& x) { return CsvCell(x.sc.scenario); }},
-    {"sample", [](const CrossingRow& x) { return CsvCell(x.r.sample); }},
-    {"severity", [](const CrossingRow& x) { return CsvCell(x.sc.severity); }},
-    {"di", [](const CrossingRow& x) { return CsvCell(x.r.di); }},
-    {"peak_position", [](const CrossingRow& x) { return CsvCell(x.r.peak_position); }},
+const Fields<AssessmentRow> kAssessments{
+    {"scenario", [](const AssessmentRow& x) { return CsvCell(x.sc.scenario); }},
+    {"sample", [](const AssessmentRow& x) { return CsvCell(x.r.sample); }},
+    {"severity", [](const AssessmentRow& x) { return CsvCell(x.sc.severity); }},
+    {"di", [](const AssessmentRow& x) { return CsvCell(x.r.di); }},
+    {"peak_position", [](const AssessmentRow& x) { return CsvCell(x.r.peak_position); }},
 };
 
 const Fields<DistributionRow> kDistributions{
@@ -264,6 +273,7 @@ const Fields<PodDataRow> kPodData = condition_fields<PodDataRow>({
     {"wilson_upper", [](const PodDataRow& x) { return CsvCell(x.b.rate.wilson_upper); }},
 });
 
+/// frontier.csv: one damaged cell of a frontier series.
 struct FrontierRow {
   const Scenario& sc;
   const st::DamagedResult& d;
@@ -312,28 +322,46 @@ st::DamagedResult as_max(const st::DamagedResult& d) {
 
 const char* kSummaryColumn = "summary";
 
-}  // namespace
-std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisContext& c,
-                                                                  const st::AnalysisResult& r) {
+/// assessments.csv, distributions.csv and span.csv: per cell (scenario x variant).
+struct CellTables {
+  Table<AssessmentRow> assessments;
+  Table<DistributionRow> dist;
+  Table<SpanRow> span;
+};
+
+CellTables cell_tables(const AnalysisContext& c, const st::AnalysisResult& r, bool show) {
   const auto& scen = c.study.scenarios;
-  const bool show = show_labels(c, r);
-  Table<CrossingRow> crossings{labelled(kCrossings, show)};
-  Table<DistributionRow> dist{labelled(kDistributions, show)};
-  Table<SpanRow> span{labelled(kSpan, show)};
+  CellTables t{{labelled(kAssessments, show)}, {labelled(kDistributions, show)}, {labelled(kSpan, show)}};
   for (std::size_t cell = 0; cell < r.scenarios.size(); ++cell) {
     const Scenario& sc = scen[r.cell_scenario(cell)];
     const Label lab = label_of(c, r.cell_variant(cell));
     const st::ScenarioResult& sr = r.scenarios[cell];
-    for (std::size_t i : sr.records) crossings.add({sc, c.input.records[i], lab});
+    for (std::size_t i : sr.records) t.assessments.add({sc, c.input.records[i], lab});
     if (sr.records.empty()) continue;
-    for (std::size_t i = 0; i < sr.kde.x.size(); ++i) dist.add({sc, sr.kde, i, lab});
-    for (std::size_t f = 0; f < sr.span.size(); ++f) span.add({sc, f, sr.span[f], lab});
+    for (std::size_t i = 0; i < sr.kde.x.size(); ++i) t.dist.add({sc, sr.kde, i, lab});
+    for (std::size_t f = 0; f < sr.span.size(); ++f) t.span.add({sc, f, sr.span[f], lab});
   }
+  return t;
+}
+
+/// thresholds.csv: per group with healthy samples.
+std::string threshold_table(const AnalysisContext& c, const st::AnalysisResult& r, bool show) {
   Table<ThresholdRow> thr{labelled(kThresholds, show)};
   for (std::size_t k = 0; k < r.conditions.size(); ++k)
     if (r.conditions[k].threshold)
       thr.add({c.study.conditions[r.group_condition(k)], *r.conditions[k].threshold, c.options,
                label_of(c, r.group_variant(k))});
+  return thr.text;
+}
+
+/// roc.csv, auc.csv and localisation.csv: per damaged cell.
+struct DamagedTables {
+  Table<RocRow> roc;
+  Table<DamagedRow> auc, loc;
+};
+
+DamagedTables damaged_tables(const AnalysisContext& c, const st::AnalysisResult& r, bool show) {
+  const auto& scen = c.study.scenarios;
   // zmax: localisation.csv gains a summary column, a row for zmax and one
   // for the DI maximum per damaged cell.
   const bool both = !r.damaged.empty() && r.damaged.front().max_localisation.has_value();
@@ -342,36 +370,51 @@ std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisC
     loc_fields.insert(loc_fields.begin(), {kSummaryColumn, [s = c.summary](const DamagedRow& x) {
                                              return CsvCell(x.d.max_localisation ? s : std::string("max"));
                                            }});
-  Table<RocRow> roc{labelled(kRoc, show)};
-  Table<DamagedRow> auc{labelled(kAuc, show)}, loc{loc_fields};
+  DamagedTables t{{labelled(kRoc, show)}, {labelled(kAuc, show)}, {loc_fields}};
   for (const auto& d : r.damaged) {
     const Scenario& sc = scen[r.cell_scenario(d.scenario)];
     const Label lab = label_of(c, r.cell_variant(d.scenario));
     const DamagedRow row{sc, d, r.conditions[group_of(c, r, d.scenario)].threshold_value(), r.tolerance, c.options, lab};
-    loc.add(row);
+    t.loc.add(row);
     if (d.max_localisation) {
       st::DamagedResult m = as_max(d);
       m.max_localisation.reset();
-      loc.add({sc, m, row.threshold, r.tolerance, c.options, lab});
+      t.loc.add({sc, m, row.threshold, r.tolerance, c.options, lab});
     }
     if (!d.detection) continue;
     for (std::size_t i = 0; i < d.detection->roc.points.size(); ++i)
-      roc.add({sc, i, d.detection->roc.points[i], lab});
-    auc.add(row);
+      t.roc.add({sc, i, d.detection->roc.points[i], lab});
+    t.auc.add(row);
   }
-  Table<PodRow> pod{labelled(kPod, show)};
-  Table<PodCurveRow> podc{labelled(kPodCurve, show)};
-  Table<PodDataRow> podd{labelled(kPodData, show)};
+  return t;
+}
+
+/// pod.csv, pod_curve.csv and pod_data.csv: per group with a POD.
+struct PodTables {
+  Table<PodRow> pod;
+  Table<PodCurveRow> curve;
+  Table<PodDataRow> data;
+};
+
+PodTables pod_tables(const AnalysisContext& c, const st::AnalysisResult& r, bool show) {
+  PodTables t{{labelled(kPod, show)}, {labelled(kPodCurve, show)}, {labelled(kPodData, show)}};
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     if (!cr.pod) continue;
     const Condition& cd = c.study.conditions[r.group_condition(k)];
     const Label lab = label_of(c, r.group_variant(k));
-    for (const auto& b : cr.pod->bins) podd.add({cd, b, lab});
-    pod.add({cd, cr.threshold_value(), *cr.pod, c.options, lab});
+    for (const auto& b : cr.pod->bins) t.data.add({cd, b, lab});
+    t.pod.add({cd, cr.threshold_value(), *cr.pod, c.options, lab});
     if (cr.pod->has_estimates)
-      for (const auto& p : cr.pod->fit.curve) podc.add({cd, p, lab});
+      for (const auto& p : cr.pod->fit.curve) t.curve.add({cd, p, lab});
   }
+  return t;
+}
+
+/// frontier.csv: per damaged cell of each frontier series, of every score
+/// when the study has [scores] (then led by a score column).
+std::string frontier_table(const AnalysisContext& c, const st::AnalysisResult& r) {
+  const auto& scen = c.study.scenarios;
   Fields<FrontierRow> front_fields = kFrontier;
   if (!c.frontier_scores.empty())
     front_fields.insert(front_fields.begin(), {"score", [](const FrontierRow& x) { return CsvCell(x.score); }});
@@ -386,10 +429,28 @@ std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisC
   };
   if (c.frontier_scores.empty()) add_frontier(r, "");
   for (const auto& [score, res] : c.frontier_scores) add_frontier(*res, score);
-  return {{"roc.csv", roc.text},           {"auc.csv", auc.text},         {"thresholds.csv", thr.text},
-          {"pod.csv", pod.text},           {"pod_curve.csv", podc.text},  {"pod_data.csv", podd.text},
-          {"localisation.csv", loc.text},  {"assessments.csv", crossings.text}, {"distributions.csv", dist.text},
-          {"span.csv", span.text},         {"frontier.csv", front.text}};
+  return front.text;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> analysis_tables(const AnalysisContext& c,
+                                                                  const st::AnalysisResult& r) {
+  const bool show = show_labels(c, r);
+  const CellTables cells = cell_tables(c, r, show);
+  const DamagedTables damaged = damaged_tables(c, r, show);
+  const PodTables pod = pod_tables(c, r, show);
+  return {{"roc.csv", damaged.roc.text},
+          {"auc.csv", damaged.auc.text},
+          {"thresholds.csv", threshold_table(c, r, show)},
+          {"pod.csv", pod.pod.text},
+          {"pod_curve.csv", pod.curve.text},
+          {"pod_data.csv", pod.data.text},
+          {"localisation.csv", damaged.loc.text},
+          {"assessments.csv", cells.assessments.text},
+          {"distributions.csv", cells.dist.text},
+          {"span.csv", cells.span.text},
+          {"frontier.csv", frontier_table(c, r)}};
 }
 
 }  // namespace driveby::app

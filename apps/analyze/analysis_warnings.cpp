@@ -7,25 +7,14 @@
 namespace driveby::app {
 
 namespace st = driveby::stats;
-using nlohmann::json;
 using namespace report_detail;
 
 std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::AnalysisResult& r) {
   std::vector<std::string> w = c.study.warnings;
   const auto& scen = c.study.scenarios;
-  const bool show = show_labels(c, r);
-  auto cell_text = [&](std::size_t cell) {
-    const Scenario& sc = scen[r.cell_scenario(cell)];
-    std::string t = "scenario " + std::to_string(sc.scenario);
-    if (show) {
-      const Label l = label_of(c, r.cell_variant(cell));
-      t += " (feature " + std::string(l.feature) + ", n = " + std::to_string(l.crossings) + ")";
-    }
-    return t;
-  };
   for (std::size_t s = 0; s < r.scenarios.size(); ++s)
     if (r.scenarios[s].records.empty())
-      w.push_back(cell_text(s) + " (" + scen[r.cell_scenario(s)].damage + ") has no samples");
+      w.push_back(cell_text(c, r, s) + " (" + scen[r.cell_scenario(s)].damage + ") has no samples");
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     if (!cr.threshold) {
@@ -37,7 +26,7 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
   }
   for (const auto& d : r.damaged)
     if (d.detection)
-      for (const auto& x : d.detection->auc.warnings) w.push_back(cell_text(d.scenario) + ": AUC: " + x);
+      for (const auto& x : d.detection->auc.warnings) w.push_back(cell_text(c, r, d.scenario) + ": AUC: " + x);
   for (std::size_t k = 0; k < r.conditions.size(); ++k) {
     const auto& cr = r.conditions[k];
     if (!cr.pod) continue;
@@ -50,21 +39,14 @@ std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::A
   return w;
 }
 
-/// One line per kind of warning with the groups (or scenarios) it concerns;
-/// report.json keeps the full list.
-std::string collapsed_warnings(const AnalysisContext& c, const st::AnalysisResult& r,
+// One line per kind of warning: a warning that starts with a group's or a
+// cell's text (the longest that fits) is filed under it, and warnings with
+// the same rest share one line listing them; report.json keeps the full list.
+std::string report_detail::collapsed_warnings(const AnalysisContext& c, const st::AnalysisResult& r,
                                const std::vector<std::string>& warnings) {
   std::vector<std::string> known;
   for (std::size_t k = 0; k < r.conditions.size(); ++k) known.push_back(group_text(c, r, k));
-  const bool show = show_labels(c, r);
-  for (std::size_t s = 0; s < r.scenarios.size(); ++s) {
-    std::string t = "scenario " + std::to_string(c.study.scenarios[r.cell_scenario(s)].scenario);
-    if (show) {
-      const Label l = label_of(c, r.cell_variant(s));
-      t += " (feature " + std::string(l.feature) + ", n = " + std::to_string(l.crossings) + ")";
-    }
-    known.push_back(t);
-  }
+  for (std::size_t s = 0; s < r.scenarios.size(); ++s) known.push_back(cell_text(c, r, s));
   std::vector<std::pair<std::string, std::vector<std::string>>> kinds;  // message -> groups, first-seen order
   for (const auto& w : warnings) {
     std::string where, what = w;
@@ -84,7 +66,7 @@ std::string collapsed_warnings(const AnalysisContext& c, const st::AnalysisResul
     else t += "warning: " + what + " [" + std::to_string(where.size()) + " groups: " + join(where) + "]\n";
   }
   if (kinds.size() < warnings.size())
-    t += "(" + std::to_string(warnings.size()) + " warnings in all, each listed in report.json)\n";
+    t += '(' + std::to_string(warnings.size()) + " warnings in all, each listed in report.json)\n";
   return t;
 }
 

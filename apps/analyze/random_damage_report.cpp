@@ -11,7 +11,6 @@ namespace st = driveby::stats;
 using nlohmann::json;
 using namespace report_detail;
 
-// ---------------------------------------------------------------- damage drawn per sample
 namespace {
 
 struct RandomGroupRow {
@@ -157,20 +156,13 @@ const Fields<RandomDataRow> kRandomData = condition_fields<RandomDataRow>({
     {"error", [](const RandomDataRow& x) { return CsvCell(x.r.peak_position - x.position); }},
 });
 
-}  // namespace
-
-std::vector<std::pair<std::string, std::string>> random_damage_tables(const AnalysisContext& c,
-                                                                       const st::AnalysisResult& r,
-                                                                       const RandomDamageContext& d) {
-  const bool show = show_labels(c, r);
-  Table<RandomGroupRow> pod{labelled(kPodSeverity, show)}, ahat{labelled(kAhat, show)};
-  Table<RandomCurveRow> curve{labelled(kRandomCurve, show)};
-  Table<RandomBinRow> bins{labelled(kRandomBins, show)};
-  Table<RandomDataRow> data{labelled(kRandomData, show)};
+/// frontier_severity.csv: per group and severity band, the smallest n,
+/// among this feature's groups of this condition, whose band's detection
+/// lower bound reaches the target.
+std::string severity_frontier_table(const AnalysisContext& c, const st::AnalysisResult& r,
+                                    const RandomDamageContext& d, bool show) {
   Table<SeverityFrontierRow> frontier{labelled(kSeverityFrontier, show)};
   for (const auto& g : d.groups) {
-    // The frontier per band: the smallest n, among this feature's groups
-    // of this condition, whose band's lower bound reaches the target.
     const std::size_t cond = r.group_condition(g.group);
     const Label lab = label_of(c, r.group_variant(g.group));
     for (std::size_t b = 0; b < g.bands.size(); ++b) {
@@ -186,6 +178,19 @@ std::vector<std::pair<std::string, std::string>> random_damage_tables(const Anal
                     st::crossings_needed(points, c.options.frontier_pod), lab});
     }
   }
+  return frontier.text;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> random_damage_tables(const AnalysisContext& c,
+                                                                       const st::AnalysisResult& r,
+                                                                       const RandomDamageContext& d) {
+  const bool show = show_labels(c, r);
+  Table<RandomGroupRow> pod{labelled(kPodSeverity, show)}, ahat{labelled(kAhat, show)};
+  Table<RandomCurveRow> curve{labelled(kRandomCurve, show)};
+  Table<RandomBinRow> bins{labelled(kRandomBins, show)};
+  Table<RandomDataRow> data{labelled(kRandomData, show)};
   for (const auto& g : d.groups) {
     const Condition& cd = c.study.conditions[r.group_condition(g.group)];
     const Label lab = label_of(c, r.group_variant(g.group));
@@ -207,7 +212,7 @@ std::vector<std::pair<std::string, std::string>> random_damage_tables(const Anal
           {"ahat.csv", ahat.text},
           {"localisation_position.csv", bins.text},
           {"random_damage_data.csv", data.text},
-          {"frontier_severity.csv", frontier.text}};
+          {"frontier_severity.csv", severity_frontier_table(c, r, d, show)}};
 }
 
 json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r, const RandomDamageContext& d) {
@@ -215,15 +220,8 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
   for (const auto& g : d.groups) {
     const Condition& cd = c.study.conditions[r.group_condition(g.group)];
     json e{{"speed_kmh", cd.speed}, {"track_class", cd.track}, {"n", g.records.size()}, {"threshold", jnum(g.threshold)}};
-    if (show_labels(c, r)) {
-      const Label lab = label_of(c, r.group_variant(g.group));
-      e["feature"] = std::string(lab.feature);
-      e["crossings"] = lab.crossings;
-    }
     if (g.pod) {
-      const bool ok = g.pod->estimable();
       const st::PodReported rp = st::pod_reported(*g.pod);
-      (void)ok;
       e["hit_miss"] = {{"status", st::to_string(g.pod->status)}, {"a90_status", st::reported_status(*g.pod)},
                        {"n_hits", g.pod->n_hits}, {"a90", jnum(rp.a_p)}, {"a90_95", jnum(rp.a_p_conf_lr)},
                        {"a90_95_method", "likelihood_ratio"}, {"a90_95_wald", jnum(rp.a_p_conf_wald)}};
@@ -243,7 +241,7 @@ json random_damage_report(const AnalysisContext& c, const st::AnalysisResult& r,
       e["localisation"] = {{"tolerance", r.tolerance}, {"within_tolerance", g.localisation->within_tolerance.estimate},
                            {"rmse", g.localisation->rmse}, {"median_error", g.localisation->median_error}};
     e["warnings"] = g.warnings;
-    out.push_back(e);
+    out.push_back(tagged(c, r, e, r.group_variant(g.group)));
   }
   return out;
 }
