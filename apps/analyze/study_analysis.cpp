@@ -1,8 +1,8 @@
 // analyze_study (apps/analyze/study_analysis.hpp): the study's samples
 // mapped to stats records, stats::analyze, and the tables, report.json and
-// printed summary of `driveby analyze`, in memory. The command line
-// (apps/cli/cmd_analyze.cpp) writes them and draws the figures; the Python
-// module calls the same function.
+// printed summary of `driveby analyze`, in memory; write_analysis puts them
+// in their folder. The command line (apps/cli/cmd_analyze.cpp, which then
+// draws the figures) and the Python module call the same two functions.
 #include "apps/analyze/study_analysis.hpp"
 
 #include "apps/analyze/analysis_report.hpp"
@@ -62,11 +62,18 @@ SummaryParsed parse_summary(const std::string& s) {
   return p;
 }
 
+/// A statistics message without the name of the function that said it
+/// (they read "function: what").
+std::string stats_reason(const std::exception& e) {
+  const std::string why = e.what();
+  const std::size_t colon = why.find(": ");
+  return colon == std::string::npos ? why : why.substr(colon + 2);
+}
+
 /// The study's assessments as stats records of one score (`values`:
 /// samples x frames, the DI or a score column): one summary per assessment.
 st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& values, const SummaryParsed& summary,
                              const AnalyzeRequest& a, const fs::path& dir, std::vector<std::string>* warnings) {
-  // The study's samples as stats records: one summary DI per sample.
   st::AnalysisInput in;
   in.conditions = s.conditions.size();
   for (const auto& c : s.conditions) in.condition_names.push_back(c.text());
@@ -89,10 +96,8 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
         throw InputError("--summary " + a.summary + ": position " + format_number(summary.rule.position) +
                          " m lies outside the frames [" + format_number(x.front()) + ", " + format_number(x.back()) +
                          "] m");
-      // The statistics' message without the name of the function that said it.
-      const std::string why = e.what();
       throw InputError(dir.string() + ": sample " + std::to_string(s.sample_id[i]) + " of scenario " +
-                       std::to_string(s.sample_scenario[i]) + ": " + why.substr(why.find(": ") + 2));
+                       std::to_string(s.sample_scenario[i]) + ": " + stats_reason(e));
     }
     st::AssessmentRecord rec{s.sample_scenario[i], s.sample_id[i], c.value, c.peak_position};
     rec.feature = s.sample_feature[i];
@@ -110,7 +115,7 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
     try {
       z = st::zmax_statistics(in);
     } catch (const std::invalid_argument& e) {
-      throw InputError("--summary zmax: " + dir.string() + ": " + std::string(e.what()).substr(6) +
+      throw InputError("--summary zmax: " + dir.string() + ": " + stats_reason(e) +
                        ": use --summary max, or a study with more healthy samples per condition");
     }
     for (std::size_t i = 0; i < in.records.size(); ++i) {
@@ -126,10 +131,8 @@ st::AnalysisInput records_of(const StudyResults& s, const std::vector<double>& v
   return in;
 }
 
-}  // namespace
-
-// ---------------------------------------------------------------- the analysis
-AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
+/// The statistics options of a request; InputError naming the flag.
+st::AnalysisOptions analysis_options(const AnalyzeRequest& a) {
   st::AnalysisOptions opt;
   opt.far = a.far;
   opt.confidence = a.confidence;
@@ -139,11 +142,12 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   if (!st::parse_pod_link(a.pod_link, &opt.pod_link))
     throw InputError("--pod-link " + a.pod_link + ": unknown link; allowed: logit, probit, cloglog");
   if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
-  const SummaryParsed summary = parse_summary(a.summary);
-  const fs::path dir = a.dir;
-  const StudyResults s = read_study(dir);
-  opt.seed = s.meta["seed"].get<std::uint64_t>();
+  return opt;
+}
 
+/// The values (samples x frames) of the score asked for; InputError listing
+/// the scores the study has.
+const std::vector<double>& chosen_values(const StudyResults& s, const AnalyzeRequest& a, const fs::path& dir) {
   const std::vector<double>* chosen = s.values(a.score);
   if (!chosen) {
     std::string have = "di";
@@ -151,45 +155,73 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
     throw InputError("--score " + a.score + ": " + dir.string() + " has no such score (it has: " + have +
                      (s.score_names.empty() ? "; the other scores need a [scores] table in the study" : "") + ")");
   }
+  return *chosen;
+}
+
+/// [scores]: frontier.csv lists every score, each analysed like the chosen
+/// one (`result`; the others without the AUC bootstrap, which frontier.csv
+/// does not use, kept in `others`). Empty without [scores].
+std::vector<std::pair<std::string, const st::AnalysisResult*>> score_analyses(
+    const StudyResults& s, const SummaryParsed& summary, const AnalyzeRequest& a, const fs::path& dir,
+    const st::AnalysisOptions& opt, const st::AnalysisResult& result, std::vector<st::AnalysisResult>* others) {
+  std::vector<std::pair<std::string, const st::AnalysisResult*>> frontier_scores;
+  if (s.score_names.empty()) return frontier_scores;
+  std::vector<std::string> names{"di"};
+  names.insert(names.end(), s.score_names.begin(), s.score_names.end());
+  others->reserve(names.size());  // no reallocation: frontier_scores points into it
+  for (const std::string& name : names) {
+    if (name == a.score) {
+      frontier_scores.emplace_back(name, &result);
+      continue;
+    }
+    std::vector<std::string> ignored;  // the same frames and samples as the chosen score's
+    st::AnalysisOptions o = opt;
+    o.bootstrap_replicates = 0;
+    others->push_back(st::analyze(records_of(s, *s.values(name), summary, a, dir, &ignored), o));
+    frontier_scores.emplace_back(name, &others->back());
+  }
+  return frontier_scores;
+}
+
+/// Damage drawn per sample: POD, a-hat and localisation against the draws
+/// (no groups when the study has no random damage case).
+RandomDamageContext drawn_damage(const StudyResults& s, const st::AnalysisInput& in, const st::AnalysisResult& result,
+                                 const st::AnalysisOptions& opt, const fs::path& dir) {
+  RandomDamageContext drawn;
+  if (!s.random_damage()) return drawn;
+  drawn.severity = s.sample_damage_severity;
+  drawn.position = s.sample_damage_position;
+  try {
+    drawn.groups = st::analyze_random_damage(in, result, drawn.severity, drawn.position, opt);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(dir.string() + ": random damage: " + e.what());
+  }
+  return drawn;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- the analysis
+AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
+  st::AnalysisOptions opt = analysis_options(a);
+  const SummaryParsed summary = parse_summary(a.summary);
+  const fs::path dir = a.dir;
+  const StudyResults s = read_study(dir);
+  opt.seed = s.meta["seed"].get<std::uint64_t>();
+  const std::vector<double>& chosen = chosen_values(s, a, dir);
   std::vector<std::string> extra_warnings;
-  const st::AnalysisInput in = records_of(s, *chosen, summary, a, dir, &extra_warnings);
+  const st::AnalysisInput in = records_of(s, chosen, summary, a, dir, &extra_warnings);
 
   const fs::path out = analysis_folder(a);
   const st::AnalysisResult result = st::analyze(in, opt);
-  // [scores]: frontier.csv lists every score, each analysed like the chosen
-  // one (without the AUC bootstrap, which frontier.csv does not use).
   std::vector<st::AnalysisResult> others;
-  std::vector<std::pair<std::string, const st::AnalysisResult*>> frontier_scores;
-  if (!s.score_names.empty()) {
-    std::vector<std::string> names{"di"};
-    names.insert(names.end(), s.score_names.begin(), s.score_names.end());
-    others.reserve(names.size());
-    for (const std::string& name : names) {
-      if (name == a.score) {
-        frontier_scores.emplace_back(name, &result);
-        continue;
-      }
-      std::vector<std::string> ignored;  // the same frames and samples as the chosen score's
-      st::AnalysisOptions o = opt;
-      o.bootstrap_replicates = 0;
-      others.push_back(st::analyze(records_of(s, *s.values(name), summary, a, dir, &ignored), o));
-      frontier_scores.emplace_back(name, &others.back());
-    }
-  }
+  const auto frontier_scores = score_analyses(s, summary, a, dir, opt, result, &others);
   const std::string axis = a.score == "di" ? summary.axis : a.score + ", " + summary.axis;
   const AnalysisContext ctx{s,          in,          opt,           dir.string(), summary.text, axis, a.no_figures,
                             extra_warnings, a.score, frontier_scores};
   auto files = analysis_tables(ctx, result);
-  // Damage drawn per sample: POD, a-hat and localisation against the draws.
-  RandomDamageContext drawn;
-  if (s.random_damage()) {
-    drawn.severity = s.sample_damage_severity;
-    drawn.position = s.sample_damage_position;
-    try {
-      drawn.groups = st::analyze_random_damage(in, result, drawn.severity, drawn.position, opt);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(dir.string() + ": random damage: " + e.what());
-    }
+  const RandomDamageContext drawn = drawn_damage(s, in, result, opt, dir);
+  if (s.random_damage()) {  // its tables, header only when no record has a drawn damage
     const auto more = random_damage_tables(ctx, result, drawn);
     files.insert(files.end(), more.begin(), more.end());
   }

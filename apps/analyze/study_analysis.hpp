@@ -45,7 +45,7 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& request);
 /// Where an analysis goes: `request.out` when given, else
 /// DIR/analysis/<summary>-<score> (max-di, zmax-joint, at22.5-di, ...), so
 /// analyses with another summary rule or score do not overwrite each other.
-/// InputError for an unknown summary rule.
+/// InputError for an unknown summary rule (checked only without `out`).
 std::filesystem::path analysis_folder(const AnalyzeRequest& request);
 
 /// Creates outcome.out, takes its lock (InputError, nothing written, when

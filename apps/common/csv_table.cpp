@@ -2,8 +2,9 @@
 
 #include "kernels/common/csv_cells.hpp"
 #include "kernels/common/format.hpp"
-#include "montecarlo/results.hpp"
+#include "montecarlo/result_files.hpp"  // write_file_atomically, ResultsError
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -21,6 +22,84 @@ using csv::trim;
 bool skip_line(std::string_view line) {
   const auto t = trim(line);
   return t.empty() || t.front() == '#';
+}
+
+/// The column names of a header line: unquoted, none empty, none twice.
+std::vector<std::string> header_names(const std::vector<std::string_view>& cells, const std::string& source,
+                                      std::size_t lineno) {
+  std::vector<std::string> names;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    std::string_view name = cells[c];
+    if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+    if (name.empty())
+      throw InputError(source + ": line " + std::to_string(lineno) + ": header column " + std::to_string(c + 1) +
+                       " has no name");
+    for (const auto& prev : names)
+      if (prev == name)
+        throw InputError(source + ": line " + std::to_string(lineno) + ": column name '" + std::string(name) +
+                         "' appears twice in the header");
+    names.emplace_back(name);
+  }
+  return names;
+}
+
+/// One data cell as a finite double; `where` (file, line, column) leads the message.
+double number_cell(std::string_view cell, const std::string& where) {
+  if (cell.empty()) throw InputError(where + "empty cell");
+  double v = 0.0;
+  const char* first = cell.data();
+  if (*first == '+') ++first;  // from_chars rejects a leading '+'
+  const auto [ptr, ec] = std::from_chars(first, cell.data() + cell.size(), v);
+  if (ec == std::errc::result_out_of_range)
+    throw InputError(where + "number '" + std::string(cell) + "' is out of the double range");
+  if (ec != std::errc() || ptr != cell.data() + cell.size())
+    throw InputError(where + "not a number: '" + std::string(cell) + "'");
+  if (!std::isfinite(v)) throw InputError(where + "non-finite value '" + std::string(cell) + "'");
+  return v;
+}
+
+/// Writes each file into the fresh directory `tmp`; messages name it under `dir`.
+void stage_files(const std::filesystem::path& dir, const std::filesystem::path& tmp,
+                 const std::vector<std::pair<std::string, std::string>>& files) {
+  for (const auto& [name, text] : files) {
+    std::ofstream out(tmp / name, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError((dir / name).string() + ": cannot write output file (cannot create its temporary)");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) throw InputError((dir / name).string() + ": write failed (disk full?); nothing was replaced");
+  }
+}
+
+/// Moves the previous file of each name aside into `old`, then the staged
+/// one in from `tmp`; undoes both on the first failure so `dir` holds one
+/// whole set.
+void move_into_place(const std::filesystem::path& dir, const std::filesystem::path& tmp,
+                     const std::filesystem::path& old, const std::vector<std::pair<std::string, std::string>>& files) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  std::vector<std::string> moved_aside, moved_in;
+  try {
+    for (const auto& [name, text] : files) {
+      const fs::path dest = dir / name;
+      const auto st = fs::symlink_status(dest, ec);
+      if (fs::exists(st)) {
+        if (!fs::is_regular_file(st))
+          throw InputError(dest.string() + ": cannot be replaced: it is not a regular file (a directory?); nothing "
+                                           "was replaced");
+        fs::rename(dest, old / name, ec);
+        if (ec) throw InputError(dest.string() + ": cannot move the previous file aside: " + ec.message());
+        moved_aside.push_back(name);
+      }
+      fs::rename(tmp / name, dest, ec);
+      if (ec) throw InputError(dest.string() + ": cannot move the new file into place: " + ec.message());
+      moved_in.push_back(name);
+    }
+  } catch (...) {
+    std::error_code e;
+    for (const auto& n : moved_in) fs::remove(dir / n, e);
+    for (const auto& n : moved_aside) fs::rename(old / n, dir / n, e);
+    throw;
+  }
 }
 
 }  // namespace
@@ -49,18 +128,7 @@ CsvTable CsvTable::parse(std::istream& in, const std::string& source) {
     if (skip_line(line)) continue;
     csv::split(line, cells);
     if (!have_header) {
-      for (std::size_t c = 0; c < cells.size(); ++c) {
-        std::string_view name = cells[c];
-        if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
-        if (name.empty())
-          throw InputError(source + ": line " + std::to_string(lineno) + ": header column " + std::to_string(c + 1) +
-                           " has no name");
-        for (const auto& prev : t.names_)
-          if (prev == name)
-            throw InputError(source + ": line " + std::to_string(lineno) + ": column name '" + std::string(name) +
-                             "' appears twice in the header");
-        t.names_.emplace_back(name);
-      }
+      t.names_ = header_names(cells, source, lineno);
       t.columns_.resize(t.names_.size());
       have_header = true;
       continue;
@@ -68,21 +136,9 @@ CsvTable CsvTable::parse(std::istream& in, const std::string& source) {
     if (cells.size() != t.names_.size())
       throw InputError(source + ": line " + std::to_string(lineno) + ": ragged row: " + std::to_string(cells.size()) +
                        " cells, but the header has " + std::to_string(t.names_.size()) + " columns");
-    for (std::size_t c = 0; c < cells.size(); ++c) {
-      const std::string_view cell = cells[c];
-      const std::string where = source + ": line " + std::to_string(lineno) + ", column '" + t.names_[c] + "': ";
-      if (cell.empty()) throw InputError(where + "empty cell");
-      double v = 0.0;
-      const char* first = cell.data();
-      if (*first == '+') ++first;  // from_chars rejects a leading '+'
-      const auto [ptr, ec] = std::from_chars(first, cell.data() + cell.size(), v);
-      if (ec == std::errc::result_out_of_range)
-        throw InputError(where + "number '" + std::string(cell) + "' is out of the double range");
-      if (ec != std::errc() || ptr != cell.data() + cell.size())
-        throw InputError(where + "not a number: '" + std::string(cell) + "'");
-      if (!std::isfinite(v)) throw InputError(where + "non-finite value '" + std::string(cell) + "'");
-      t.columns_[c].push_back(v);
-    }
+    for (std::size_t c = 0; c < cells.size(); ++c)
+      t.columns_[c].push_back(
+          number_cell(cells[c], source + ": line " + std::to_string(lineno) + ", column '" + t.names_[c] + "': "));
     t.lines_.push_back(lineno);
   }
   if (in.bad()) throw InputError(source + ": read error");
@@ -162,38 +218,8 @@ void write_files_atomically(const std::filesystem::path& dir,
   try {
     if (!fs::create_directory(tmp, ec) || !fs::create_directory(old, ec))
       throw InputError(dir.string() + ": cannot create a temporary directory there: " + ec.message());
-    for (const auto& [name, text] : files) {
-      std::ofstream out(tmp / name, std::ios::binary | std::ios::trunc);
-      if (!out) throw InputError((dir / name).string() + ": cannot write output file (cannot create its temporary)");
-      out.write(text.data(), static_cast<std::streamsize>(text.size()));
-      out.flush();
-      if (!out) throw InputError((dir / name).string() + ": write failed (disk full?); nothing was replaced");
-    }
-    // Move the previous file of each name aside, then the new one in; undo
-    // both on the first failure so the directory holds one whole set.
-    std::vector<std::string> moved_aside, moved_in;
-    try {
-      for (const auto& [name, text] : files) {
-        const fs::path dest = dir / name;
-        const auto st = fs::symlink_status(dest, ec);
-        if (fs::exists(st)) {
-          if (!fs::is_regular_file(st))
-            throw InputError(dest.string() + ": cannot be replaced: it is not a regular file (a directory?); nothing "
-                                             "was replaced");
-          fs::rename(dest, old / name, ec);
-          if (ec) throw InputError(dest.string() + ": cannot move the previous file aside: " + ec.message());
-          moved_aside.push_back(name);
-        }
-        fs::rename(tmp / name, dest, ec);
-        if (ec) throw InputError(dest.string() + ": cannot move the new file into place: " + ec.message());
-        moved_in.push_back(name);
-      }
-    } catch (...) {
-      std::error_code e;
-      for (const auto& n : moved_in) fs::remove(dir / n, e);
-      for (const auto& n : moved_aside) fs::rename(old / n, dir / n, e);
-      throw;
-    }
+    stage_files(dir, tmp, files);
+    move_into_place(dir, tmp, old, files);
   } catch (...) {
     clean_up();
     throw;

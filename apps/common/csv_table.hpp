@@ -1,5 +1,6 @@
 #pragma once
-// Numeric CSV tables for the command line (reading and atomic writing).
+// CSV for apps/: numeric tables read from files, text tables built from
+// field lists, and files written atomically (one, or a set all or nothing).
 //
 // Reading: a UTF-8 byte-order mark at the start of the file is skipped (as
 // TOML does); the first line that is neither blank nor a comment ('#' as its
@@ -49,8 +50,8 @@ class CsvTable {
   std::vector<std::size_t> lines_;
 };
 
-/// Shortest text that reads back to the same double (std::to_chars); NaN
-/// becomes an empty cell.
+/// Shortest text that reads back to the same double (shortest_number,
+/// kernels/common/format.hpp); NaN becomes an empty cell.
 std::string format_number(double v);
 
 /// Builds CSV text: a header row, then rows of numbers (NaN = empty cell).
@@ -68,8 +69,8 @@ class CsvWriter {
 };
 
 /// One cell of a text table: a number (NaN = empty cell, shortest round
-/// trip), an integer or a flag (0/1), or text (double-quoted when it holds a
-/// comma, a quote or a newline).
+/// trip), an integer or a flag (0/1), or text (double-quoted, quotes doubled,
+/// when it holds a comma, a quote or a newline; a newline becomes a space).
 struct CsvCell {
   std::string text;
   CsvCell(double v) : text(format_number(v)) {}
