@@ -47,10 +47,10 @@ endif()
 # What the libraries build against; the installed package finds the same
 # (cmake/driveby-dependencies.cmake is shared with driveby-config.cmake).
 include(driveby-dependencies)
-# The command line alone parses TOML, options and writes JSON.
+# The command line alone parses TOML and options (JSON: driveby-dependencies,
+# for montecarlo's study.json).
 find_package(CLI11 REQUIRED)
 find_package(toml11 REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
 # Studies over the ranks of an MPI job (docs/cluster.md), when MPI is found.
 set(MPI_CXX_SKIP_MPICXX ON)  # the C API only: no deprecated MPI-2 C++ bindings
 find_package(MPI COMPONENTS CXX)

@@ -20,6 +20,8 @@ _driveby_require(xsimd)
 _driveby_require(PkgConfig)
 # montecarlo
 _driveby_require(TBB)
+# montecarlo: study.json (montecarlo/study_json.hpp; Debian nlohmann-json3-dev)
+_driveby_require(nlohmann_json 3.10)
 # montecarlo: samples.h5 (the HDF5 C library; Debian libhdf5-dev)
 # FindHDF5 test-compiles with the C compiler.
 get_property(_driveby_languages GLOBAL PROPERTY ENABLED_LANGUAGES)

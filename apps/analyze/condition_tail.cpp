@@ -130,19 +130,14 @@ ConditionTail condition_tail(const StudyResults& s, const stats::AnalysisInput& 
   // The gates' kept fractions, summed over the runs that wrote the samples.
   std::uint64_t tc = 0, tk = 0, rc = 0, rk = 0;
   bool gated = false;
-  if (s.meta.contains("runs") && s.meta["runs"].is_array())
-    for (const auto& run : s.meta["runs"]) {
-      if (!run.is_object() || !run.contains("gates") || !run["gates"].is_object()) continue;
-      const auto& g = run["gates"];
-      auto count = [&](const char* k) {
-        return g.contains(k) && g[k].is_number_unsigned() ? g[k].get<std::uint64_t>() : std::uint64_t{0};
-      };
-      gated = true;
-      tc += count("test_crossings");
-      tk += count("test_kept");
-      rc = std::max(rc, count("training_crossings"));  // every run trains on the same set
-      rk = std::max(rk, count("training_kept"));
-    }
+  for (const montecarlo::StudyRunRecord& run : s.record.runs) {
+    if (!run.gates) continue;
+    gated = true;
+    tc += run.gates->test_crossings;
+    tk += run.gates->test_kept;
+    rc = std::max(rc, run.gates->training_crossings);  // every run trains on the same set
+    rk = std::max(rk, run.gates->training_kept);
+  }
   if (gated) {
     out.report["gates"] = {{"test_crossings", tc}, {"test_kept", tk}, {"training_crossings", rc},
                            {"training_kept", rk}};

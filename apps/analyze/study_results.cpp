@@ -29,27 +29,6 @@ bool StudyResults::random_damage() const {
 
 namespace {
 
-/// Which scenarios are of a random damage case: study.json's case of that
-/// name has a count or a region value that is a distribution table.
-std::vector<bool> random_cases(const StudyResults& s) {
-  std::vector<bool> out(s.scenarios.size(), false);
-  if (!s.meta.contains("study") || !s.meta["study"].is_object()) return out;
-  const auto& study = s.meta["study"];
-  const auto grid = study.find("grid");
-  if (grid == study.end() || !grid->contains("damage") || !(*grid)["damage"].is_array()) return out;
-  std::vector<std::string> random;
-  for (const auto& d : (*grid)["damage"]) {
-    bool r = d.contains("count");
-    if (d.contains("regions") && d["regions"].is_array())
-      for (const auto& g : d["regions"])
-        for (const auto& [k, v] : g.items()) r = r || v.is_object();
-    if (r && d.contains("name") && d["name"].is_string()) random.push_back(d["name"].get<std::string>());
-  }
-  for (std::size_t k = 0; k < s.scenarios.size(); ++k)
-    out[k] = std::find(random.begin(), random.end(), s.scenarios[k].damage) != random.end();
-  return out;
-}
-
 /// Why a running study's samples file could not be read.
 std::string still_running(const fs::path& dir, const fs::path& samples, const std::string& why) {
   return dir.string() + ": the study is still running (its process holds the directory's lock), and " +
@@ -84,11 +63,11 @@ struct BlocksSeen {
 };
 
 /// A study.json that says complete must have every sample it counts.
-void check_complete(const json& meta, const mc::SamplesLayout& layout, const BlocksSeen& seen, const fs::path& sm,
-                    std::vector<std::string>& warnings) {
-  if (!meta.contains("samples_total") || !meta["samples_total"].is_number_unsigned()) return;
+void check_complete(const mc::StudyRecord& record, const mc::SamplesLayout& layout, const BlocksSeen& seen,
+                    const fs::path& sm, std::vector<std::string>& warnings) {
+  if (!record.samples_total) return;
   const std::uint64_t per = layout.variants.size() * layout.crossings.size();
-  const std::uint64_t total = meta["samples_total"].get<std::uint64_t>(), want = total * per;
+  const std::uint64_t total = *record.samples_total, want = total * per;
   if (seen.count == want) return;
   const std::uint64_t missing = seen.count < want ? want - seen.count : 0;
   const std::uint64_t first = (seen.first_missing ? *seen.first_missing : seen.next) / per;
@@ -114,15 +93,13 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
   if (!fs::is_directory(dir, ec))
     throw InputError(dir.string() + ": not a directory (give the --out directory of `driveby study`)");
   const fs::path sj = dir / "study.json", sc = dir / "scenarios.csv";
-  // samples.h5 when the study wrote HDF5 ([output] format), else samples.csv.
-  const mc::SamplesFormat format = options.source == "h5"    ? mc::SamplesFormat::hdf5
-                                   : options.source == "csv" ? mc::SamplesFormat::csv
-                                                             : mc::format_of(dir);
-  const fs::path sm = dir / mc::samples_file_name(format);
-  for (const auto& p : {sj, sc, sm})
+  auto require = [&](const fs::path& p) {
     if (!fs::exists(p))
       throw InputError(dir.string() + ": not a study's output directory: no " + p.filename().string() +
                        " (run `driveby study STUDY.toml --out DIR` first)");
+  };
+  require(sj);
+  require(sc);
   StudyResults s;
   try {
     std::ifstream in(sj);
@@ -130,11 +107,22 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
   } catch (const std::exception& e) {
     throw InputError(sj.string() + ": malformed study.json: " + e.what());
   }
-  auto unsigned_key = [&](const char* k) { return s.meta.contains(k) && s.meta[k].is_number_unsigned(); };
-  if (!s.meta.is_object() || !s.meta.contains("study_hash") || !s.meta["study_hash"].is_string() ||
-      !unsigned_key("seed") || !unsigned_key("frames") || !unsigned_key("samples_per_scenario"))
-    throw InputError(sj.string() + ": not a driveby study.json (needs study_hash, seed, frames and samples_per_scenario)");
-  const std::string status = s.meta.value("status", std::string("unknown"));
+  Problem problem;
+  if (!mc::read_study_record(s.meta, dir, &s.record, &problem))
+    throw InputError(sj.string() + (problem.key.empty() ? ": not a driveby study.json (" + problem.what + ")"
+                                                        : ": field '" + problem.key + "' " + problem.what));
+  if (!mc::analysable(s.record, &problem))
+    throw InputError(sj.string() + ": not a driveby study.json (needs study_hash, seed, frames and "
+                                   "samples_per_scenario): field '" + problem.key + "' " + problem.what);
+  const mc::StudyRecord& record = s.record;
+  // The samples file study.json records (for one of an earlier version:
+  // samples.h5 when the folder has one), unless the caller names one.
+  const mc::SamplesFormat format = options.source == "h5"    ? mc::SamplesFormat::hdf5
+                                   : options.source == "csv" ? mc::SamplesFormat::csv
+                                                             : record.samples_file->format;
+  const fs::path sm = dir / mc::samples_file_name(format);
+  require(sm);
+  const std::string status = record.status.value_or("unknown");
   // A study running here holds its directory's lock (apps/study/study_run.cpp).
   const bool running = directory_locked(dir);
   if (running)
@@ -145,11 +133,9 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
                          "killed; analysing the samples written so far (--resume continues it)");
   else if (status != "complete")
     s.warnings.push_back("study status is '" + status + "', not 'complete': analysing the samples written so far");
-  if (format == mc::SamplesFormat::hdf5) check_samples_hash(sm, s.meta["study_hash"].get<std::string>(), running);
-  s.frames = s.meta["frames"].get<std::size_t>();
-  if (s.frames < 1) throw InputError(sj.string() + ": frames must be >= 1");
-  const std::uint64_t per = s.meta["samples_per_scenario"].get<std::uint64_t>();
-  if (per < 1) throw InputError(sj.string() + ": samples_per_scenario must be >= 1");
+  if (format == mc::SamplesFormat::hdf5) check_samples_hash(sm, *record.study_hash, running);
+  s.frames = *record.frames;
+  const std::uint64_t per = *record.samples_per_scenario;
 
   try {
     s.scenarios = mc::read_scenarios(sc);
@@ -167,51 +153,20 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
     s.condition_of.push_back(it->second);
   }
 
-  mc::SamplesLayout layout{s.scenarios.size(), per, s.frames, {"default"}, {1}, {}};
-  // The study's variants and n (absent in a study without them: default, 1).
-  if (s.meta.contains("feature_variants")) {
-    const json& v = s.meta["feature_variants"];
-    if (!v.is_array() || v.empty())
-      throw InputError(sj.string() + ": feature_variants must be a non-empty array of variant names");
-    layout.variants.clear();
-    for (const auto& x : v) {
-      if (!x.is_string() || x.get<std::string>().empty())
-        throw InputError(sj.string() + ": feature_variants must hold non-empty names");
-      layout.variants.push_back(x.get<std::string>());
-    }
-  }
-  if (s.meta.contains("assessment")) {
-    const json& a = s.meta["assessment"];
-    if (!a.is_object() || !a.contains("crossings") || !a["crossings"].is_array() || a["crossings"].empty())
-      throw InputError(sj.string() + ": assessment.crossings must be a non-empty array of integers >= 1");
-    layout.crossings.clear();
-    for (const auto& x : a["crossings"]) {
-      if (!x.is_number_unsigned() || x.get<std::uint64_t>() < 1 ||
-          (!layout.crossings.empty() && x.get<std::uint64_t>() <= layout.crossings.back()))
-        throw InputError(sj.string() + ": assessment.crossings must be ascending integers >= 1");
-      layout.crossings.push_back(x.get<std::uint64_t>());
-    }
-  }
+  mc::SamplesLayout layout{s.scenarios.size(), per, s.frames, record.variants(), record.crossings(), {}};
   // The score columns ([scores]), each read like the DI.
   std::vector<mc::ScoreKind> kinds;
-  if (s.meta.contains("scores") && s.meta["scores"].contains("columns")) {
-    const json& c = s.meta["scores"]["columns"];
-    std::vector<std::string> known;
-    for (mc::ScoreKind k : mc::kScoreKinds) known.emplace_back(mc::to_string(k));
-    if (!c.is_array()) throw InputError(sj.string() + ": scores.columns must be an array of score names");
-    for (const auto& x : c) {
-      if (!x.is_string() || std::find(known.begin(), known.end(), x.get<std::string>()) == known.end())
-        throw InputError(sj.string() + ": scores.columns: " + x.dump() + " is not a score (mahalanobis, pca, regressed)");
-      layout.scores.push_back(x.get<std::string>());
-      kinds.push_back(mc::kScoreKinds[std::find(known.begin(), known.end(), layout.scores.back()) - known.begin()]);
-    }
+  for (const std::string& name : record.score_columns.value_or(std::vector<std::string>{})) {
+    layout.scores.push_back(name);
+    for (mc::ScoreKind k : mc::kScoreKinds)
+      if (name == mc::to_string(k)) kinds.push_back(k);
   }
   s.score_names = layout.scores;
   s.score_values.resize(layout.scores.size());
   s.features = layout.variants;
   s.labelled = layout.variants.size() > 1 || layout.variants.front() != "default" ||
                layout.crossings != std::vector<std::uint64_t>{1};
-  s.scenario_random = random_cases(s);
+  for (const auto& x : s.scenarios) s.scenario_random.push_back(record.random_case(x.damage));
   mc::SamplesReadSummary sum;
   BlocksSeen seen;
   try {
@@ -243,7 +198,7 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
   } catch (const mc::ResultsError& e) {
     throw InputError(running ? still_running(dir, sm, e.what()) : std::string(e.what()));
   }
-  if (status == "complete") check_complete(s.meta, layout, seen, sm, s.warnings);
+  if (status == "complete") check_complete(record, layout, seen, sm, s.warnings);
   if (sum.partial_line) s.warnings.push_back("samples.csv ends in a partial row (study interrupted?): ignored");
   const std::string name = sm.filename().string();
   if (sum.incomplete_last_sample) s.warnings.push_back("the last sample in " + name + " is incomplete: ignored");

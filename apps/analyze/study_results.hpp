@@ -5,6 +5,7 @@
 // its ids and 2 x frames doubles, whatever the file's text). Every problem
 // is an InputError naming the file, the line and what is wrong.
 #include "montecarlo/results.hpp"
+#include "montecarlo/study_json.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -25,7 +26,8 @@ struct Condition {
 };
 
 struct StudyResults {
-  nlohmann::json meta;                                ///< study.json
+  nlohmann::json meta;                                ///< study.json as parsed (the report echoes parts of it)
+  montecarlo::StudyRecord record;                     ///< study.json read by montecarlo's one reader
   std::vector<montecarlo::ScenarioRow> scenarios;     ///< by id
   std::vector<std::size_t> condition_of;              ///< condition of each scenario
   std::vector<Condition> conditions;                  ///< in order of first appearance
