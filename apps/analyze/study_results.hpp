@@ -1,6 +1,7 @@
 #pragma once
 // A finished (or interrupted) study's output directory, read for analysis:
-// study.json, scenarios.csv (montecarlo::read_scenarios) and samples.csv or
+// study.json (montecarlo::read_study_record), scenarios.csv
+// (montecarlo::read_scenarios) and samples.csv or
 // samples.h5 (montecarlo::read_samples, streamed into compact arrays: a sample costs
 // its ids and 2 x frames doubles, whatever the file's text). Every problem
 // is an InputError naming the file, the line and what is wrong.
@@ -65,7 +66,7 @@ struct StudyResults {
 
 /// How read_study reads (Python's load_study: the same reader as analyze).
 struct StudyReadOptions {
-  std::string source = "auto";  ///< "auto" (samples.h5 when the folder has one), "csv" or "h5"
+  std::string source = "auto";  ///< "auto" (study.json's samples_file; without it samples.h5 when the folder has one), "csv" or "h5"
   /// Called with every block read, failed samples too, before it is kept.
   std::function<void(const montecarlo::SampleView&)> on_sample;
 };

@@ -1,5 +1,7 @@
 #include "apps/simulate/features.hpp"
 
+#include "apps/simulate/run_json.hpp"
+
 #include "apps/common/csv_table.hpp"
 #include "apps/config/features_options.hpp"
 #include "apps/config/toml_reader.hpp"
@@ -98,19 +100,23 @@ void load_reference(const SimulationConfig& c, FeaturePlan& plan) {
   if (!fs::exists(run_json, ec))
     key_error(c, "reference", named + ": no run.json in " + dir.string() +
                                   " (an unfinished run?); run.json is written last, when a run has finished");
-  nlohmann::json ref;
+  RunRecord ref;
   try {
     std::ifstream in(run_json);
-    ref = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
+    const nlohmann::json document = nlohmann::json::parse(in);
+    Problem problem;
+    if (document.is_object() && !read_run_record(document, &ref, &problem))
+      key_error(c, "reference", run_json.string() + ": not a driveby run.json (field '" + problem.key + "' " +
+                                    problem.what + ")");
+  } catch (const nlohmann::json::exception& e) {
     key_error(c, "reference", run_json.string() + ": not a driveby run.json (" + e.what() + ")");
   }
-  if (!ref.is_object() || !ref.contains("features") || !ref["features"].is_object())
+  if (!ref.features || !ref.features->is_object())
     key_error(c, "reference", run_json.string() +
                                   ": the reference run computed no features; rerun it with [features] enabled = true");
   if (!fs::exists(mfcc, ec))
     key_error(c, "reference", named + ": " + mfcc.string() + " is missing although " + run_json.string() + " exists");
-  const nlohmann::json& theirs = ref["features"];
+  const nlohmann::json& theirs = *ref.features;
   const nlohmann::json& mine = plan.meta;
 
   // What a DI needs to be the same on both sides: the same signal, sampled
@@ -142,7 +148,7 @@ void load_reference(const SimulationConfig& c, FeaturePlan& plan) {
                                          "simulation/duration"};
     std::string why;
     for (const char* key : causes) {
-      const nlohmann::json a = at_path(c.resolved, key), b = at_path(ref.value("config", nlohmann::json()), key);
+      const nlohmann::json a = at_path(c.resolved, key), b = at_path(ref.config.value_or(nlohmann::json()), key);
       if (!b.is_null() && !same_value(a, b)) {
         std::string k = key;
         for (auto& ch : k)
@@ -180,7 +186,7 @@ void load_reference(const SimulationConfig& c, FeaturePlan& plan) {
   plan.reference_mfcc = mfcc;
 
   // Allowed, but worth saying: these change what the DI measures.
-  const nlohmann::json their_cfg = ref.value("config", nlohmann::json::object());
+  const nlohmann::json their_cfg = ref.config.value_or(nlohmann::json::object());
   const nlohmann::json damage = at_path(their_cfg, "bridge/damage");
   bool damaged = false;
   if (damage.is_array())
@@ -202,7 +208,7 @@ void load_reference(const SimulationConfig& c, FeaturePlan& plan) {
   nlohmann::json r;
   r["mfcc_csv"] = mfcc.string();
   r["run_json"] = run_json.string();
-  r["config_file"] = ref.value("config_file", "");
+  r["config_file"] = ref.config_file.value_or("");
   r["noise"] = their_noise;
   r["track"] = at_path(their_cfg, "track/irregularity").is_null()
                    ? nlohmann::json(nullptr)

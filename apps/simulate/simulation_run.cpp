@@ -52,31 +52,32 @@ SimulationOutput run_simulation(const SimulationConfig& config, const PreparedSi
   o.result = simulate_one(config, system, prepared.profile, options);
   if (!o.result.status.ok) throw std::runtime_error(o.result.status.message);
 
-  nlohmann::json& run = o.run;
-  run["driveby_version"] = DRIVEBY_VERSION;
-  run["config_file"] = config.source.string();
-  run["config"] = config.resolved;
-  run["solver"] = config.solver;
-  if (config.solver == "fast") run["instruction_set"] = instruction_set_summary();
-  run["device"] = config.device == vtbi::Device::cuda ? vtbi::cuda::device_name() : "cpu";
-  run["steps"] = o.result.steps;
-  run["dofs"] = system.size();
-  run["wall_seconds"] = o.result.wall_seconds;
-  run["crossing_end_time_s"] = system.crossing_end_time();
-  run["rayleigh"] = {{"alpha", system.rayleigh_alpha()}, {"beta", system.rayleigh_beta()}};
-  run["channels"] = o.result.record.names;
-  run["units"] = "SI; displacements positive up; see docs/outputs.md";
+  RunRecord run;
+  run.driveby_version = DRIVEBY_VERSION;
+  run.config_file = config.source.string();
+  run.config = config.resolved;
+  run.solver = config.solver;
+  if (config.solver == "fast") run.instruction_set = instruction_set_summary();
+  run.device = config.device == vtbi::Device::cuda ? vtbi::cuda::device_name() : "cpu";
+  run.steps = o.result.steps;
+  run.dofs = system.size();
+  run.wall_seconds = o.result.wall_seconds;
+  run.crossing_end_time_s = system.crossing_end_time();
+  run.rayleigh = RayleighRecord{system.rayleigh_alpha(), system.rayleigh_beta()};
+  run.channels = o.result.record.names;
+  run.units = "SI; displacements positive up; see docs/outputs.md";
   std::vector<std::string> outputs{"response.csv"};
   if (prepared.plan) {
     const auto t0 = std::chrono::steady_clock::now();
     o.features = compute_features(*prepared.plan, o.result.record);
     o.features->meta["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    run["features"] = o.features->meta;
+    run.features = o.features->meta;
     outputs.push_back("mfcc.csv");
     if (prepared.plan->has_reference) outputs.push_back("di.csv");
   }
   outputs.push_back("run.json");
-  run["outputs"] = outputs;
+  run.outputs = outputs;
+  o.run = to_json(run);
   return o;
 }
 

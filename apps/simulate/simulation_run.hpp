@@ -3,6 +3,7 @@
 // to the record, the features and run.json: what `driveby simulate` writes
 // and what the Python module returns, computed by the same code.
 #include "apps/simulate/features.hpp"
+#include "apps/simulate/run_json.hpp"
 #include "apps/config/simulation_config.hpp"
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/vtbi/crossing.hpp"
@@ -31,7 +32,7 @@ PreparedSimulation prepare_simulation(const SimulationConfig& config);
 struct SimulationOutput {
   vtbi::CrossingResult result;          ///< the record: response.csv's columns
   std::optional<FeatureOutput> features;
-  nlohmann::json run;                   ///< run.json
+  nlohmann::json run;                   ///< run.json: to_json(RunRecord) (run_json.hpp)
 };
 
 /// Integrates the crossing (throws std::runtime_error if the solver fails)

@@ -365,8 +365,10 @@ def load_study(dir, *, scenarios: bool = True, source: str = "auto"):
     of an interrupted study, samples.h5 rows past ``rows_committed`` - is
     said in a RuntimeWarning and in ``frame.attrs["warnings"]``.
 
-    One schema for both formats: ``source`` ``"auto"`` (samples.h5 when the
-    folder has one, else samples.csv), ``"csv"`` or ``"h5"`` give the same
+    One schema for both formats: ``source`` ``"auto"`` (the samples file
+    study.json's ``samples_file`` names; for a study.json without it,
+    samples.h5 when the folder has one, else samples.csv), ``"csv"`` or
+    ``"h5"`` give the same
     DataFrame, values and dtypes: counts and ids int64, ``frame`` int64,
     ``ok`` bool, reals float64, text object; the ids that may not apply
     (``profile_*``, ``ref_profile_*``, ``damage_count``) are pandas nullable
@@ -428,12 +430,17 @@ def load_features(dir, variant: Optional[str] = None):
         import xarray as xr
     except ImportError as e:
         raise ImportError(f"load_features() needs h5py and xarray (Debian: python3-h5py python3-xarray): {e}") from e
-    path = os.path.join(d, "samples.h5")
     meta_path = os.path.join(d, "study.json")
     if not os.path.exists(meta_path):
         raise InputError(f"{meta_path}: no such file (not a study directory)")
     with open(meta_path) as f:
         meta = json.load(f)
+    # study.json names its samples file (samples_file; absent before it did: samples.h5).
+    recorded = meta.get("samples_file") if isinstance(meta.get("samples_file"), dict) else {}
+    path = os.path.join(d, recorded.get("name", "samples.h5"))
+    if recorded.get("format", "hdf5") != "hdf5":
+        raise InputError(f"{meta_path}: the study wrote {recorded.get('name')} (features are written to samples.h5 "
+                         "only: [output] format = \"hdf5\", features = true)")
     names = list(meta.get("feature_variants") or ["default"])
     if variant is None:
         variant = names[0]
