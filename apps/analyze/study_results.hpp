@@ -1,10 +1,12 @@
 #pragma once
 // A finished (or interrupted) study's output directory, read for analysis:
-// study.json, scenarios.csv (montecarlo::read_scenarios) and samples.csv or
+// study.json (montecarlo::read_study_record), scenarios.csv
+// (montecarlo::read_scenarios) and samples.csv or
 // samples.h5 (montecarlo::read_samples, streamed into compact arrays: a sample costs
 // its ids and 2 x frames doubles, whatever the file's text). Every problem
 // is an InputError naming the file, the line and what is wrong.
 #include "montecarlo/results.hpp"
+#include "montecarlo/study_json.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -25,7 +27,8 @@ struct Condition {
 };
 
 struct StudyResults {
-  nlohmann::json meta;                                ///< study.json
+  nlohmann::json meta;                                ///< study.json as parsed (the report echoes parts of it)
+  montecarlo::StudyRecord record;                     ///< study.json read by montecarlo's one reader
   std::vector<montecarlo::ScenarioRow> scenarios;     ///< by id
   std::vector<std::size_t> condition_of;              ///< condition of each scenario
   std::vector<Condition> conditions;                  ///< in order of first appearance
@@ -63,7 +66,7 @@ struct StudyResults {
 
 /// How read_study reads (Python's load_study: the same reader as analyze).
 struct StudyReadOptions {
-  std::string source = "auto";  ///< "auto" (samples.h5 when the folder has one), "csv" or "h5"
+  std::string source = "auto";  ///< "auto" (study.json's samples_file; without it samples.h5 when the folder has one), "csv" or "h5"
   /// Called with every block read, failed samples too, before it is kept.
   std::function<void(const montecarlo::SampleView&)> on_sample;
 };
