@@ -6,9 +6,7 @@
 
 namespace driveby::app {
 
-namespace st = driveby::stats;
-using nlohmann::json;
-using namespace report_detail;
+using namespace report_detail;  // st, json and the helpers (analysis_internal.hpp)
 
 namespace {
 

@@ -5,8 +5,7 @@
 
 namespace driveby::app {
 
-namespace st = driveby::stats;
-using namespace report_detail;
+using namespace report_detail;  // st, json and the helpers (analysis_internal.hpp)
 
 namespace {
 

@@ -6,8 +6,7 @@
 
 namespace driveby::app {
 
-namespace st = driveby::stats;
-using namespace report_detail;
+using namespace report_detail;  // st, json and the helpers (analysis_internal.hpp)
 
 std::vector<std::string> analysis_warnings(const AnalysisContext& c, const st::AnalysisResult& r) {
   std::vector<std::string> w = c.study.warnings;
