@@ -74,15 +74,15 @@ double support_high(const Distribution& d) {
   return d.quantum > 0.0 ? std::round(x / d.quantum) * d.quantum : x;
 }
 
-std::string DamageCase::random_problem(const vtbi::BridgeParams& b) const {
+bool DamageCase::IsValidFor(const vtbi::BridgeParams& b, Problem* problem) const {
   if (count) {
     if (random_regions.size() != 1)
-      return "count: a random number of regions needs exactly one entry in regions to draw them from (got " +
-             std::to_string(random_regions.size()) + ")";
+      return fail(problem, "count", "a random number of regions needs exactly one entry in regions to draw them from (got " +
+             std::to_string(random_regions.size()) + ")");
     if (!(support_low(*count) >= 0.0))
-      return "count: " + count->describe() + " can draw " + readable_number(support_low(*count)) +
+      return fail(problem, "count", count->describe() + " can draw " + readable_number(support_low(*count)) +
              "; the number of regions must stay >= 0" +
-             (count->kind == DistributionKind::normal ? " (a normal draw can reach mean - 8.6 sd)" : "");
+             (count->kind == DistributionKind::normal ? " (a normal draw can reach mean - 8.6 sd)" : ""));
   }
   const int n_el = vtbi::whole_elements(b.span, b.mesh);
   const double h = n_el > 0 ? b.span / n_el : b.mesh;
@@ -91,32 +91,32 @@ std::string DamageCase::random_problem(const vtbi::BridgeParams& b) const {
     const std::string key = "regions[" + std::to_string(i + 1) + "].";
     const double s_lo = support_low(r.severity), s_hi = support_high(r.severity);
     if (!(s_lo >= 0.0 && s_hi < 1.0))
-      return key + "severity: " + r.severity.describe() + " draws values in [" + readable_number(s_lo) + ", " +
-             readable_number(s_hi) + "]; every draw must lie in [0, 1)";
+      return fail(problem, key + "severity", r.severity.describe() + " draws values in [" + readable_number(s_lo) + ", " +
+             readable_number(s_hi) + "]; every draw must lie in [0, 1)");
     const double l_lo = support_low(r.length), l_hi = support_high(r.length);
     if (!(l_lo > 0.0))
-      return key + "length: " + r.length.describe() + " can draw " + readable_number(l_lo) + " m; lengths must stay > 0";
+      return fail(problem, key + "length", r.length.describe() + " can draw " + readable_number(l_lo) + " m; lengths must stay > 0");
     const double p_lo = support_low(r.position), p_hi = support_high(r.position);
     if (!(p_lo - 0.5 * l_hi >= -1e-12 && p_hi + 0.5 * l_hi <= b.span + 1e-12))
-      return key + "position: " + r.position.describe() + " with lengths up to " + readable_number(l_hi) +
+      return fail(problem, key + "position", r.position.describe() + " with lengths up to " + readable_number(l_hi) +
              " m can place a region over [" + readable_number(p_lo - 0.5 * l_hi) + ", " +
              readable_number(p_hi + 0.5 * l_hi) + "] m; every region must lie inside the span [0, " +
-             readable_number(b.span) + "] m";
-    // The element-centre rule of vtbi::System::validate: a region holds the
+             readable_number(b.span) + "] m");
+    // The element-centre rule of vtbi::ModelParams::IsValid: a region holds the
     // centres strictly inside it. A region longer than one element holds one
     // wherever it lies; a shorter one only at some positions.
     if (r.position.is_fixed() && r.position.quantum == 0.0) {
       bool covers = false;
       for (int e = 0; e < n_el && !covers; ++e) covers = std::abs((e + 0.5) * h - r.position.a) < 0.5 * l_lo - 1e-9 * h;
       if (!covers)
-        return key + "length: the shortest draw, " + readable_number(l_lo) + " m, at " + readable_number(r.position.a) +
-               " m holds no bridge element centre (mesh " + readable_number(h) + " m)";
+        return fail(problem, key + "length", "the shortest draw, " + readable_number(l_lo) + " m, at " + readable_number(r.position.a) +
+               " m holds no bridge element centre (mesh " + readable_number(h) + " m)");
     } else if (!(0.5 * l_lo - 1e-9 * h > 0.5 * h)) {
-      return key + "length: the shortest draw, " + readable_number(l_lo) + " m, is not longer than one bridge element (" +
-             readable_number(h) + " m): at some of the random positions the region holds no element centre";
+      return fail(problem, key + "length", "the shortest draw, " + readable_number(l_lo) + " m, is not longer than one bridge element (" +
+             readable_number(h) + " m): at some of the random positions the region holds no element centre");
     }
   }
-  return "";
+  return true;
 }
 
 std::uint64_t training_kept(const Study& st, std::size_t sv, std::size_t tc) {
@@ -218,23 +218,23 @@ std::uint32_t reference_of(const Study& st, std::uint32_t k) {
 
 }  // namespace
 
-std::string Assessment::problem() const {
+bool Assessment::IsValid(Problem* problem) const {
   const std::string bound = "[1, " + std::to_string(kMaxAssessmentCrossings) + "]";
-  if (crossings.empty()) return "crossings: must list at least one number of crossings, e.g. [1, 4, 16]";
+  if (crossings.empty()) return fail(problem, "crossings", "must list at least one number of crossings, e.g. [1, 4, 16]");
   for (std::size_t i = 0; i < crossings.size(); ++i) {
     if (crossings[i] < 1 || crossings[i] > kMaxAssessmentCrossings)
-      return "crossings: " + std::to_string(crossings[i]) + " is outside " + bound;
+      return fail(problem, "crossings", std::to_string(crossings[i]) + " is outside " + bound);
     if (i > 0 && crossings[i] <= crossings[i - 1])
-      return "crossings: must be strictly ascending (" + std::to_string(crossings[i]) + " after " +
-             std::to_string(crossings[i - 1]) + ")";
+      return fail(problem, "crossings", "must be strictly ascending (" + std::to_string(crossings[i]) + " after " +
+             std::to_string(crossings[i - 1]) + ")");
   }
   if (reference_crossings < 1 || reference_crossings > kMaxAssessmentCrossings)
-    return "reference_crossings: " + std::to_string(reference_crossings) + " is outside " + bound;
+    return fail(problem, "reference_crossings", std::to_string(reference_crossings) + " is outside " + bound);
   if (!(speed_window_kmh >= 0.0 && speed_window_kmh <= 1000.0))
-    return "speed_window_kmh: " + readable_number(speed_window_kmh) + " is outside [0, 1000] km/h (0 = no gate)";
+    return fail(problem, "speed_window_kmh", readable_number(speed_window_kmh) + " is outside [0, 1000] km/h (0 = no gate)");
   if (!(payload_window >= 0.0 && payload_window <= 1.0))
-    return "payload_window: " + readable_number(payload_window) + " is outside [0, 1] (0 = no gate)";
-  return "";
+    return fail(problem, "payload_window", readable_number(payload_window) + " is outside [0, 1] (0 = no gate)");
+  return true;
 }
 
 bool Assessment::keeps(double speed_kmh, double grid_kmh, double measured_payload) const {
@@ -281,26 +281,26 @@ std::uint64_t Scores::min_joint_crossings() const {
   return (q + 1) * (q + 2) / 2 + 3;
 }
 
-std::string Scores::problem(const Assessment& a) const {
-  if (!enabled()) return "";
+bool Scores::IsValidFor(const Assessment& a, Problem* problem) const {
+  if (!enabled()) return true;
   if (!(pca_variance > 0.0 && pca_variance <= 1.0))
-    return "pca_variance: " + readable_number(pca_variance) + " is outside (0, 1]";
+    return fail(problem, "pca_variance", readable_number(pca_variance) + " is outside (0, 1]");
   if (!(payload_error_sd >= 0.0) || !std::isfinite(payload_error_sd))
-    return "payload_error_sd: " + readable_number(payload_error_sd) + " must be finite and >= 0";
+    return fail(problem, "payload_error_sd", readable_number(payload_error_sd) + " must be finite and >= 0");
   if (training_crossings < 1 || training_crossings > kMaxTrainingCrossings)
-    return "training_crossings: " + std::to_string(training_crossings) + " is outside [1, " +
-           std::to_string(kMaxTrainingCrossings) + "]";
+    return fail(problem, "training_crossings", std::to_string(training_crossings) + " is outside [1, " +
+           std::to_string(kMaxTrainingCrossings) + "]");
   if (has(ScoreKind::joint)) {
     if (joint_order < 1 || joint_order > kMaxJointOrder)
-      return "joint_order: " + std::to_string(joint_order) + " is outside [1, " + std::to_string(kMaxJointOrder) + "]";
+      return fail(problem, "joint_order", std::to_string(joint_order) + " is outside [1, " + std::to_string(kMaxJointOrder) + "]");
     if (a.average != AverageKind::mfcc)
-      return "kinds: joint averages the n crossings' residuals, which is the mean of their coefficients only with "
-             "assessment.average = \"mfcc\"";
+      return fail(problem, "kinds", "joint averages the n crossings' residuals, which is the mean of their coefficients only with "
+             "assessment.average = \"mfcc\"");
     if (training_crossings < min_joint_crossings())
-      return "joint_order: order " + std::to_string(joint_order) + " in speed and payload fits " +
+      return fail(problem, "joint_order", "order " + std::to_string(joint_order) + " in speed and payload fits " +
              std::to_string(min_joint_crossings() - 3) + " terms per feature and the residual covariance needs 3 "
              "crossings beyond them: at least " + std::to_string(min_joint_crossings()) +
-             " training crossings, scores.training_crossings is " + std::to_string(training_crossings);
+             " training crossings, scores.training_crossings is " + std::to_string(training_crossings));
   }
   const std::uint64_t need = min_vectors();
   for (const std::uint64_t n : a.crossings)
@@ -308,13 +308,13 @@ std::string Scores::problem(const Assessment& a) const {
       std::string which;
       for (ScoreKind k : kinds)
         if (per_frame(k)) which += (which.empty() ? "" : ", ") + std::string(to_string(k));
-      return "training_crossings: " + std::to_string(training_crossings) + " crossings give " +
+      return fail(problem, "training_crossings", std::to_string(training_crossings) + " crossings give " +
              std::to_string(training_crossings / n) + " training vectors (disjoint groups) at n = " +
              std::to_string(n) + " crossings per assessment; the scores " + which + " need at least " +
              std::to_string(need) + " (mahalanobis 3, pca 2, regressed 6), so at least " +
-             std::to_string(need * a.crossings.back()) + " training crossings";
+             std::to_string(need * a.crossings.back()) + " training crossings");
     }
-  return "";
+  return true;
 }
 
 std::vector<FeatureVariant> feature_variants(const Study& st) {

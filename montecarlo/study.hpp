@@ -22,6 +22,7 @@
 // every crossing of a sample (the references' and the tests') rides on
 // reference crossing 0's profile; with independent each draws its own.
 // Nothing depends on threads, lanes or the order of execution.
+#include "kernels/common/problem.hpp"
 #include "kernels/irregularity/profile.hpp"
 #include "kernels/random/streams.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
@@ -81,10 +82,16 @@ struct DamageCase {
   std::optional<Distribution> count;
   bool healthy() const;
   bool random() const { return !random_regions.empty(); }
-  /// Empty if every draw gives a valid damage of `bridge` (checked over
-  /// the whole support of every distribution, quantisation included), else
-  /// "regions[i].<key>: <what is wrong>" (i from 1).
-  std::string random_problem(const vtbi::BridgeParams& bridge) const;
+  /// Whether every draw of a random case gives a valid damage of `bridge`
+  /// (checked over the whole support of every distribution, quantisation
+  /// included); the problem's key is "count" or "regions[i].<key>" (i from 1).
+  /// A fixed case's regions are the model's (vtbi::ModelParams::IsValid).
+  bool IsValidFor(const vtbi::BridgeParams& bridge, Problem* problem = nullptr) const;
+  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
+  std::string random_problem(const vtbi::BridgeParams& bridge) const {
+    Problem p;
+    return IsValidFor(bridge, &p) ? "" : p.message();
+  }
 };
 
 /// Smallest and largest value Distribution::draw can return, quantisation included.
@@ -139,8 +146,13 @@ struct Assessment {
   /// Whether a crossing of measured speed / payload at grid speed `grid_kmh` passes the gates.
   bool keeps(double speed_kmh, double grid_kmh, double measured_payload) const;
   std::uint64_t max_crossings() const { return crossings.empty() ? 1 : crossings.back(); }
-  /// Empty string if valid, else "<key>: <what is wrong>".
-  std::string problem() const;
+  /// The problem's key is the [assessment] key ("crossings", ...).
+  bool IsValid(Problem* problem = nullptr) const;
+  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
+  std::string problem() const {
+    Problem p;
+    return IsValid(&p) ? "" : p.message();
+  }
 };
 
 /// The novelty scores written beside the DI (docs/novelty.md).
@@ -177,8 +189,13 @@ struct Scores {
   std::uint64_t min_vectors() const;
   /// Fewest (kept) training crossings joint needs: its terms + 3 (0 without joint).
   std::uint64_t min_joint_crossings() const;
-  /// Empty string if valid for `assessment`, else "<key>: <what is wrong>".
-  std::string problem(const Assessment& assessment) const;
+  /// Whether valid for `assessment`; the problem's key is the [scores] key.
+  bool IsValidFor(const Assessment& assessment, Problem* problem = nullptr) const;
+  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
+  std::string problem(const Assessment& assessment) const {
+    Problem p;
+    return IsValidFor(assessment, &p) ? "" : p.message();
+  }
 };
 
 struct Study {

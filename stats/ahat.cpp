@@ -124,13 +124,18 @@ AhatReported ahat_reported(const AhatFit& f) {
   return r;
 }
 
+bool AhatOptions::IsValid(Problem* problem) const {
+  if (!(pod_level > 0.0 && pod_level < 1.0) || !(confidence > 0.0 && confidence < 1.0))
+    return fail(problem, "", "pod_level and confidence must lie in (0, 1)");  // two options: neither named alone
+  if (curve_points < 2) return fail(problem, "curve_points", "must be >= 2");
+  return true;
+}
+
 AhatFit fit_ahat(std::span<const double> a, std::span<const double> ahat, double decision, const AhatOptions& o) {
   if (a.size() != ahat.size()) throw std::invalid_argument("a-hat vs a: severities and responses differ in length");
   if (!(decision > 0.0) || !std::isfinite(decision))
     throw std::invalid_argument("a-hat vs a: the decision threshold must be finite and > 0 (ln ahat_dec)");
-  if (!(o.pod_level > 0.0 && o.pod_level < 1.0) || !(o.confidence > 0.0 && o.confidence < 1.0))
-    throw std::invalid_argument("a-hat vs a: pod_level and confidence must lie in (0, 1)");
-  if (o.curve_points < 2) throw std::invalid_argument("a-hat vs a: curve_points must be >= 2");
+  require_valid_phrase(o, "a-hat vs a");
   AhatFit f;
   f.decision = decision;
   f.pod_level = o.pod_level;

@@ -25,6 +25,7 @@ struct AhatOptions {
   std::size_t curve_points = 101;
   /// Curve severity range; both 0: the range of the data. Log-spaced.
   double curve_min = 0.0, curve_max = 0.0;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 enum class AhatStatus {

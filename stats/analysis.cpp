@@ -28,21 +28,21 @@ std::string text(double v) { return shortest_number(v); }
 
 }  // namespace
 
-bool AnalysisOptions::IsValid(std::string* error) const {
-  auto fail = [&](std::string m) {
-    if (error) *error = std::move(m);
-    return false;
-  };
-  if (!(far > 0.0 && far < 1.0)) return fail("far " + text(far) + ": the false-alarm rate must lie in (0, 1), e.g. 0.01");
-  if (!(confidence > 0.0 && confidence < 1.0)) return fail("confidence " + text(confidence) + ": must lie in (0, 1), e.g. 0.95");
+bool AnalysisOptions::IsValid(Problem* problem) const {
+  // The keys are analyze's flags: --far, --confidence, ..., --pod.
+  if (!(far > 0.0 && far < 1.0))
+    return fail(problem, "far", text(far) + ": the false-alarm rate must lie in (0, 1), e.g. 0.01");
+  if (!(confidence > 0.0 && confidence < 1.0))
+    return fail(problem, "confidence", text(confidence) + ": must lie in (0, 1), e.g. 0.95");
   if (tolerance && !(*tolerance >= 0.0 && std::isfinite(*tolerance)))
-    return fail("tolerance " + text(*tolerance) + ": must be a finite number >= 0 (metres)");
+    return fail(problem, "tolerance", text(*tolerance) + ": must be a finite number >= 0 (metres)");
   if (bootstrap_replicates > kMaxBootstrapReplicates)
-    return fail("bootstrap " + std::to_string(bootstrap_replicates) + ": must lie in [0, " +
-                std::to_string(kMaxBootstrapReplicates) + "] replicates");
-  if (!(pod_level > 0.0 && pod_level < 1.0)) return fail("pod_level " + text(pod_level) + ": must lie in (0, 1)");
+    return fail(problem, "bootstrap", std::to_string(bootstrap_replicates) + ": must lie in [0, " +
+                                          std::to_string(kMaxBootstrapReplicates) + "] replicates");
+  if (!(pod_level > 0.0 && pod_level < 1.0)) return fail(problem, "pod_level", text(pod_level) + ": must lie in (0, 1)");
   if (!(frontier_pod > 0.0 && frontier_pod < 1.0))
-    return fail("pod " + text(frontier_pod) + ": the detection rate crossings_needed must reach lies in (0, 1), e.g. 0.9");
+    return fail(problem, "pod",
+                text(frontier_pod) + ": the detection rate crossings_needed must reach lies in (0, 1), e.g. 0.9");
   return true;
 }
 
@@ -68,8 +68,7 @@ std::vector<Variant> record_variants(std::span<const AssessmentRecord> records, 
 }
 
 AnalysisResult analyze(const AnalysisInput& input, const AnalysisOptions& o) {
-  std::string err;
-  if (!o.IsValid(&err)) throw std::invalid_argument("analyze: " + err);
+  require_valid_phrase(o, "analyze");
   if (input.records.empty()) throw std::invalid_argument("analyze: no records");
   if (input.frames == 0 || input.frame_position.size() != input.records.size() * input.frames ||
       input.frame_di.size() != input.records.size() * input.frames)

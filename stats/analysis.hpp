@@ -10,6 +10,7 @@
 // that condition; each damaged scenario is compared with the null sample of
 // its own condition; the AUC bootstrap stream's scenario counter is the
 // scenario's index, so a scenario's interval does not depend on the others.
+#include "kernels/common/problem.hpp"
 #include "stats/distribution.hpp"
 #include "stats/localisation.hpp"
 #include "stats/pod.hpp"
@@ -44,9 +45,10 @@ struct AnalysisOptions {
   /// a number of crossings must reach to be `crossings_needed`, in (0, 1).
   double frontier_pod = 0.9;
 
-  /// False (and a message naming the option, its value and the allowed
-  /// range, e.g. "far 0: ...") when an option is out of range.
-  bool IsValid(std::string* error) const;
+  /// False when an option is out of range: the problem's key is analyze's
+  /// flag ("far", "pod"), its `what` starts with the value (phrase():
+  /// "far 0: the false-alarm rate must lie in (0, 1), e.g. 0.01").
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct AnalysisInput {

@@ -122,14 +122,16 @@ double golden_max(const Profile& p, double a, double b, int iters) {
   return fc >= fd ? c : d;
 }
 
-void validate_options(const GpdOptions& o) {
-  if (!(o.threshold_probability > 0.0 && o.threshold_probability < 1.0))
-    throw std::invalid_argument("GPD: threshold_probability must lie in (0, 1)");
-  if (!(o.xi_min >= -1.0 && o.xi_min < 0.0 && o.xi_max > 0.0))
-    throw std::invalid_argument("GPD: need -1 <= xi_min < 0 < xi_max");
-  if (o.min_exceedances < 3) throw std::invalid_argument("GPD: min_exceedances must be >= 3");
-}
 }  // namespace
+
+bool GpdOptions::IsValid(Problem* problem) const {
+  if (!(threshold_probability > 0.0 && threshold_probability < 1.0))
+    return fail(problem, "threshold_probability", "must lie in (0, 1)");
+  if (!(xi_min >= -1.0 && xi_min < 0.0 && xi_max > 0.0))
+    return fail(problem, "", "need -1 <= xi_min < 0 < xi_max");  // two options: neither named alone
+  if (min_exceedances < 3) return fail(problem, "min_exceedances", "must be >= 3");
+  return true;
+}
 
 double gpd_cdf(double y, double xi, double sigma) {
   if (!(sigma > 0.0)) throw std::invalid_argument("gpd_cdf: sigma must be positive");
@@ -161,7 +163,7 @@ double gpd_log_likelihood(std::span<const double> y, double xi, double sigma) {
 }
 
 GpdFit fit_gpd_exceedances(std::span<const double> y_in, const GpdOptions& o) {
-  validate_options(o);
+  require_valid_phrase(o, "GPD");
   require_sample(y_in, "GPD: exceedances");
   for (double v : y_in)
     if (!(v > 0.0)) throw std::invalid_argument("GPD: exceedances must be positive");
@@ -299,7 +301,7 @@ GpdFit fit_gpd_exceedances(std::span<const double> y_in, const GpdOptions& o) {
 }
 
 GpdFit fit_gpd_tail(std::span<const double> sample, const GpdOptions& o) {
-  validate_options(o);
+  require_valid_phrase(o, "GPD");
   const auto s = sorted_copy(sample, "GPD: sample");
   const double u = o.threshold ? *o.threshold : quantile_sorted(s, o.threshold_probability);
   if (!std::isfinite(u)) throw std::invalid_argument("GPD: threshold must be finite");

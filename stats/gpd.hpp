@@ -1,6 +1,7 @@
 #pragma once
 // Generalised Pareto tail fit by maximum likelihood (Coles 2001, ch. 4).
 // G(y; xi, sigma) = 1 - (1 + xi y / sigma)^(-1/xi), y > 0 (xi = 0: 1 - exp(-y/sigma)).
+#include "kernels/common/problem.hpp"
 #include <array>
 #include <cstddef>
 #include <optional>
@@ -29,6 +30,7 @@ struct GpdOptions {
   double ad_critical = 1.0;
   double xi_min = -1.0;  ///< lower limit of the shape (likelihood unbounded below -1)
   double xi_max = 5.0;   ///< upper limit of the shape searched
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 enum class GpdStatus { ok, too_few_exceedances, degenerate, failed };

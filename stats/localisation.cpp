@@ -17,12 +17,16 @@ std::vector<double> localisation_errors(std::span<const double> t, std::span<con
   return e;
 }
 
+bool LocalisationOptions::IsValid(Problem* problem) const {
+  if (!(tolerance >= 0.0) || !std::isfinite(tolerance)) return fail(problem, "tolerance", "must be finite and >= 0");
+  for (double q : abs_error_probabilities)
+    if (!(q >= 0.0 && q <= 1.0)) return fail(problem, "", "quantile probabilities must lie in [0, 1]");
+  return true;
+}
+
 LocalisationSummary localisation_summary(std::span<const double> t, std::span<const double> p,
                                          const LocalisationOptions& o) {
-  if (!(o.tolerance >= 0.0) || !std::isfinite(o.tolerance))
-    throw std::invalid_argument("localisation: tolerance must be finite and >= 0");
-  for (double q : o.abs_error_probabilities)
-    if (!(q >= 0.0 && q <= 1.0)) throw std::invalid_argument("localisation: quantile probabilities must lie in [0, 1]");
+  require_valid_phrase(o, "localisation");
   const auto e = localisation_errors(t, p);
   LocalisationSummary s;
   s.n = e.size();

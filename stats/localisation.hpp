@@ -1,5 +1,6 @@
 #pragma once
 // Damage localisation from the DI peak: error e = peak position - true position.
+#include "kernels/common/problem.hpp"
 #include "stats/proportion.hpp"
 
 #include <cstddef>
@@ -13,6 +14,7 @@ struct LocalisationOptions {
   double tolerance = 1.0;  ///< |e| <= tolerance counts as located (same unit as positions, >= 0)
   std::vector<double> abs_error_probabilities{0.5, 0.9, 0.95};  ///< quantiles of |e| reported
   double confidence = 0.95;  ///< two-sided level of the P(|e| <= tolerance) intervals
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct LocalisationSummary {

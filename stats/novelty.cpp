@@ -56,24 +56,18 @@ LedoitWolf ledoit_wolf(const Eigen::MatrixXd& y) {
   return lw;
 }
 
-bool MahalanobisOptions::IsValid(std::string* error) const {
-  if (!(min_relative_eigenvalue > 0.0 && min_relative_eigenvalue < 1.0)) {
-    if (error) *error = "min_relative_eigenvalue " + std::to_string(min_relative_eigenvalue) + ": must lie in (0, 1)";
-    return false;
-  }
-  if (!(min_relative_variance > 0.0 && min_relative_variance < 1.0)) {
-    if (error) *error = "min_relative_variance " + std::to_string(min_relative_variance) + ": must lie in (0, 1)";
-    return false;
-  }
-  if (shrinkage != Shrinkage::none && shrinkage != Shrinkage::identity && shrinkage != Shrinkage::diagonal) {
-    if (error) *error = "shrinkage: unknown kind";
-    return false;
-  }
+bool MahalanobisOptions::IsValid(Problem* problem) const {
+  if (!(min_relative_eigenvalue > 0.0 && min_relative_eigenvalue < 1.0))
+    return fail(problem, "min_relative_eigenvalue", std::to_string(min_relative_eigenvalue) + ": must lie in (0, 1)");
+  if (!(min_relative_variance > 0.0 && min_relative_variance < 1.0))
+    return fail(problem, "min_relative_variance", std::to_string(min_relative_variance) + ": must lie in (0, 1)");
+  if (shrinkage != Shrinkage::none && shrinkage != Shrinkage::identity && shrinkage != Shrinkage::diagonal)
+    return fail(problem, "shrinkage", "of unknown kind");
   return true;
 }
 
 MahalanobisModel learn_mahalanobis(const Eigen::MatrixXd& x, const MahalanobisOptions& o) {
-  if (std::string why; !o.IsValid(&why)) throw std::invalid_argument("mahalanobis: " + why);
+  require_valid_phrase(o, "mahalanobis");
   check_training(x, kMinMahalanobisVectors, "mahalanobis");
   MahalanobisModel model;
   model.mean = x.colwise().mean().transpose();
@@ -130,14 +124,13 @@ double score(const MahalanobisModel& model, const Eigen::Ref<const Eigen::Vector
   return (model.whitening * (x - model.mean)).squaredNorm();
 }
 
-bool PcaOptions::IsValid(std::string* error) const {
-  if (variance_fraction > 0.0 && variance_fraction <= 1.0) return true;
-  if (error) *error = "variance_fraction " + std::to_string(variance_fraction) + ": must lie in (0, 1]";
-  return false;
+bool PcaOptions::IsValid(Problem* problem) const {
+  return (variance_fraction > 0.0 && variance_fraction <= 1.0) ||
+         fail(problem, "variance_fraction", std::to_string(variance_fraction) + ": must lie in (0, 1]");
 }
 
 PcaModel learn_pca(const Eigen::MatrixXd& x, const PcaOptions& o) {
-  if (std::string why; !o.IsValid(&why)) throw std::invalid_argument("pca: " + why);
+  require_valid_phrase(o, "pca");
   check_training(x, kMinPcaVectors, "pca");
   PcaModel model;
   model.mean = x.colwise().mean().transpose();
@@ -169,11 +162,10 @@ double score(const PcaModel& model, const Eigen::Ref<const Eigen::VectorXd>& x) 
   return (y - model.components * (model.components.transpose() * y)).squaredNorm();
 }
 
-bool RegressionOptions::IsValid(std::string* error) const {
-  if (!residual.IsValid(error)) return false;
-  if (constant_covariate >= 0.0 && constant_covariate < 1.0) return true;
-  if (error) *error = "constant_covariate " + std::to_string(constant_covariate) + ": must lie in [0, 1)";
-  return false;
+bool RegressionOptions::IsValid(Problem* problem) const {
+  if (!residual.IsValid(problem)) return fail_under(problem, "residual");
+  return (constant_covariate >= 0.0 && constant_covariate < 1.0) ||
+         fail(problem, "constant_covariate", std::to_string(constant_covariate) + ": must lie in [0, 1)");
 }
 
 namespace {
@@ -190,7 +182,7 @@ Eigen::VectorXd design(const RegressionModel& m, const Eigen::Ref<const Eigen::V
 }  // namespace
 
 RegressionModel learn_regressed(const Eigen::MatrixXd& x, const Eigen::MatrixXd& z, const RegressionOptions& o) {
-  if (std::string why; !o.IsValid(&why)) throw std::invalid_argument("regressed: " + why);
+  require_valid_phrase(o, "regressed");
   const std::size_t c = static_cast<std::size_t>(z.cols());
   check_training(x, min_regression_vectors(c), "regressed");
   if (z.rows() != x.rows())
@@ -227,15 +219,12 @@ double score(const RegressionModel& model, const Eigen::Ref<const Eigen::VectorX
   return score(model.residual, x - predict(model, z));
 }
 
-bool JointOptions::IsValid(std::string* error) const {
-  if (!residual.IsValid(error)) return false;
-  if (order < 1 || order > kMaxJointOrder) {
-    if (error) *error = "order " + std::to_string(order) + ": must lie in [1, " + std::to_string(kMaxJointOrder) + "]";
-    return false;
-  }
-  if (constant_covariate >= 0.0 && constant_covariate < 1.0) return true;
-  if (error) *error = "constant_covariate " + std::to_string(constant_covariate) + ": must lie in [0, 1)";
-  return false;
+bool JointOptions::IsValid(Problem* problem) const {
+  if (!residual.IsValid(problem)) return fail_under(problem, "residual");
+  if (order < 1 || order > kMaxJointOrder)
+    return fail(problem, "order", std::to_string(order) + ": must lie in [1, " + std::to_string(kMaxJointOrder) + "]");
+  return (constant_covariate >= 0.0 && constant_covariate < 1.0) ||
+         fail(problem, "constant_covariate", std::to_string(constant_covariate) + ": must lie in [0, 1)");
 }
 
 namespace {
@@ -267,7 +256,7 @@ Eigen::VectorXd joint_design(const JointModel& m, const Eigen::Ref<const Eigen::
 }
 
 JointModel learn_joint(const Eigen::MatrixXd& x, const Eigen::MatrixXd& z, const JointOptions& o) {
-  if (std::string why; !o.IsValid(&why)) throw std::invalid_argument("joint: " + why);
+  require_valid_phrase(o, "joint");
   const std::size_t c = static_cast<std::size_t>(z.cols());
   check_training(x, min_joint_vectors(o.order, c), "joint");
   if (z.rows() != x.rows())

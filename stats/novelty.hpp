@@ -58,6 +58,8 @@
 // Every learn_* throws std::invalid_argument (naming what is wrong) on too
 // few vectors, non-finite input or training vectors that do not vary: a
 // model, once learned, gives a finite score for every finite vector.
+#include "kernels/common/problem.hpp"
+
 #include <Eigen/Core>
 
 #include <cstddef>
@@ -97,7 +99,7 @@ struct MahalanobisOptions {
   /// With `diagonal`: a feature whose variance is at most this fraction of
   /// the largest feature variance is refused (rounding level): in (0, 1).
   double min_relative_variance = 1e-12;
-  bool IsValid(std::string* error) const;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct MahalanobisModel {
@@ -111,7 +113,7 @@ double score(const MahalanobisModel& model, const Eigen::Ref<const Eigen::Vector
 
 struct PcaOptions {
   double variance_fraction = 0.99;  ///< in (0, 1]
-  bool IsValid(std::string* error) const;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct PcaModel {
@@ -128,7 +130,7 @@ struct RegressionOptions {
   /// A covariate whose training sd is at most this fraction of max(1, |mean|)
   /// is treated as constant and left out of the fit: in [0, 1).
   double constant_covariate = 1e-9;
-  bool IsValid(std::string* error) const;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct RegressionModel {
@@ -174,7 +176,7 @@ struct JointOptions {
   unsigned order = 1;  ///< in [1, kMaxJointOrder]
   /// As RegressionOptions::constant_covariate: in [0, 1).
   double constant_covariate = 1e-9;
-  bool IsValid(std::string* error) const;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct JointModel {

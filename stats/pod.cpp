@@ -169,15 +169,20 @@ const char* to_string(PodStatus s) {
   return "unknown";
 }
 
+bool PodOptions::IsValid(Problem* problem) const {
+  if (!(pod_level > 0.0 && pod_level < 1.0)) return fail(problem, "pod_level", "must lie in (0, 1)");
+  if (!(confidence > 0.0 && confidence < 1.0)) return fail(problem, "confidence", "must lie in (0, 1)");
+  // The problems of two options at once name none.
+  if (max_iterations < 1 || !(tolerance > 0.0)) return fail(problem, "", "bad iteration settings");
+  if (curve_min < 0.0 || curve_max < 0.0 || (curve_max > 0.0 && curve_min >= curve_max) ||
+      (curve_max == 0.0) != (curve_min == 0.0))
+    return fail(problem, "", "curve range must be 0 < curve_min < curve_max (or both 0)");
+  return true;
+}
+
 PodFit fit_pod(std::span<const HitMiss> d, const PodOptions& o) {
   if (d.empty()) throw std::invalid_argument("POD: hit/miss data are empty");
-  if (!(o.pod_level > 0.0 && o.pod_level < 1.0)) throw std::invalid_argument("POD: pod_level must lie in (0, 1)");
-  if (!(o.confidence > 0.0 && o.confidence < 1.0))
-    throw std::invalid_argument("POD: confidence must lie in (0, 1)");
-  if (o.max_iterations < 1 || !(o.tolerance > 0.0)) throw std::invalid_argument("POD: bad iteration settings");
-  if (o.curve_min < 0.0 || o.curve_max < 0.0 || (o.curve_max > 0.0 && o.curve_min >= o.curve_max) ||
-      (o.curve_max == 0.0) != (o.curve_min == 0.0))
-    throw std::invalid_argument("POD: curve range must be 0 < curve_min < curve_max (or both 0)");
+  require_valid_phrase(o, "POD");
   std::vector<double> x(d.size());
   for (std::size_t i = 0; i < d.size(); ++i) {
     if (!(d[i].severity > 0.0) || !std::isfinite(d[i].severity))

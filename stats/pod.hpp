@@ -2,6 +2,7 @@
 // Hit/miss probability of detection versus damage severity (MIL-HDBK-1823A, ch. 3 / App. G):
 // POD(a) = F(beta0 + beta1 log a), F logistic, standard normal or complementary
 // log-log (1 - exp(-exp(eta))), fitted by maximum likelihood.
+#include "kernels/common/problem.hpp"
 #include <array>
 #include <cstddef>
 #include <span>
@@ -30,6 +31,7 @@ struct PodOptions {
   std::size_t curve_points = 101;
   /// Curve severity range; both 0: the range of the data. Log-spaced.
   double curve_min = 0.0, curve_max = 0.0;
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 enum class PodStatus {

@@ -27,14 +27,18 @@ struct EqualBins {
 
 }  // namespace
 
+bool RandomDamageOptions::IsValid(Problem* problem) const {
+  if (position_bins < 1) return fail(problem, "position_bins", "must be >= 1");
+  return severity_bands >= 1 || fail(problem, "severity_bands", "must be >= 1");
+}
+
 std::vector<RandomDamageGroup> analyze_random_damage(const AnalysisInput& in, const AnalysisResult& res,
                                                      std::span<const double> severity,
                                                      std::span<const double> position,
                                                      const AnalysisOptions& o, const RandomDamageOptions& ro) {
   if (severity.size() != in.records.size() || position.size() != in.records.size())
     throw std::invalid_argument("random damage: one drawn severity and position per record");
-  if (ro.position_bins < 1) throw std::invalid_argument("random damage: position_bins must be >= 1");
-  if (ro.severity_bands < 1) throw std::invalid_argument("random damage: severity_bands must be >= 1");
+  require_valid_phrase(ro, "random damage");
   std::vector<std::size_t> of_record;
   (void)record_variants(in.records, &of_record);
   const std::size_t C = std::max<std::size_t>(1, in.conditions);

@@ -20,6 +20,7 @@ namespace driveby::stats {
 struct RandomDamageOptions {
   std::size_t position_bins = 6;  ///< equal-width bins over the drawn positions, >= 1
   std::size_t severity_bands = 5; ///< equal-width bands over the drawn severities, >= 1
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 /// Detection in one band of drawn severity: hits = summary > the group's

@@ -79,11 +79,14 @@ double auc_mann_whitney(std::span<const double> pos, std::span<const double> neg
   return auc_sorted_neg(pos, ns);
 }
 
+bool AucOptions::IsValid(Problem* problem) const {
+  return (confidence > 0.0 && confidence < 1.0) || fail(problem, "confidence", "must lie in (0, 1)");
+}
+
 AucResult auc_with_ci(std::span<const double> pos, std::span<const double> neg, const AucOptions& o) {
   require_sample(pos, "AUC: damaged (positive) scores");
   require_sample(neg, "AUC: healthy (negative) scores");
-  if (!(o.confidence > 0.0 && o.confidence < 1.0))
-    throw std::invalid_argument("AUC: confidence must lie in (0, 1)");
+  require_valid_phrase(o, "AUC");
   AucResult r;
   const std::size_t m = pos.size(), n = neg.size();
   const double md = static_cast<double>(m), nd = static_cast<double>(n);

@@ -2,6 +2,7 @@
 // Empirical ROC, AUC (Mann-Whitney), DeLong and bootstrap confidence intervals.
 // "positives" are the damaged scores, "negatives" the healthy ones; a larger
 // score means "more damaged". Definitions: docs/statistics.md.
+#include "kernels/common/problem.hpp"
 #include "stats/proportion.hpp"
 
 #include <cstddef>
@@ -43,6 +44,7 @@ struct AucOptions {
   std::size_t bootstrap_replicates = 2000;  ///< 0 disables the bootstrap
   std::uint64_t seed = 0;                   ///< Random123 key (Purpose::bootstrap)
   std::uint64_t stream_scenario = 0;        ///< counter field: use the scenario index
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct AucResult {

@@ -20,13 +20,11 @@ std::string short_number(double v) {
   return buf;
 }
 
-void check_alpha_conf(double alpha, double confidence) {
-  if (!(alpha > 0.0 && alpha < 1.0))
-    throw std::invalid_argument("threshold: false-alarm rate alpha must lie in (0, 1)");
-  if (!(confidence > 0.0 && confidence < 1.0))
-    throw std::invalid_argument("threshold: confidence must lie in (0, 1)");
-}
 }  // namespace
+
+bool ThresholdOptions::IsValid(Problem* problem) const {
+  return (confidence > 0.0 && confidence < 1.0) || fail(problem, "confidence", "must lie in (0, 1)");
+}
 
 std::size_t order_statistic_upper_rank(std::size_t n, double p, double confidence) {
   if (!(p > 0.0 && p < 1.0)) throw std::invalid_argument("order_statistic_upper_rank: p must lie in (0, 1)");
@@ -57,7 +55,10 @@ std::size_t min_n_for_upper_bound(double p, double confidence) {
 }
 
 EmpiricalThreshold empirical_threshold(std::span<const double> x, double alpha, const ThresholdOptions& o) {
-  check_alpha_conf(alpha, o.confidence);
+  // alpha is an argument, not an option: checked before the options.
+  if (!(alpha > 0.0 && alpha < 1.0))
+    throw std::invalid_argument("threshold: false-alarm rate alpha must lie in (0, 1)");
+  require_valid_phrase(o, "threshold");
   const auto s = sorted_copy(x, "threshold: null sample");
   EmpiricalThreshold t;
   t.n = s.size();

@@ -1,6 +1,7 @@
 #pragma once
 // Detection thresholds from null (healthy-vs-healthy) samples at a false-alarm
 // rate alpha: alarm iff DI > threshold. Definitions: docs/statistics.md.
+#include "kernels/common/problem.hpp"
 #include "stats/distribution.hpp"
 #include "stats/gpd.hpp"
 
@@ -15,6 +16,7 @@ namespace driveby::stats {
 struct ThresholdOptions {
   double confidence = 0.95;  ///< level of the upper confidence bound, in (0, 1)
   QuantileType quantile_type = QuantileType::hyndman_fan_7;  ///< for the point estimate
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 struct EmpiricalThreshold {

@@ -94,9 +94,9 @@ TEST(MontecarloRandomDamage, DrawsArePureFunctionsOfTheSampleAndStayInTheirSuppo
 TEST(MontecarloRandomDamage, CountDrawsARandomNumberOfRegions) {
   mc::Study st = small_study(200);
   st.damage[1].count = uniform(-0.5, 3.49);
-  EXPECT_NE(st.damage[1].random_problem(st.model.bridge), "");  // can draw -0.5 < 0
+  EXPECT_FALSE(st.damage[1].IsValidFor(st.model.bridge));  // can draw -0.5 < 0
   st.damage[1].count = uniform(0.0, 3.49);
-  EXPECT_EQ(st.damage[1].random_problem(st.model.bridge), "");
+  EXPECT_TRUE(st.damage[1].IsValidFor(st.model.bridge));
   std::set<std::size_t> counts;
   for (std::uint64_t k = 0; k < st.samples; ++k) {
     const auto n = mc::crossing_damage(st, mc::draw_sample(st, 1, k).test).size();
@@ -112,7 +112,8 @@ TEST(MontecarloRandomDamage, WholeSupportChecksNameTheKey) {
   auto problem = [&](mc::RandomDamageRegion r) {
     mc::DamageCase dc;
     dc.random_regions = {r};
-    return dc.random_problem(b);
+    driveby::Problem p;
+    return dc.IsValidFor(b, &p) ? std::string() : p.message();
   };
   const mc::RandomDamageRegion ok{uniform(4.5, 40.5), mc::Distribution::fixed_at(1.2), uniform(0.05, 0.3)};
   EXPECT_EQ(problem(ok), "");

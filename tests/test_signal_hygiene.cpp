@@ -98,15 +98,15 @@ TEST(SignalHygiene, DropZeroLeavesTheOtherCoefficientsBitForBit) {
   sig::FeatureOptions f;
   f.mfcc.drop_zero = true;
   f.mfcc.dct = sig::DctType::ortho;
-  std::string error, key;
-  EXPECT_FALSE(f.IsValid(&error, &key));
-  EXPECT_EQ(key, "drop_zero_coefficient");
+  driveby::Problem p;
+  EXPECT_FALSE(f.IsValid(&p));
+  EXPECT_EQ(p.key, "drop_zero_coefficient");
   f.mfcc.dct = sig::DctType::paper;
   f.mfcc.n_points = 3;  // one filter: its one coefficient is the zero one
-  EXPECT_FALSE(f.IsValid(&error, &key));
-  EXPECT_EQ(key, "drop_zero_coefficient");
+  EXPECT_FALSE(f.IsValid(&p));
+  EXPECT_EQ(p.key, "drop_zero_coefficient");
   f.mfcc.n_points = 4;
-  EXPECT_TRUE(f.IsValid(&error, &key)) << error;
+  EXPECT_TRUE(f.IsValid(&p)) << p.what;
 }
 
 TEST(SignalHygiene, FixedWindowKeepsItsLengthAtEverySpeed) {
@@ -135,7 +135,7 @@ TEST(SignalHygiene, FixedWindowKeepsItsLengthAtEverySpeed) {
   EXPECT_GE(paper_windows.size(), 5u);  // what the fixed window removes
   sig::FeatureOptions f;
   f.fixed_window = 1;
-  std::string error, key;
-  EXPECT_FALSE(f.IsValid(&error, &key));
-  EXPECT_EQ(key, "fixed_window");
+  driveby::Problem p;
+  EXPECT_FALSE(f.IsValid(&p));
+  EXPECT_EQ(p.key, "fixed_window");
 }

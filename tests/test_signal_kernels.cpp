@@ -599,9 +599,9 @@ TEST(SignalFeaturePipeline, ComputeEqualsNoisePlusExtractorBitForBit) {
 }
 
 TEST(SignalFeaturePipeline, OptionsValidateThemselvesNamingTheKey) {
-  std::string error, key;
-  EXPECT_TRUE(sig::FeatureOptions{}.IsValid(&error, &key)) << error;
-  EXPECT_TRUE(sig::FeatureOptions{}.IsValidFor(2000.0, 229, "r", &error, &key)) << error;
+  driveby::Problem p;
+  EXPECT_TRUE(sig::FeatureOptions{}.IsValid(&p)) << p.message();
+  EXPECT_TRUE(sig::FeatureOptions{}.IsValidFor(2000.0, 229, "r", &p)) << p.message();
   struct Case {
     const char* key;
     void (*set)(sig::FeatureOptions&);
@@ -630,36 +630,56 @@ TEST(SignalFeaturePipeline, OptionsValidateThemselvesNamingTheKey) {
   for (const auto& c : cases) {
     sig::FeatureOptions o;
     c.set(o);
-    key.clear();
-    EXPECT_FALSE(o.IsValid(&error, &key)) << c.key;
-    EXPECT_EQ(key, c.key) << error;
-    EXPECT_FALSE(error.empty());
+    p = {};
+    EXPECT_FALSE(o.IsValid(&p)) << c.key;
+    EXPECT_EQ(p.key, c.key) << p.what;
+    EXPECT_FALSE(p.what.empty());
     try {
-      o.validate();
-      ADD_FAILURE() << c.key << ": validate() did not throw";
+      sig::FeaturePipeline(2000.0, o);
+      ADD_FAILURE() << c.key << ": the pipeline did not throw";
     } catch (const sig::OptionError& e) {
       EXPECT_EQ(e.key(), c.key);
-      EXPECT_EQ(std::string(e.what()), error);
+      EXPECT_EQ(std::string(e.what()), p.what);
     }
-    EXPECT_THROW(sig::FeaturePipeline(2000.0, o), sig::OptionError) << c.key;
   }
   // Against a record: Nyquist, n_fft shorter than the window, an FFT length for the bank.
   sig::FeatureOptions o;
   o.mfcc.f_max = 1500.0;
-  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r.csv", &error, &key));
-  EXPECT_EQ(key, "fmax");
-  EXPECT_NE(error.find("Nyquist frequency 1000 Hz of r.csv"), std::string::npos) << error;
+  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r.csv", &p));
+  EXPECT_EQ(p.key, "fmax");
+  EXPECT_NE(p.what.find("Nyquist frequency 1000 Hz of r.csv"), std::string::npos) << p.what;
   o = {};
   o.mfcc.n_fft = 128;
-  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r", &error, &key));
-  EXPECT_EQ(key, "nfft");
+  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r", &p));
+  EXPECT_EQ(p.key, "nfft");
   o = {};
   o.mfcc.n_points = sig::kMaxFilterPoints;
   o.mfcc.f_max = 1000.0;
-  EXPECT_TRUE(o.IsValidFor(2000.0, 229, "r", &error, &key)) << error;
+  EXPECT_TRUE(o.IsValidFor(2000.0, 229, "r", &p)) << p.what;
   o.mfcc.f_max = 1e-3;  // 1024 points in 1 mHz: no FFT up to 2^22 resolves them
-  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r", &error, &key));
-  EXPECT_EQ(key, "filters");
+  EXPECT_FALSE(o.IsValidFor(2000.0, 229, "r", &p));
+  EXPECT_EQ(p.key, "filters");
+}
+
+// The key a problem carries is the option's own name, the one a [features]
+// table sets; an enclosing check prefixes where the options came from.
+TEST(SignalFeaturePipeline, AProblemsKeyIsTheTomlKeyAndTakesItsPlaceUnderAPrefix) {
+  sig::FeatureOptions o;
+  o.overlap = 1.5;
+  driveby::Problem p;
+  ASSERT_FALSE(o.IsValid(&p));
+  EXPECT_EQ(p.key, "overlap");
+  EXPECT_EQ(p.what, "1.5: must be in [0, 1)");
+  EXPECT_EQ(p.message(), "overlap: 1.5: must be in [0, 1)");
+  EXPECT_EQ(p.phrase(), "overlap 1.5: must be in [0, 1)");  // the command line's "--overlap 1.5: ..."
+  const driveby::Problem under = p.under("features[1]");
+  EXPECT_EQ(under.key, "features[1].overlap");
+  EXPECT_EQ(under.what, p.what);
+  EXPECT_EQ(p.under("").key, "overlap");
+  o = {};
+  o.mfcc.f_max = 1500.0;  // above Nyquist of a 2 kHz record
+  ASSERT_FALSE(o.IsValidFor(2000.0, 229, "r", &p));
+  EXPECT_EQ(p.under("features").key, "features.fmax");
 }
 
 TEST(SignalFeaturePipeline, RefusesSamplesBeyondTheBoundAndNeverReturnsNaN) {

@@ -151,15 +151,15 @@ TEST(StatsAnalysis, RefusesBadInputAndOptions) {
   b.add_scenario(0, 0.2);
   b.add(0, {1.0, 2.0});
   EXPECT_THROW(analyze(b.input(), {}), std::invalid_argument);  // no healthy record
-  std::string why;
+  driveby::Problem why;
   AnalysisOptions o;
   o.bootstrap_replicates = AnalysisOptions::kMaxBootstrapReplicates + 1;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("bootstrap"), std::string::npos) << why;
+  EXPECT_NE(why.phrase().find("bootstrap"), std::string::npos) << why.phrase();
   o = {};
   o.far = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("far nan"), std::string::npos) << why;
+  EXPECT_NE(why.phrase().find("far nan"), std::string::npos) << why.phrase();
   o = {};
   o.tolerance = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(o.IsValid(&why));

@@ -155,9 +155,9 @@ TEST(StatsFrontier, BadPodOption) {
   for (double v : {0.0, 1.0, -0.5, std::nan("")}) {
     AnalysisOptions o;
     o.frontier_pod = v;
-    std::string why;
+    driveby::Problem why;
     EXPECT_FALSE(o.IsValid(&why)) << v;
-    EXPECT_EQ(why.rfind("pod ", 0), 0u) << why;
+    EXPECT_EQ(why.phrase().rfind("pod ", 0), 0u) << why.phrase();
   }
 }
 

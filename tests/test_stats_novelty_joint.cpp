@@ -41,9 +41,9 @@ TEST(NoveltyJoint, TermsAndMinimum) {
   o.order = 0;
   EXPECT_FALSE(o.IsValid(nullptr));
   o.order = nv::kMaxJointOrder + 1;
-  std::string why;
+  driveby::Problem why;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("order"), std::string::npos);
+  EXPECT_NE(why.phrase().find("order"), std::string::npos);
 }
 
 // One feature, one covariate z in {-1, 0, 1} twice, x = 2 + 3 z + e with

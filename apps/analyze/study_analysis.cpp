@@ -138,7 +138,7 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   opt.frontier_pod = a.pod;
   if (!st::parse_pod_link(a.pod_link, &opt.pod_link))
     throw InputError("--pod-link " + a.pod_link + ": unknown link; allowed: logit, probit, cloglog");
-  if (std::string why; !opt.IsValid(&why)) throw InputError("--" + why);
+  if (Problem p; !opt.IsValid(&p)) fail_flag(p);
   const SummaryParsed summary = parse_summary(a.summary);
   const fs::path dir = a.dir;
   const StudyResults s = read_study(dir);

@@ -61,9 +61,7 @@ void add_common_options(CLI::App* cmd, Options& o) {
 }
 
 /// Command-line names for the pipeline's option checks.
-[[noreturn]] void cli_fail(const std::string& key, const std::string& what) {
-  throw InputError("--" + key + " " + what);
-}
+[[noreturn]] void cli_fail(const std::string& key, const std::string& what) { fail_flag({key, what}); }
 
 /// The pipeline's options from the command line, checked as far as they can
 /// be without the record.
@@ -93,7 +91,7 @@ sig::FeatureOptions feature_options(const SignalFeatureArgs& o) {
     if (*o.nfft == 0) cli_fail("nfft", "0 is shorter than any window (leave --nfft out for the automatic length)");
     f.mfcc.n_fft = *o.nfft;
   }
-  with_option_names(cli_fail, [&] { f.validate(); });
+  if (Problem p; !f.IsValid(&p)) fail_flag(p);
   if (o.noise && !o.seed)
     throw InputError("--noise needs --seed S (the noise is a pure function of the seed, so runs are reproducible)");
   return f;
@@ -156,10 +154,8 @@ sig::Framing make_framing(std::size_t n, const sig::FeatureOptions& f, const std
 /// The pipeline for records at fs framed with `window`-sample frames.
 sig::FeaturePipeline make_pipeline(const sig::FeatureOptions& f, double fs, std::size_t window, const std::string& file) {
   std::optional<sig::FeaturePipeline> p;
-  with_option_names(cli_fail, [&] {
-    f.validate_for(fs, window, file);
-    p.emplace(fs, f);
-  });
+  if (Problem problem; !f.IsValidFor(fs, window, file, &problem)) fail_flag(problem);
+  with_option_names(cli_fail, [&] { p.emplace(fs, f); });
   return std::move(*p);
 }
 

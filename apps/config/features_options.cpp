@@ -130,8 +130,7 @@ void read_features(const toml::value* table, const std::string& file, nlohmann::
   f.reference_text = r.string("reference", "");
   f.reference = f.reference_text;
   r.finish();
-  std::string error, key;
-  if (!o.IsValid(&error, &key)) r.fail(key, error);
+  if (Problem p; !o.IsValid(&p)) r.fail(p);
 }
 
 /// A variant's car: one the train has, a vehicle channel, and no car
@@ -159,7 +158,7 @@ void check_feature_car(const toml::value& table, const std::string& path, const 
 
 sig::Framing make_explicit_framing(std::size_t n, const sig::FeatureOptions& o, const std::string& what,
                                    const OptionFail& fail) {
-  with_option_names(fail, [&] { o.validate(); });
+  if (Problem p; !o.IsValid(&p)) fail(p.key, p.what);
   if (o.start >= n)
     fail("start", std::to_string(o.start) + " is past the last sample of " + what + " (" + std::to_string(n) +
                       " samples)");

@@ -4,11 +4,11 @@
 // shares: the `[features]` section of `simulate` and of a study, and the
 // `mfcc` / `di` command-line options.
 //
-// The pipeline's options validate themselves and name a bad option by its
-// bare key ("fmax", "window", ...) with a message that starts with the
-// offending value; a front end prefixes its own name for the key ("--fmax" on
-// the command line, "key 'features.fmax' (line 7)" in a file) and throws
-// InputError. The OptionFail callbacks below do that prefixing.
+// The pipeline's options validate themselves (FeatureOptions::IsValid) and
+// name a bad option by its bare key ("fmax", "window", ...) with a `what`
+// that starts with the offending value; a front end spells the key its own
+// way ("--fmax" on the command line, "key 'features.fmax' (line 7)" in a file)
+// and throws InputError. The OptionFail callbacks below do that spelling.
 #include "apps/config/toml_reader.hpp"
 #include "kernels/random/streams.hpp"
 #include "kernels/signal/feature_pipeline.hpp"
@@ -29,7 +29,8 @@ using OptionFail = std::function<void(const std::string& key, const std::string&
 /// Shortest readable text of a number for messages (ostream default, 6 digits).
 std::string option_number(double v);
 
-/// Runs `body`; a signal::OptionError it throws goes to `fail` with its key.
+/// Runs `body`; a signal::OptionError it throws (FeaturePipeline's
+/// constructor, FeatureOptions::validate_for) goes to `fail` with its key.
 void with_option_names(const OptionFail& fail, const std::function<void()>& body);
 
 /// [features] of a simulate or study file (keys: docs/configuration.md).

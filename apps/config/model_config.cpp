@@ -121,11 +121,7 @@ std::vector<TableReader> damage_regions(TableReader& r, const std::string& key) 
 }
 
 void check_model(const vtbi::ModelParams& model, const toml::value& document, const std::string& file) {
-  try {
-    vtbi::System::validate(model);
-  } catch (const vtbi::ParameterError& e) {
-    fail_at_key(document, file, e.key(), e.why());
-  }
+  if (Problem p; !model.IsValid(&p)) fail_at_key(document, file, p);
   const auto& b = model.bridge;
   const auto& t = model.track;
   const long bridge_elements = vtbi::whole_elements(b.span, b.mesh);

@@ -174,10 +174,7 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
         static_cast<unsigned>(r.integer("joint_order", 1, 1, static_cast<long>(mc::kMaxJointOrder)));
   }
   r.finish();
-  if (const std::string p = st.scores.problem(st.assessment); !p.empty()) {
-    const std::string key = p.substr(0, p.find(':'));
-    fail_at_key(root, file, "scores." + key, p.substr(p.find(':') + 2));
-  }
+  if (Problem p; !st.scores.IsValidFor(st.assessment, &p)) fail_at_key(root, file, p.under("scores"));
 }
 
 /// check_study's message "KEY: why" as "FILE: key 'KEY' (line N): why", the
@@ -365,11 +362,8 @@ void check_model_sections(const toml::value& root, const std::string& file, mc::
   d.speed_kmh = st.speeds_kmh.front();
   check_model(mc::crossing_model(st, d), root, file);
   for (std::size_t i = 0; i < st.damage.size(); ++i) {
-    if (!st.damage[i].random()) continue;
-    const std::string p = st.damage[i].random_problem(st.model.bridge);
-    if (p.empty()) continue;
-    const std::size_t colon = p.find(": ");
-    fail_at_key(root, file, "grid.damage[" + std::to_string(i + 1) + "]." + p.substr(0, colon), p.substr(colon + 2));
+    if (Problem p; st.damage[i].random() && !st.damage[i].IsValidFor(st.model.bridge, &p))
+      fail_at_key(root, file, p.under("grid.damage[" + std::to_string(i + 1) + "]"));
   }
   // The slowest crossing, before features are planned on it (a window of
   // a crawling crossing overflows the FFT bound first): the lowest grid
@@ -479,12 +473,11 @@ void read_feature_variants(const toml::value& root, const std::string& file, mc:
       throw InputError(file + ": key '" + path + ".frames': at " + std::to_string(st.speeds_kmh.front()) +
                        " km/h: " + e.what());
     }
-    std::string error, key;
-    if (!v.options.IsValidFor(fs, window,
-                              "the simulated record at " + std::to_string(st.speeds_kmh.front()) + " km/h", &error,
-                              &key)) {
+    if (Problem p; !v.options.IsValidFor(fs, window,
+                                         "the simulated record at " + std::to_string(st.speeds_kmh.front()) + " km/h",
+                                         &p)) {
       nlohmann::json scratch;
-      TableReader(&ft, path, file, scratch).fail(key, error);
+      TableReader(&ft, path, file, scratch).fail(p);
     }
     if (i > 0 && v.options.frames != st.variants.front().options.frames) {
       nlohmann::json scratch;

@@ -343,6 +343,10 @@ void fail_at_key(const toml::value& root, const std::string& file, const std::st
   throw InputError(file + ": key '" + shown_key(key) + "'" + line_suffix(find_dotted(root, key)) + ": " + why);
 }
 
+void fail_at_key(const toml::value& root, const std::string& file, const Problem& problem) {
+  fail_at_key(root, file, problem.key, problem.what);
+}
+
 std::string shown_key(const std::string& key) {
   constexpr std::size_t kShown = 64;
   return key.size() <= kShown ? key : key.substr(0, kShown) + "... (" + std::to_string(key.size()) + " characters)";

@@ -7,6 +7,7 @@
 // keys nobody asked for. Every error is an InputError naming the file, the
 // dotted key, the line and what is allowed.
 #include "apps/common/input_error.hpp"
+#include "kernels/common/problem.hpp"
 
 #include <nlohmann/json.hpp>
 #include <toml.hpp>
@@ -53,6 +54,8 @@ class TableReader {
   void hint(const std::vector<std::string>& add, const std::vector<std::string>& remove = {});
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+  /// fail() for an options struct's Problem, its key relative to this table.
+  [[noreturn]] void fail(const Problem& problem) const { fail(problem.key, problem.what); }
   const std::string& file() const { return file_; }
   std::string dotted(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
@@ -90,6 +93,8 @@ const toml::value* find_dotted(const toml::value& root, const std::string& dotte
 /// "FILE: key 'KEY' (line N): WHY", the line where `root` sets KEY.
 [[noreturn]] void fail_at_key(const toml::value& root, const std::string& file, const std::string& key,
                               const std::string& why);
+/// The same for a Problem whose key is a dotted key of `root`.
+[[noreturn]] void fail_at_key(const toml::value& root, const std::string& file, const Problem& problem);
 
 /// Whether `v` was parsed from text (a file): a document built in memory
 /// (the Python module's dict configurations) has no lines to point at.

@@ -9,7 +9,10 @@
 // "residual.ridge", "damage[2].severity"); a caller that knows where the
 // struct came from prefixes it (Problem::under) and names the file or flag,
 // so no message is ever parsed back into its key. `what` reads after the
-// key: "0.7 must lie in (0, 1)".
+// key: "0.7: must lie in (0, 1)". Two spellings of the same problem exist:
+// message() ("overlap: 0.7: must ..."; a file names the key and its line
+// instead) and phrase() ("far 0: must ...", as a command line spells a
+// flag and its value and the stats layer its options).
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -23,6 +26,8 @@ struct Problem {
 
   /// "key: what", or `what` alone when no key is named.
   std::string message() const { return key.empty() ? what : key + ": " + what; }
+  /// "key what", or `what` alone when no key is named.
+  std::string phrase() const { return key.empty() ? what : key + " " + what; }
   /// The same problem seen from an enclosing struct or section: `prefix.key`.
   Problem under(std::string_view prefix) const {
     if (prefix.empty()) return *this;
@@ -36,6 +41,13 @@ inline bool fail(Problem* out, std::string key, std::string what) {
   return false;
 }
 
+/// For an enclosing IsValid whose member `prefix` failed with *out: the
+/// problem seen from the enclosing struct (Problem::under); returns false.
+inline bool fail_under(Problem* out, std::string_view prefix) {
+  if (out) *out = out->under(prefix);
+  return false;
+}
+
 /// For callers that cannot go on: throws std::invalid_argument with
 /// "context: key: what" when `options` is not valid.
 template <class Options>
@@ -43,6 +55,14 @@ void require_valid(const Options& options, std::string_view context) {
   Problem p;
   if (!options.IsValid(&p))
     throw std::invalid_argument(context.empty() ? p.message() : std::string(context) + ": " + p.message());
+}
+
+/// As require_valid, with the problem's phrase(): "context: key what".
+template <class Options>
+void require_valid_phrase(const Options& options, std::string_view context) {
+  Problem p;
+  if (!options.IsValid(&p))
+    throw std::invalid_argument(context.empty() ? p.phrase() : std::string(context) + ": " + p.phrase());
 }
 
 }  // namespace driveby

@@ -34,16 +34,26 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("irregularity: " + what);
 }
 
+/// "irregularity: options.KEY what" for options that are not valid.
 void validate(const SynthesisOptions& o) {
-  require(o.harmonics >= 1, "options.harmonics must be >= 1");
-  require(std::isfinite(o.wavelength_min) && o.wavelength_min > 0.0,
-          "options.wavelength_min must be finite and > 0");
-  require(std::isfinite(o.wavelength_max) && o.wavelength_max > o.wavelength_min,
-          "options.wavelength_max must be finite and > wavelength_min");
-  require(std::isfinite(o.grid_step) && o.grid_step > 0.0, "options.grid_step must be finite and > 0");
-  require(std::isfinite(o.taper_length) && o.taper_length >= 0.0,
-          "options.taper_length must be finite and >= 0");
+  if (Problem p; !o.IsValid(&p)) throw std::invalid_argument("irregularity: " + p.under("options").phrase());
 }
+
+}  // namespace
+
+bool SynthesisOptions::IsValid(Problem* problem) const {
+  if (harmonics < 1) return fail(problem, "harmonics", "must be >= 1");
+  if (!(std::isfinite(wavelength_min) && wavelength_min > 0.0))
+    return fail(problem, "wavelength_min", "must be finite and > 0");
+  if (!(std::isfinite(wavelength_max) && wavelength_max > wavelength_min))
+    return fail(problem, "wavelength_max", "must be finite and > wavelength_min");
+  if (!(std::isfinite(grid_step) && grid_step > 0.0)) return fail(problem, "grid_step", "must be finite and > 0");
+  if (!(std::isfinite(taper_length) && taper_length >= 0.0))
+    return fail(problem, "taper_length", "must be finite and >= 0");
+  return true;
+}
+
+namespace {
 
 // Number of grid cells so that the step is <= requested and the grid ends exactly
 // at the end of the range. The 1e-9 guard keeps L/h = 10000.000000001 at 10000.

@@ -6,6 +6,7 @@
 // A profile is synthesised (or read) once onto a fine uniform grid and then
 // evaluated by interpolation, so a crossing never sums thousands of cosines
 // per wheel per step.
+#include "kernels/common/problem.hpp"
 #include "kernels/irregularity/sample.hpp"
 #include "kernels/random/streams.hpp"
 
@@ -34,6 +35,7 @@ struct SynthesisOptions {
   double wavelength_max = 304.8; ///< L_r,max [m]
   double grid_step = 0.02;       ///< interpolation grid [m]
   double taper_length = 10.0;    ///< r is blended from 0 over [x_begin, x_begin + taper] [m]
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 class Profile {

@@ -19,83 +19,84 @@ std::string num(double v) {
   return s.str();
 }
 
+Problem problem(std::string key, std::string what) { return {std::move(key), std::move(what)}; }
+
 /// The first problem of the record-independent checks, or nothing.
-std::optional<OptionError> first_problem(const FeatureOptions& o) {
+std::optional<Problem> first_problem(const FeatureOptions& o) {
   const MfccOptions& m = o.mfcc;
   if (!(o.noise >= 0.0) || !(o.noise <= kMaxNoise))
-    return OptionError("noise", num(o.noise) + ": must be in [0, " + num(kMaxNoise) + "] (a fraction of the channel's std)");
+    return problem("noise", num(o.noise) + ": must be in [0, " + num(kMaxNoise) + "] (a fraction of the channel's std)");
   if (o.framing == FramingKind::bridge && o.frames < 2)
-    return OptionError("frames", std::to_string(o.frames) + ": must be at least 2 for framing = 'bridge'");
+    return problem("frames", std::to_string(o.frames) + ": must be at least 2 for framing = 'bridge'");
   if (o.framing == FramingKind::covering && o.frames < 1)
-    return OptionError("frames", "must be at least 1");
+    return problem("frames", "must be at least 1");
   if (o.frames > kMaxFrames)
-    return OptionError("frames", std::to_string(o.frames) + ": at most " + std::to_string(kMaxFrames) + " frames");
+    return problem("frames", std::to_string(o.frames) + ": at most " + std::to_string(kMaxFrames) + " frames");
   if (!(o.overlap >= 0.0) || !(o.overlap < 1.0))
-    return OptionError("overlap", num(o.overlap) + ": must be in [0, 1)");
+    return problem("overlap", num(o.overlap) + ": must be in [0, 1)");
   if (o.window && *o.window < 2)
-    return OptionError("window", std::to_string(*o.window) + ": a frame needs at least 2 samples");
+    return problem("window", std::to_string(*o.window) + ": a frame needs at least 2 samples");
   if (o.window && *o.window > kMaxFftLength)
-    return OptionError("window", std::to_string(*o.window) + ": at most " + std::to_string(kMaxFftLength) +
+    return problem("window", std::to_string(*o.window) + ": at most " + std::to_string(kMaxFftLength) +
                                      " samples (the longest FFT)");
   if (o.fixed_window == 1 || o.fixed_window > kMaxFftLength)
-    return OptionError("fixed_window", std::to_string(o.fixed_window) + ": must be in [2, " +
+    return problem("fixed_window", std::to_string(o.fixed_window) + ": must be in [2, " +
                                            std::to_string(kMaxFftLength) + "] samples");
-  if (o.car < 0) return OptionError("car", std::to_string(o.car) + ": cars are numbered from 1");
-  if (o.hop && *o.hop < 1) return OptionError("hop", std::to_string(*o.hop) + ": must be at least 1 sample");
+  if (o.car < 0) return problem("car", std::to_string(o.car) + ": cars are numbered from 1");
+  if (o.hop && *o.hop < 1) return problem("hop", std::to_string(*o.hop) + ": must be at least 1 sample");
   if (o.framing == FramingKind::explicit_ && !o.window && !o.hop)
-    return OptionError("window", "is needed (or hop) for an explicit framing");
+    return problem("window", "is needed (or hop) for an explicit framing");
   if (m.n_points < 3)
-    return OptionError("filters", std::to_string(m.n_points) +
+    return problem("filters", std::to_string(m.n_points) +
                                       ": the filter bank needs at least 3 points (N_f >= 3 gives N_f - 2 >= 1 triangles)");
   if (m.drop_zero && m.dct != DctType::paper)
-    return OptionError("drop_zero_coefficient", "only applies with dct = 'paper' (the orthonormal DCT has no zero row)");
+    return problem("drop_zero_coefficient", "only applies with dct = 'paper' (the orthonormal DCT has no zero row)");
   if (m.drop_zero && m.n_points < 4)
-    return OptionError("drop_zero_coefficient", std::to_string(m.n_points) +
+    return problem("drop_zero_coefficient", std::to_string(m.n_points) +
                                                     " filter points leave no coefficient once k = N_f - 2 is dropped");
   if (m.n_points > kMaxFilterPoints)
-    return OptionError("filters", std::to_string(m.n_points) + ": the filter bank takes at most " +
+    return problem("filters", std::to_string(m.n_points) + ": the filter bank takes at most " +
                                       std::to_string(kMaxFilterPoints) + " points (N_f - 2 = " +
                                       std::to_string(kMaxFilterPoints - 2) + " triangles)");
-  if (!(m.f_max > 0.0) || !std::isfinite(m.f_max)) return OptionError("fmax", num(m.f_max) + ": must be positive");
+  if (!(m.f_max > 0.0) || !std::isfinite(m.f_max)) return problem("fmax", num(m.f_max) + ": must be positive");
   if (!(m.f_min >= 0.0) || !(m.f_min < m.f_max))
-    return OptionError("fmin", num(m.f_min) + ": need 0 <= fmin < fmax = " + num(m.f_max));
+    return problem("fmin", num(m.f_min) + ": need 0 <= fmin < fmax = " + num(m.f_max));
   if (m.n_fft > kMaxFftLength)
-    return OptionError("nfft", std::to_string(m.n_fft) + ": at most " + std::to_string(kMaxFftLength) +
+    return problem("nfft", std::to_string(m.n_fft) + ": at most " + std::to_string(kMaxFftLength) +
                                    " (2^22) points");
   if (!(m.energy_floor > 0.0) || !std::isfinite(m.energy_floor))
-    return OptionError("energy_floor", num(m.energy_floor) + ": must be positive and finite");
+    return problem("energy_floor", num(m.energy_floor) + ": must be positive and finite");
   return std::nullopt;
 }
 
-std::optional<OptionError> first_problem_for(const FeatureOptions& o, double fs, std::size_t window,
+std::optional<Problem> first_problem_for(const FeatureOptions& o, double fs, std::size_t window,
                                              const std::string& source) {
   if (auto e = first_problem(o)) return e;
-  if (!(fs > 0.0) || !std::isfinite(fs)) return OptionError("fs", num(fs) + ": must be positive");
+  if (!(fs > 0.0) || !std::isfinite(fs)) return problem("fs", num(fs) + ": must be positive");
   const MfccOptions& m = o.mfcc;
   if (m.f_max > 0.5 * fs)
-    return OptionError("fmax", num(m.f_max) + " Hz is above the Nyquist frequency " + num(0.5 * fs) + " Hz of " +
+    return problem("fmax", num(m.f_max) + " Hz is above the Nyquist frequency " + num(0.5 * fs) + " Hz of " +
                                    source + " (fs = " + num(fs) + " Hz)");
-  if (window < 2) return OptionError("window", std::to_string(window) + ": a frame needs at least 2 samples");
+  if (window < 2) return problem("window", std::to_string(window) + ": a frame needs at least 2 samples");
   if (window > kMaxFftLength)
-    return OptionError("window", std::to_string(window) + " samples: at most " + std::to_string(kMaxFftLength) +
+    return problem("window", std::to_string(window) + " samples: at most " + std::to_string(kMaxFftLength) +
                                      " samples (the longest FFT)");
   if (m.n_fft != 0 && m.n_fft < window)
-    return OptionError("nfft", std::to_string(m.n_fft) + " is shorter than the window (" + std::to_string(window) +
+    return problem("nfft", std::to_string(m.n_fft) + " is shorter than the window (" + std::to_string(window) +
                                    " samples)");
   if (m.n_fft == 0) {
     try {
       (void)default_n_fft(fs, window, m);
     } catch (const std::invalid_argument& e) {
-      return OptionError("filters", std::to_string(m.n_points) + ": " + e.what());
+      return problem("filters", std::to_string(m.n_points) + ": " + e.what());
     }
   }
   return std::nullopt;
 }
 
-bool report(const std::optional<OptionError>& e, std::string* error, std::string* key) {
+bool report(std::optional<Problem> e, Problem* out) {
   if (!e) return true;
-  if (error) *error = e->what();
-  if (key) *key = e->key();
+  if (out) *out = std::move(*e);
   return false;
 }
 
@@ -113,21 +114,14 @@ const char* to_string(MelScale s) { return s == MelScale::adapted ? "adapted" : 
 const char* to_string(DctType t) { return t == DctType::paper ? "paper" : "ortho"; }
 const char* to_string(HannKind k) { return k == HannKind::symmetric ? "symmetric" : "periodic"; }
 
-bool FeatureOptions::IsValid(std::string* error, std::string* key) const {
-  return report(first_problem(*this), error, key);
-}
+bool FeatureOptions::IsValid(Problem* problem) const { return report(first_problem(*this), problem); }
 
-bool FeatureOptions::IsValidFor(double fs, std::size_t window, const std::string& source, std::string* error,
-                                std::string* key) const {
-  return report(first_problem_for(*this, fs, window, source), error, key);
-}
-
-void FeatureOptions::validate() const {
-  if (auto e = first_problem(*this)) throw *e;
+bool FeatureOptions::IsValidFor(double fs, std::size_t window, const std::string& source, Problem* problem) const {
+  return report(first_problem_for(*this, fs, window, source), problem);
 }
 
 void FeatureOptions::validate_for(double fs, std::size_t window, const std::string& source) const {
-  if (auto e = first_problem_for(*this, fs, window, source)) throw *e;
+  if (auto e = first_problem_for(*this, fs, window, source)) throw OptionError(std::move(*e));
 }
 
 void check_samples(std::span<const double> a) {
@@ -154,8 +148,8 @@ struct FeaturePipeline::Cache {
 
 FeaturePipeline::FeaturePipeline(double fs, const FeatureOptions& options)
     : fs_(fs), options_(options), cache_(std::make_unique<Cache>()) {
-  options_.validate();
-  if (!(fs > 0.0) || !std::isfinite(fs)) throw OptionError("fs", num(fs) + ": must be positive");
+  if (Problem p; !options_.IsValid(&p)) throw OptionError(std::move(p));
+  if (!(fs > 0.0) || !std::isfinite(fs)) throw OptionError({"fs", num(fs) + ": must be positive"});
 }
 
 FeaturePipeline::~FeaturePipeline() = default;

@@ -7,13 +7,15 @@
 // `simulate` ([features]), `mfcc`, `di` and the Monte Carlo engine all run
 // it through FeaturePipeline, configured by one FeatureOptions. The options
 // validate themselves (IsValid, record-independent; IsValidFor, against a
-// record's fs and window) and name the offending option by its bare key
-// ("filters", "nfft", "window", ...), which each front end spells its own way
-// ("features.filters" in a TOML file, "--filters" on the command line).
+// record's fs and window: kernels/common/problem.hpp) and name the offending
+// option by its bare key ("filters", "nfft", "window", ...), which each front
+// end spells its own way ("features.filters" in a TOML file, "--filters" on
+// the command line).
 //
 // What is computed and in which order is the same as building an
 // MfccExtractor and calling add_measurement_noise by hand, so outputs do not
 // depend on the front end. Bounds: docs/signal-processing.md, "Limits".
+#include "kernels/common/problem.hpp"
 #include "kernels/random/streams.hpp"
 #include "kernels/signal/framing.hpp"
 #include "kernels/signal/mfcc.hpp"
@@ -43,14 +45,16 @@ inline constexpr double kMaxNoise = 100.0;
 /// by the FFT and the filter bank stay far below the double range (1e308).
 inline constexpr double kMaxAbsSample = 1e100;
 
-/// A bad option; key() is its bare name ("filters", "nfft", "window", ...).
+/// What FeaturePipeline throws for a bad option: the Problem of
+/// FeatureOptions::IsValid (or of fs); what() is the problem's `what`.
 class OptionError : public std::invalid_argument {
  public:
-  OptionError(std::string key, const std::string& what) : std::invalid_argument(what), key_(std::move(key)) {}
-  const std::string& key() const { return key_; }
+  explicit OptionError(Problem problem) : std::invalid_argument(problem.what), problem_(std::move(problem)) {}
+  const Problem& problem() const { return problem_; }
+  const std::string& key() const { return problem_.key; }
 
  private:
-  std::string key_;
+  Problem problem_;
 };
 
 enum class FramingKind {
@@ -86,17 +90,14 @@ struct FeatureOptions {
   double window_over_hop() const { return 1.0 / (1.0 - overlap); }
   BridgeFramingOptions bridge_framing() const { return {frames, window_over_hop(), fixed_window}; }
 
-  /// Record-independent checks (ranges and limits). On failure returns false
-  /// and sets *error to a message starting with the offending value and
-  /// *key to the option's bare name (either pointer may be null).
-  bool IsValid(std::string* error, std::string* key = nullptr) const;
+  /// Record-independent checks (ranges and limits): the problem's key is the
+  /// option's bare name, its `what` starts with the offending value.
+  bool IsValid(Problem* problem = nullptr) const;
   /// IsValid plus the checks against a record sampled at fs cut into frames
   /// of `window` samples (Nyquist, n_fft >= window, an FFT length exists);
   /// `source` names the record in messages.
-  bool IsValidFor(double fs, std::size_t window, const std::string& source, std::string* error,
-                  std::string* key = nullptr) const;
-  /// Throw OptionError instead of returning false.
-  void validate() const;
+  bool IsValidFor(double fs, std::size_t window, const std::string& source, Problem* problem = nullptr) const;
+  /// IsValidFor, throwing OptionError.
   void validate_for(double fs, std::size_t window, const std::string& source) const;
 };
 
@@ -143,8 +144,9 @@ class FeaturePipeline {
   const FeatureOptions& options() const { return options_; }
 
   /// The extractor for frames of `window` samples, built on first use and
-  /// kept (window lengths of one FFT length share one plan and bank). Thread-safe; throws OptionError
-  /// if the options do not fit this window (e.g. n_fft < window).
+  /// kept (window lengths of one FFT length share one plan and bank). Thread-safe; throws
+  /// std::invalid_argument (MfccExtractor's "mfcc: ...") if the options do not fit this window
+  /// (e.g. n_fft < window): IsValidFor names the key of such a problem beforehand.
   const MfccExtractor& extractor(std::size_t window) const;
 
   /// noise -> framing -> MFCC: copies `channel` into the workspace, adds

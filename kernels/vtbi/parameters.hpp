@@ -13,6 +13,8 @@
 // positive when the leading end (larger x, direction of travel) goes up.
 #include <vector>
 
+#include "kernels/common/problem.hpp"
+
 namespace driveby::vtbi {
 
 constexpr double kStandardGravity = 9.81;  // [m/s^2]
@@ -123,6 +125,10 @@ struct ModelParams {
   VehicleParams vehicle;
   TrackParams track;
   BridgeParams bridge;
+  /// The ranges System's constructor checks (kernels/vtbi/system.cpp); the
+  /// problem's key is the configuration key ("bridge.mesh",
+  /// "bridge.damage[2].severity", "vehicle.speed_kmh" in km/h).
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 }  // namespace driveby::vtbi

@@ -15,13 +15,11 @@ namespace driveby::vtbi {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& key, const std::string& what) { throw ParameterError(key, what); }
-
-void require_positive(const std::string& key, double v) {
-  if (!(v > 0.0) || !std::isfinite(v)) fail(key, "must be > 0 (got " + readable_number(v) + ")");
+bool positive(Problem* problem, const std::string& key, double v) {
+  return (v > 0.0 && std::isfinite(v)) || fail(problem, key, "must be > 0 (got " + readable_number(v) + ")");
 }
-void require_non_negative(const std::string& key, double v) {
-  if (!(v >= 0.0) || !std::isfinite(v)) fail(key, "must be >= 0 (got " + readable_number(v) + ")");
+bool non_negative(Problem* problem, const std::string& key, double v) {
+  return (v >= 0.0 && std::isfinite(v)) || fail(problem, key, "must be >= 0 (got " + readable_number(v) + ")");
 }
 
 /// k (a - b)(a - b)^T: a spring between two linear functionals of the DOFs
@@ -105,30 +103,34 @@ System::System(const ModelParams& params) : params_(params) {
 }
 
 void System::validate(const ModelParams& params) {
-  const auto& b = params.bridge;
-  const auto& t = params.track;
-  const auto& v = params.vehicle;
-  require_positive("bridge.span", b.span);
-  require_positive("bridge.EI", b.EI);
-  require_positive("bridge.mass_per_length", b.mass_per_length);
-  require_positive("bridge.mesh", b.mesh);
+  if (Problem p; !params.IsValid(&p)) throw ParameterError(p.key, p.what);
+}
+
+bool ModelParams::IsValid(Problem* problem) const {
+  const auto& b = bridge;
+  const auto& t = track;
+  const auto& v = vehicle;
+  if (!positive(problem, "bridge.span", b.span)) return false;
+  if (!positive(problem, "bridge.EI", b.EI)) return false;
+  if (!positive(problem, "bridge.mass_per_length", b.mass_per_length)) return false;
+  if (!positive(problem, "bridge.mesh", b.mesh)) return false;
   if (whole_elements(b.span, b.mesh) < 2)
-    fail("bridge.mesh", "must divide bridge.span into a whole number (>= 2) of elements (span " + readable_number(b.span) +
+    return fail(problem, "bridge.mesh", "must divide bridge.span into a whole number (>= 2) of elements (span " + readable_number(b.span) +
                             " m / mesh " + readable_number(b.mesh) + " m = " + readable_number(b.span / b.mesh) + ")");
   if (!(b.damping_ratio >= 0.0 && b.damping_ratio < 1.0))
-    fail("bridge.damping_ratio", "must be in [0, 1) (got " + readable_number(b.damping_ratio) + ")");
+    return fail(problem, "bridge.damping_ratio", "must be in [0, 1) (got " + readable_number(b.damping_ratio) + ")");
   const int n_el = whole_elements(b.span, b.mesh);
   if (b.damping_mode_a < 1 || b.damping_mode_b < 1 || b.damping_mode_a == b.damping_mode_b ||
       std::max(b.damping_mode_a, b.damping_mode_b) > n_el)
-    fail("bridge.damping_modes", "must be two different mode numbers in [1, " + std::to_string(n_el) + "]");
+    return fail(problem, "bridge.damping_modes", "must be two different mode numbers in [1, " + std::to_string(n_el) + "]");
   for (std::size_t i = 0; i < b.damage.size(); ++i) {
     const auto& d = b.damage[i];
     const std::string key = "bridge.damage[" + std::to_string(i + 1) + "]";
     if (!(d.severity >= 0.0 && d.severity < 1.0))
-      fail(key + ".severity", "must be in [0, 1) (got " + readable_number(d.severity) + ")");
-    require_positive(key + ".length", d.length);
+      return fail(problem, key + ".severity", "must be in [0, 1) (got " + readable_number(d.severity) + ")");
+    if (!positive(problem, key + ".length", d.length)) return false;
     if (!(d.position - 0.5 * d.length >= -1e-12 && d.position + 0.5 * d.length <= b.span + 1e-12))
-      fail(key + ".position", "region [" + readable_number(d.position - 0.5 * d.length) + ", " +
+      return fail(problem, key + ".position", "region [" + readable_number(d.position - 0.5 * d.length) + ", " +
                                   readable_number(d.position + 0.5 * d.length) + "] m must lie inside the span [0, " +
                                   readable_number(b.span) + "] m");
     bool covers = false;
@@ -136,74 +138,75 @@ void System::validate(const ModelParams& params) {
     for (int e = 0; e < n_el && !covers; ++e)
       covers = std::abs((e + 0.5) * h - d.position) < 0.5 * d.length - 1e-9 * h;
     if (!covers)
-      fail(key + ".length", "region holds no bridge element centre (mesh " + readable_number(h) +
+      return fail(problem, key + ".length", "region holds no bridge element centre (mesh " + readable_number(h) +
                                 " m): make it longer or refine bridge.mesh");
   }
-  require_non_negative("track.approach", t.approach);
-  require_non_negative("track.exit", t.exit);
+  if (!non_negative(problem, "track.approach", t.approach)) return false;
+  if (!non_negative(problem, "track.exit", t.exit)) return false;
   if (t.model == TrackModel::ballasted) {
-    require_positive("track.rail_mesh", t.rail_mesh);
+    if (!positive(problem, "track.rail_mesh", t.rail_mesh)) return false;
     for (auto [key, len] : {std::pair{"track.approach", t.approach}, {"bridge.span", b.span}, {"track.exit", t.exit}})
       if (len > 0 && whole_elements(len, t.rail_mesh) < 1)
-        fail(key, "must be a whole number of track.rail_mesh = " + readable_number(t.rail_mesh) + " m (got " + readable_number(len) + " m)");
-    require_positive("track.rail_E", t.rail_E);
-    require_positive("track.rail_I", t.rail_I);
-    require_positive("track.rail_mass_per_length", t.rail_mass_per_length);
-    require_positive("track.pad_stiffness", t.pad_stiffness);
-    require_non_negative("track.pad_damping", t.pad_damping);
-    require_positive("track.sleeper_mass", t.sleeper_mass);
-    require_positive("track.sleeper_spacing", t.sleeper_spacing);
-    require_positive("track.ballast_stiffness", t.ballast_stiffness);
-    require_non_negative("track.ballast_damping", t.ballast_damping);
-    require_positive("track.ballast_mass", t.ballast_mass);
-    require_positive("track.ballast_density", t.ballast_density);
-    require_positive("track.ballast_area", t.ballast_area);
-    require_positive("track.subballast_stiffness", t.subballast_stiffness);
-    require_non_negative("track.subballast_damping", t.subballast_damping);
+        return fail(problem, key, "must be a whole number of track.rail_mesh = " + readable_number(t.rail_mesh) + " m (got " + readable_number(len) + " m)");
+    if (!positive(problem, "track.rail_E", t.rail_E)) return false;
+    if (!positive(problem, "track.rail_I", t.rail_I)) return false;
+    if (!positive(problem, "track.rail_mass_per_length", t.rail_mass_per_length)) return false;
+    if (!positive(problem, "track.pad_stiffness", t.pad_stiffness)) return false;
+    if (!non_negative(problem, "track.pad_damping", t.pad_damping)) return false;
+    if (!positive(problem, "track.sleeper_mass", t.sleeper_mass)) return false;
+    if (!positive(problem, "track.sleeper_spacing", t.sleeper_spacing)) return false;
+    if (!positive(problem, "track.ballast_stiffness", t.ballast_stiffness)) return false;
+    if (!non_negative(problem, "track.ballast_damping", t.ballast_damping)) return false;
+    if (!positive(problem, "track.ballast_mass", t.ballast_mass)) return false;
+    if (!positive(problem, "track.ballast_density", t.ballast_density)) return false;
+    if (!positive(problem, "track.ballast_area", t.ballast_area)) return false;
+    if (!positive(problem, "track.subballast_stiffness", t.subballast_stiffness)) return false;
+    if (!non_negative(problem, "track.subballast_damping", t.subballast_damping)) return false;
   }
-  require_positive("vehicle.speed_kmh", v.speed * 3.6);  // the key is in km/h, the model in m/s
-  require_positive("vehicle.gravity", v.gravity);
+  if (!positive(problem, "vehicle.speed_kmh", v.speed * 3.6)) return false;  // the key is in km/h, the model in m/s
+  if (!positive(problem, "vehicle.gravity", v.gravity)) return false;
   switch (v.model) {
     case VehicleModel::moving_force:
-      if (!std::isfinite(v.force)) fail("vehicle.force", "must be finite");
+      if (!std::isfinite(v.force)) return fail(problem, "vehicle.force", "must be finite");
       break;
     case VehicleModel::sprung_mass:
-      require_positive("vehicle.mass", v.mass);
-      require_positive("vehicle.stiffness", v.stiffness);
-      require_non_negative("vehicle.damping", v.damping);
-      require_non_negative("vehicle.unsprung_mass", v.unsprung_mass);
+      if (!positive(problem, "vehicle.mass", v.mass)) return false;
+      if (!positive(problem, "vehicle.stiffness", v.stiffness)) return false;
+      if (!non_negative(problem, "vehicle.damping", v.damping)) return false;
+      if (!non_negative(problem, "vehicle.unsprung_mass", v.unsprung_mass)) return false;
       break;
     case VehicleModel::car10: {
       const auto& c = v.car;
-      if (v.cars < 1 || v.cars > 64) fail("vehicle.cars", "must be in [1, 64] (got " + std::to_string(v.cars) + ")");
-      require_positive("vehicle.body_mass", c.body_mass);
-      require_positive("vehicle.body_inertia", c.body_inertia);
-      require_positive("vehicle.bogie_mass", c.bogie_mass);
-      require_positive("vehicle.bogie_inertia", c.bogie_inertia);
-      require_non_negative("vehicle.wheelset_mass", c.wheelset_mass);
-      require_positive("vehicle.primary_stiffness", c.primary_stiffness);
-      require_non_negative("vehicle.primary_damping", c.primary_damping);
-      require_positive("vehicle.secondary_stiffness", c.secondary_stiffness);
-      require_non_negative("vehicle.secondary_damping", c.secondary_damping);
-      require_positive("vehicle.axle_spacing", c.axle_spacing);
+      if (v.cars < 1 || v.cars > 64) return fail(problem, "vehicle.cars", "must be in [1, 64] (got " + std::to_string(v.cars) + ")");
+      if (!positive(problem, "vehicle.body_mass", c.body_mass)) return false;
+      if (!positive(problem, "vehicle.body_inertia", c.body_inertia)) return false;
+      if (!positive(problem, "vehicle.bogie_mass", c.bogie_mass)) return false;
+      if (!positive(problem, "vehicle.bogie_inertia", c.bogie_inertia)) return false;
+      if (!non_negative(problem, "vehicle.wheelset_mass", c.wheelset_mass)) return false;
+      if (!positive(problem, "vehicle.primary_stiffness", c.primary_stiffness)) return false;
+      if (!non_negative(problem, "vehicle.primary_damping", c.primary_damping)) return false;
+      if (!positive(problem, "vehicle.secondary_stiffness", c.secondary_stiffness)) return false;
+      if (!non_negative(problem, "vehicle.secondary_damping", c.secondary_damping)) return false;
+      if (!positive(problem, "vehicle.axle_spacing", c.axle_spacing)) return false;
       if (!(c.bogie_spacing > c.axle_spacing))
-        fail("vehicle.bogie_spacing", "must exceed vehicle.axle_spacing (got " + readable_number(c.bogie_spacing) + ")");
+        return fail(problem, "vehicle.bogie_spacing", "must exceed vehicle.axle_spacing (got " + readable_number(c.bogie_spacing) + ")");
       if (!(c.adjacent_bogie_spacing >= c.axle_spacing))
-        fail("vehicle.adjacent_bogie_spacing", "must be >= vehicle.axle_spacing (got " +
+        return fail(problem, "vehicle.adjacent_bogie_spacing", "must be >= vehicle.axle_spacing (got " +
                                                    readable_number(c.adjacent_bogie_spacing) + ")");
       break;
     }
   }
   const int cars = v.model == VehicleModel::car10 ? v.cars : 1;
   if (v.instrumented_car < 1 || v.instrumented_car > cars)
-    fail("vehicle.instrumented_car", "must be in [1, " + std::to_string(cars) + "] (got " +
+    return fail(problem, "vehicle.instrumented_car", "must be in [1, " + std::to_string(cars) + "] (got " +
                                          std::to_string(v.instrumented_car) + ")");
   for (int c : v.recorded_cars) {
     if (v.model != VehicleModel::car10)
-      fail("vehicle.recorded_cars", "further cars are recorded only with vehicle.model = 'car10'");
+      return fail(problem, "vehicle.recorded_cars", "further cars are recorded only with vehicle.model = 'car10'");
     if (c < 1 || c > cars)
-      fail("vehicle.recorded_cars", "car " + std::to_string(c) + " must be in [1, " + std::to_string(cars) + "]");
+      return fail(problem, "vehicle.recorded_cars", "car " + std::to_string(c) + " must be in [1, " + std::to_string(cars) + "]");
   }
+  return true;
 }
 
 void System::number_dofs() {

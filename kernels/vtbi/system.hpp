@@ -118,9 +118,8 @@ struct Probe {
   DofWeights weights;
 };
 
-/// A model parameter out of its range: what() is "KEY: WHY", KEY the dotted
-/// configuration key ("bridge.mesh"), so that a caller can point at the line
-/// that set it.
+/// A model parameter out of its range (ModelParams::IsValid's Problem):
+/// what() is "KEY: WHY", KEY the dotted configuration key ("bridge.mesh").
 class ParameterError : public std::invalid_argument {
  public:
   ParameterError(std::string key, std::string why)
@@ -137,7 +136,7 @@ class System {
   /// Validates and assembles; throws ParameterError naming the parameter.
   explicit System(const ModelParams& params);
 
-  /// The checks of the constructor alone, without assembling anything.
+  /// ModelParams::IsValid, throwing its problem as a ParameterError.
   static void validate(const ModelParams& params);
 
   const ModelParams& params() const { return params_; }
