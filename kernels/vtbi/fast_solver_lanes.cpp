@@ -1,6 +1,13 @@
-// The fast solver's time loop for one instruction set. This file is compiled
-// once per set (kernels/CMakeLists.txt: DRIVEBY_LANE_ISA = sse2 | avx2 |
-// avx512, each with its -march), into namespaces of those names; the
+// The fast solver's time loop for one instruction set. It stays whole (over
+// ~600 lines): it is all that runs per set, one translation unit compiled
+// three times; split into .cpp files, its parts would be out-of-line calls
+// across units inside the step (and symbols per set, which
+// Layering.LaneKernelsShareNoSymbols watches), split into headers included
+// here only, still this one unit; what it shares with the one-lane step is
+// lane_stages.hpp already, the rest (below) is this kernel's own.
+//
+// Compiled once per set (kernels/CMakeLists.txt: DRIVEBY_LANE_ISA = sse2 |
+// avx2 | avx512, each with its -march), into namespaces of those names; the
 // portable code picks one at run time (fast_solver_dispatch.cpp).
 //
 // Every lane's part of a step runs as packs over lanes, lane innermost: the
@@ -18,15 +25,6 @@
 // Written here alone: the structure-wide loops shaped by the packs' loads
 // (the mat-vec by slices of rows, the sweeps, the correctors), the packed
 // kinematics, the columns a block couples and the P blocks kept per block.
-//
-// Longer than ~600 lines on purpose: it is the whole of what runs per
-// instruction set, one translation unit compiled three times; the stages
-// shared with the one-lane step already live in lane_stages.hpp, and what is
-// left (the kinematics, the P blocks, the structure-wide loops) is this
-// kernel's own. Split into several .cpp files per set, those parts would be
-// out-of-line calls across units inside the step (and exported symbols per
-// set, which Layering.LaneKernelsShareNoSymbols watches); split into headers
-// included here only, it would still be this one unit.
 //
 // The capacitance is factorised without pivoting, so that every lane of a
 // pack follows the same operations: it is I + V^T A^{-1} U with U, V the
