@@ -13,17 +13,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// The mean of crossings' features of one variant (summed in crossing
-/// order, so the result does not depend on scheduling), turned into MFCC for
-/// an energy average. A mean of one crossing is that crossing's features.
+/// The mean of crossings' MFCC (or mel energies) of one variant (summed in
+/// crossing order, so the result does not depend on scheduling), turned into
+/// MFCC for an energy average. A mean of one crossing is that crossing's own.
 class Mean {
  public:
   void add(const Crossing& c, std::size_t v) {
     if (count_ == 0) {
-      sum_ = c.features[v];
+      sum_ = c.mfcc_or_energies[v];
       window_ = c.window[v];
     } else {
-      sum_ += c.features[v];
+      sum_ += c.mfcc_or_energies[v];
     }
     ++count_;
   }
@@ -205,12 +205,12 @@ Trained train_joint(const Study& st, const JointLearner& learner, std::span<cons
                 (failed.empty() ? "" : " (a training crossing: " + failed + ")");
     return t;
   }
-  const Eigen::MatrixXd& f0 = ok.front()->features[v];
+  const Eigen::MatrixXd& f0 = ok.front()->mfcc_or_energies[v];
   const Eigen::Index p = f0.rows() * f0.cols();
   Eigen::MatrixXd x(static_cast<Eigen::Index>(ok.size()), p), z(x.rows(), 2);
   for (Eigen::Index i = 0; i < x.rows(); ++i) {
-    // a crossing's own coefficients: its features (an mfcc average of one)
-    flatten(ok[static_cast<std::size_t>(i)]->features[v], x.row(i).transpose());
+    // a crossing's own row: its MFCC (joint needs average = "mfcc": Scores::IsValid)
+    flatten(ok[static_cast<std::size_t>(i)]->mfcc_or_energies[v], x.row(i).transpose());
     z.row(i) = covariates(*ok[static_cast<std::size_t>(i)]).transpose();
   }
   try {
@@ -224,23 +224,23 @@ Trained train_joint(const Study& st, const JointLearner& learner, std::span<cons
 
 SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, const SampleDraw& d,
                     const Reference& ref, std::span<const Crossing> tests, const Trained* trained,
-                    std::atomic<std::int64_t>* scoring_ns, bool keep_features) {
+                    std::atomic<std::int64_t>* scoring_ns, bool keep_crossing_mfcc) {
   SampleResult r;
   r.index = index;
   r.draw = d;
-  if (keep_features) {  // each crossing's own coefficients: a mean of one (an energy mean's cepstrum)
+  if (keep_crossing_mfcc) {  // each crossing's own coefficients: a mean of one (an energy mean's cepstrum)
     const std::size_t T = tests.size();
-    r.features.resize(ctx.variants().size() * T);
-    r.windows.assign(r.features.size(), 0);
+    r.crossing_mfcc.resize(ctx.variants().size() * T);
+    r.crossing_windows.assign(r.crossing_mfcc.size(), 0);
     for (std::size_t v = 0; v < ctx.variants().size(); ++v)
       for (std::size_t k = 0; k < T; ++k) {
         if (!tests[k].ok) continue;
-        Eigen::MatrixXd& out = r.features[v * T + k];
+        Eigen::MatrixXd& out = r.crossing_mfcc[v * T + k];
         try {
           Mean m;
           m.add(tests[k], v);
           m.coefficients(st, ctx.pipeline(v), out);
-          r.windows[v * T + k] = tests[k].window[v];
+          r.crossing_windows[v * T + k] = tests[k].window[v];
         } catch (const std::exception&) {
           out.resize(0, 0);
         }

@@ -50,6 +50,6 @@ Trained train_joint(const Study& st, const JointLearner& learner, std::span<cons
 /// variant x n index).
 SampleResult assess(const Study& st, const Context& ctx, std::uint64_t index, const SampleDraw& d,
                     const Reference& ref, std::span<const Crossing> tests, const Trained* trained = nullptr,
-                    std::atomic<std::int64_t>* scoring_ns = nullptr, bool keep_features = false);
+                    std::atomic<std::int64_t>* scoring_ns = nullptr, bool keep_crossing_mfcc = false);
 
 }  // namespace driveby::montecarlo::detail

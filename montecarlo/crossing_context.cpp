@@ -216,7 +216,7 @@ void Context::run_lanes(const Structure& s, std::vector<Crossing*>& lanes, const
     return;
   }
   crossings_.fetch_add(lanes.size());
-  // A GPU batch holds thousands of crossings: their features in parallel.
+  // A GPU batch holds thousands of crossings: their feature pipelines in parallel.
   tbb::parallel_for(std::size_t{0}, lanes.size(), [&](std::size_t i) {
     Crossing& c = *lanes[i];
     if (!results[i].status.ok) {
@@ -236,7 +236,7 @@ void Context::run_lanes(const Structure& s, std::vector<Crossing*>& lanes, const
 
 void Context::features(const vtbi::System& sys, const vtbi::CrossingRecord& rec, Crossing& c) {
   const std::size_t V = variants_.size();
-  c.features.resize(V);
+  c.mfcc_or_energies.resize(V);
   c.position.resize(V);
   c.window.resize(V);
   signal::FeatureWorkspace ws;
@@ -254,9 +254,9 @@ void Context::features(const vtbi::System& sys, const vtbi::CrossingRecord& rec,
     const bool paired = c.role == Role::test && fv.noise_pairing == NoisePairing::identical;
     const random::StreamId& noise = paired ? c.draw.paired_noise : c.draw.noise;
     if (st_.assessment.average == AverageKind::energy)
-      p.compute_energies(a, bf.framing, noise, ws, c.features[v]);
+      p.compute_energies(a, bf.framing, noise, ws, c.mfcc_or_energies[v]);
     else
-      p.compute(a, bf.framing, noise, ws, c.features[v]);
+      p.compute(a, bf.framing, noise, ws, c.mfcc_or_energies[v]);
     c.position[v] = bf.position;
     c.window[v] = bf.framing.window;
   }

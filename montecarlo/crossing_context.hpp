@@ -2,7 +2,7 @@
 // Internal to the engine (engine.cpp, assessment.cpp), not part of its
 // interface (engine.hpp): the crossings one stage hands over, and the
 // Context that runs them as lane batches over cached factorised structures
-// and turns each record into its features.
+// and turns each record into its MFCC (or mel energies) per feature variant.
 #include "kernels/signal/feature_pipeline.hpp"
 #include "kernels/vtbi/crossing.hpp"
 #include "montecarlo/engine.hpp"
@@ -30,9 +30,9 @@ struct Crossing {
   Role role = Role::test;
   bool ok = false;
   std::string message;
-  std::vector<Eigen::MatrixXd> features;        // per variant
-  std::vector<std::vector<double>> position;    // per variant, F
-  std::vector<std::size_t> window;              // per variant: samples per frame
+  std::vector<Eigen::MatrixXd> mfcc_or_energies;  // per variant (average = "energy": the energies)
+  std::vector<std::vector<double>> position;      // per variant, F
+  std::vector<std::size_t> window;                // per variant: samples per frame
 };
 
 /// Crossings with equal keys share the track-bridge system (FastCrossingBatch).

@@ -120,14 +120,14 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
               TrainingCrossing& t = share[static_cast<std::size_t>(c - set.data())];
               t.ok = c->ok;
               t.message = std::move(c->message);
-              t.features = std::move(c->features);
+              t.mfcc_or_energies = std::move(c->mfcc_or_energies);
               t.window = std::move(c->window);
             }
             training_stopped = opt.share_training(share, stop_requested());
             for (std::uint64_t j = 0; j < N; ++j) {
               set[j].ok = share[j].ok;
               set[j].message = std::move(share[j].message);
-              set[j].features = std::move(share[j].features);
+              set[j].mfcc_or_energies = std::move(share[j].mfcc_or_energies);
               set[j].window = std::move(share[j].window);
             }
           } else {
@@ -220,7 +220,7 @@ EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleS
             trained.empty() ? nullptr : trained.data() + baseline_group(st, sc.speed, sc.track) * V * A;
         c->results.push_back(assess(st, ctx, c->begin + i, draws[i], ref,
                                     std::span<const Crossing>(tests.data() + i * maxn, maxn), tr,
-                                    &scoring_ns, opt.keep_features));
+                                    &scoring_ns, opt.keep_crossing_mfcc));
       }
     };
     // The last stage: hands chunk c to the sink, in order.

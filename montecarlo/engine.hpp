@@ -23,9 +23,9 @@
 // batch factorised for its sample's own system, cached like any other.
 //
 // One stage per file: engine.cpp the pipeline (run_study), crossing_context
-// the batches, the cache and the features of each crossing, assessment the
-// references, the detectors' training and each sample's DIs and scores,
-// study_checks the checks before any crossing runs (check_study).
+// the batches, the cache and each crossing's MFCC (or mel energies),
+// assessment the references, the detectors' training and each sample's DIs
+// and scores, study_checks the checks before any crossing runs (check_study).
 //
 // Every crossing's numbers are bit-identical whatever lane it rides in and
 // whatever else shares its batch (kernel property), and every draw is a
@@ -71,10 +71,10 @@ using ScoreLearner = std::function<std::unique_ptr<const FrameScorer>(
 class AssessmentScorer {
  public:
   virtual ~AssessmentScorer() = default;
-  /// `features`: the mean of the assessment's crossings' F x K coefficients,
+  /// `coefficients`: the mean of the assessment's crossings' F x K MFCC,
   /// frame-major (index j K + k); `covariates`: one row per crossing used
   /// (speed in km/h, measured payload factor).
-  virtual double score(const Eigen::Ref<const Eigen::VectorXd>& features,
+  virtual double score(const Eigen::Ref<const Eigen::VectorXd>& coefficients,
                        const Eigen::Ref<const Eigen::MatrixXd>& covariates) const = 0;
 };
 
@@ -109,14 +109,16 @@ struct SampleResult {
   /// ascending (then ok/di/position above are unused). Empty: the one
   /// assessment is ok/di/position.
   std::vector<AssessmentResult> assessments;
-  /// With EngineOptions::keep_features only: the MFCC (F x K_v) of every
-  /// feature variant v of each test crossing k (the crossings.csv rows of
-  /// role test, index k) at features[v x T + k], T test crossings per
-  /// sample; an empty matrix for a crossing that failed.
-  std::vector<Eigen::MatrixXd> features;
-  /// Samples per frame of features[i] (0 for a crossing that failed): the
-  /// bridge framing's window steps with the speed unless fixed_window is set.
-  std::vector<std::uint64_t> windows;
+  /// With EngineOptions::keep_crossing_mfcc only: the MFCC (F x K_v) of
+  /// every feature variant v of each test crossing k (the crossings.csv rows
+  /// of role test, index k) at crossing_mfcc[v x T + k], T test crossings per
+  /// sample; an empty matrix for a crossing that failed (samples.h5's
+  /// /features).
+  std::vector<Eigen::MatrixXd> crossing_mfcc;
+  /// Samples per frame of crossing_mfcc[i] (0 for a crossing that failed):
+  /// the bridge framing's window steps with the speed unless fixed_window is
+  /// set.
+  std::vector<std::uint64_t> crossing_windows;
 };
 
 struct Progress {
@@ -143,7 +145,9 @@ struct Partition {
 struct TrainingCrossing {
   bool ok = false;
   std::string message;                  ///< why it failed
-  std::vector<Eigen::MatrixXd> features;  ///< per feature variant
+  /// Per feature variant, as the crossing left it: its MFCC (F x K), or its
+  /// mel filter energies (F x M) for an energy average.
+  std::vector<Eigen::MatrixXd> mfcc_or_energies;
   std::vector<std::size_t> window;      ///< per variant: samples per frame
 };
 
@@ -171,9 +175,9 @@ struct EngineOptions {
   ScoreLearner learner;
   /// Required when study.scores.has(ScoreKind::joint).
   JointLearner joint_learner;
-  /// Keep every test crossing's MFCC in SampleResult::features (samples.h5
-  /// /features); off, nothing is copied.
-  bool keep_features = false;
+  /// Keep every test crossing's MFCC in SampleResult::crossing_mfcc
+  /// (samples.h5 /features); off, nothing is copied.
+  bool keep_crossing_mfcc = false;
   /// With a partition of several ranks: each rank simulates its share of the
   /// training crossings and this completes the set (montecarlo/cluster/study_mpi: an
   /// MPI_Allgatherv). Empty: every rank simulates all of them.

@@ -239,14 +239,14 @@ class Hdf5SamplesWriter final : public SamplesWriter {
 
   void push_features(const SampleResult& r) {
     const std::size_t V = coefficients_.size();
-    if (r.features.size() != per_sample_ * V || r.windows.size() != r.features.size())
-      throw ResultsError(file_ + ": sample " + std::to_string(r.index) + " has " + std::to_string(r.features.size()) +
+    if (r.crossing_mfcc.size() != per_sample_ * V || r.crossing_windows.size() != r.crossing_mfcc.size())
+      throw ResultsError(file_ + ": sample " + std::to_string(r.index) + " has " + std::to_string(r.crossing_mfcc.size()) +
                          " feature matrices, the study has " + std::to_string(per_sample_) + " test crossings x " +
                          std::to_string(V) + " feature variants");
     for (std::size_t v = 0; v < V; ++v) {
       const std::size_t K = coefficients_[v];
       for (std::size_t k = 0; k < per_sample_; ++k) {
-        const Eigen::MatrixXd& m = r.features[v * per_sample_ + k];
+        const Eigen::MatrixXd& m = r.crossing_mfcc[v * per_sample_ + k];
         const bool have =
             m.rows() == static_cast<Eigen::Index>(frames_) && m.cols() == static_cast<Eigen::Index>(K);
         if (m.size() != 0 && !have)
@@ -257,7 +257,7 @@ class Hdf5SamplesWriter final : public SamplesWriter {
           for (std::size_t j = 0; j < K; ++j)
             mfcc_buffer_[v].push_back(have ? m(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(j))
                                            : std::numeric_limits<double>::quiet_NaN());
-        window_buffer_[v].push_back(have ? r.windows[v * per_sample_ + k] : 0);
+        window_buffer_[v].push_back(have ? r.crossing_windows[v * per_sample_ + k] : 0);
       }
     }
     for (std::size_t k = 0; k < per_sample_; ++k) {

@@ -103,11 +103,6 @@ enum class ReferenceMode {
   fresh,     ///< a new healthy crossing per sample
 };
 
-/// What turns a crossing into features: the feature pipeline's options
-/// (bridge-aligned framing only; the noise stream of each crossing comes
-/// from the study's draws).
-using FeatureSpec = signal::FeatureOptions;
-
 /// Which noise draw a test crossing's record gets.
 enum class NoisePairing {
   independent,  ///< its own stream: every recording has its own noise (physical)
@@ -117,18 +112,20 @@ enum class NoisePairing {
 /// One feature pipeline computed from every crossing of the study.
 struct FeatureVariant {
   std::string name = "default";
-  FeatureSpec options;
+  /// The pipeline's options (bridge-aligned framing only; the noise stream
+  /// of each crossing comes from the study's draws).
+  signal::FeatureOptions options;
   NoisePairing noise_pairing = NoisePairing::independent;
 };
 
-/// How crossing features are averaged before Eq. 9.
+/// What of the crossings is averaged before Eq. 9 (MFCC or mel energies).
 enum class AverageKind {
   mfcc,    ///< mean of the coefficient matrices (cepstral mean)
   energy,  ///< mean of the mel filter energies (before the log), then log and Eq. 7
 };
 
 /// Most crossings in one assessment and in one reference set: a sample
-/// holds max(n) + reference_crossings crossings' features at once.
+/// holds max(n) + reference_crossings crossings' MFCC (or energies) at once.
 inline constexpr std::uint64_t kMaxAssessmentCrossings = 1024;
 
 /// How many crossings one assessment combines.
@@ -213,7 +210,7 @@ struct Study {
   Distribution speed_jitter_kmh = Distribution::fixed_at(0.0);  ///< added to the scenario speed
   Distribution payload = Distribution::fixed_at(1.0);           ///< car-body mass and inertia factor
   Distribution stiffness = Distribution::fixed_at(1.0);         ///< bridge EI factor (e.g. temperature)
-  FeatureSpec features;           ///< the options of the single variant when `variants` is empty
+  signal::FeatureOptions features;  ///< [features]: the options of the single variant when `variants` is empty
   std::vector<FeatureVariant> variants;  ///< empty = one variant 'default' with `features`, independent noise
   Assessment assessment;
   Scores scores;

@@ -94,7 +94,7 @@ void check_study(const Study& st) {
       // The single [features] table keeps its plain key names.
       const bool plain = variants.size() == 1 && fv.name == "default";
       const std::string key = plain ? "features." : "features." + fv.name + ".";
-      const FeatureSpec& f = fv.options;
+      const signal::FeatureOptions& f = fv.options;
       const std::string column = vtbi::car_channel(f.channel, f.car, sys.params().vehicle.instrumented_car);
       bool known = false;
       std::string list;

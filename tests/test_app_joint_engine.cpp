@@ -1,7 +1,7 @@
 // The joint score and the condition gates through the engine, against an
 // independent Eigen computation on the features the engine exports: the
 // training crossings' rows (captured from the learner's input), each test
-// crossing's MFCC (EngineOptions::keep_features, what samples.h5 /features
+// crossing's MFCC (EngineOptions::keep_crossing_mfcc, what samples.h5 /features
 // holds) and the crossings' drawn conditions. The reference rebuilds the
 // gate, the per-crossing covariates, the regression (least squares on raw
 // monomials), Ledoit-Wolf on standardised residuals by its definition, the
@@ -60,7 +60,7 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
   const mc::JointLearner real = driveby::app::joint_learner();
   mc::EngineOptions eo;
   eo.threads = 1;
-  eo.keep_features = true;
+  eo.keep_crossing_mfcc = true;
   eo.learner = driveby::app::novelty_learner();
   eo.joint_learner = [&](const Eigen::MatrixXd& x, const Eigen::MatrixXd& z, const mc::Scores& s) {
     train_x = x;
@@ -105,7 +105,7 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
 
   std::size_t scored = 0, gated_out = 0;
   for (const mc::SampleResult& r : results) {
-    ASSERT_EQ(r.features.size(), 3u);
+    ASSERT_EQ(r.crossing_mfcc.size(), 3u);
     for (const mc::AssessmentResult& a : r.assessments) {
       // The kept crossings among the first n, by the test's own gate.
       std::vector<std::uint32_t> kept;
@@ -122,7 +122,7 @@ TEST(JointEngine, ScoresAgreeWithAnIndependentComputationOnExportedFeatures) {
       ASSERT_TRUE(a.ok) << a.message << " (sample " << r.index << ", n = " << a.crossings << ")";
       Eigen::VectorXd xbar = Eigen::VectorXd::Zero(p), pred = Eigen::VectorXd::Zero(p);
       for (std::uint32_t k : kept) {
-        const Eigen::MatrixXd& f = r.features[k];  // F x K, flattened frame by frame
+        const Eigen::MatrixXd& f = r.crossing_mfcc[k];  // F x K, flattened frame by frame
         ASSERT_EQ(f.size(), p);
         for (Eigen::Index j = 0; j < f.rows(); ++j) xbar.segment(j * f.cols(), f.cols()) += f.row(j).transpose();
         const mc::CrossingDraw d = mc::draw_crossing(st, r.draw.scenario, r.draw.sample, mc::Role::test, k);

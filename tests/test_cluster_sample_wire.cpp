@@ -102,15 +102,15 @@ void expect_same(const mc::SampleResult& a, const mc::SampleResult& b) {
   EXPECT_EQ(bits(a.di), bits(b.di));
   EXPECT_EQ(bits(a.position), bits(b.position));
   EXPECT_EQ(bits(a.scores), bits(b.scores));
-  ASSERT_EQ(a.features.size(), b.features.size());
-  for (std::size_t i = 0; i < a.features.size(); ++i) {
-    const Eigen::MatrixXd &x = a.features[i], &y = b.features[i];
+  ASSERT_EQ(a.crossing_mfcc.size(), b.crossing_mfcc.size());
+  for (std::size_t i = 0; i < a.crossing_mfcc.size(); ++i) {
+    const Eigen::MatrixXd &x = a.crossing_mfcc[i], &y = b.crossing_mfcc[i];
     ASSERT_EQ(x.rows(), y.rows()) << i;
     ASSERT_EQ(x.cols(), y.cols()) << i;
     for (Eigen::Index k = 0; k < x.size(); ++k)
       EXPECT_EQ(std::bit_cast<std::uint64_t>(x.data()[k]), std::bit_cast<std::uint64_t>(y.data()[k])) << i << " " << k;
   }
-  EXPECT_EQ(a.windows, b.windows);
+  EXPECT_EQ(a.crossing_windows, b.crossing_windows);
   ASSERT_EQ(a.assessments.size(), b.assessments.size());
   for (std::size_t i = 0; i < a.assessments.size(); ++i) {
     const mc::AssessmentResult &x = a.assessments[i], &y = b.assessments[i];
@@ -167,8 +167,8 @@ std::vector<mc::SampleResult> samples() {
     // Test crossings' MFCC (frames x K), column-major: a transposed copy would differ.
     Eigen::MatrixXd m(2, 3);
     m << 1.0, nan, -0.0, std::numeric_limits<double>::denorm_min(), 5.5, -7.25;
-    r.features = {m, Eigen::MatrixXd(0, 3), m.transpose()};
-    r.windows = {229, 0, 1u << 20};
+    r.crossing_mfcc = {m, Eigen::MatrixXd(0, 3), m.transpose()};
+    r.crossing_windows = {229, 0, 1u << 20};
   }
   // The multi-assessment sample: ok/di/position above unused, assessments carry them.
   for (std::size_t a = 0; a < 3; ++a) {
@@ -245,12 +245,12 @@ TEST(AppSampleWire, EveryFieldRoundTripsBitForBit) {
 TEST(AppSampleWire, TrainingCrossingsRoundTripIntoTheirPlaces) {
   std::vector<mc::TrainingCrossing> in(5);
   in[1].ok = true;
-  in[1].features = {Eigen::MatrixXd::Random(4, 3), Eigen::MatrixXd::Random(4, 2)};
-  in[1].features[0](2, 1) = -0.0;
+  in[1].mfcc_or_energies = {Eigen::MatrixXd::Random(4, 3), Eigen::MatrixXd::Random(4, 2)};
+  in[1].mfcc_or_energies[0](2, 1) = -0.0;
   in[1].window = {123, 45};
   in[3].ok = false;
   in[3].message = "solver: non-finite state at t = 0.5 s";
-  in[3].features = {Eigen::MatrixXd(0, 0)};
+  in[3].mfcc_or_energies = {Eigen::MatrixXd(0, 0)};
   in[3].window = {7};
   std::string bytes;
   for (std::uint64_t j : {3u, 1u}) wire::append_training(bytes, j, in[j]);
@@ -262,12 +262,12 @@ TEST(AppSampleWire, TrainingCrossingsRoundTripIntoTheirPlaces) {
     EXPECT_EQ(out[j].ok, in[j].ok);
     EXPECT_EQ(out[j].message, in[j].message);
     EXPECT_EQ(out[j].window, in[j].window);
-    ASSERT_EQ(out[j].features.size(), in[j].features.size());
-    for (std::size_t v = 0; v < in[j].features.size(); ++v) {
-      ASSERT_EQ(out[j].features[v].rows(), in[j].features[v].rows());
-      ASSERT_EQ(out[j].features[v].cols(), in[j].features[v].cols());
-      EXPECT_EQ(std::memcmp(out[j].features[v].data(), in[j].features[v].data(),
-                            static_cast<std::size_t>(in[j].features[v].size()) * sizeof(double)),
+    ASSERT_EQ(out[j].mfcc_or_energies.size(), in[j].mfcc_or_energies.size());
+    for (std::size_t v = 0; v < in[j].mfcc_or_energies.size(); ++v) {
+      ASSERT_EQ(out[j].mfcc_or_energies[v].rows(), in[j].mfcc_or_energies[v].rows());
+      ASSERT_EQ(out[j].mfcc_or_energies[v].cols(), in[j].mfcc_or_energies[v].cols());
+      EXPECT_EQ(std::memcmp(out[j].mfcc_or_energies[v].data(), in[j].mfcc_or_energies[v].data(),
+                            static_cast<std::size_t>(in[j].mfcc_or_energies[v].size()) * sizeof(double)),
                 0);
     }
   }

@@ -113,13 +113,13 @@ cluster::Hello hello_of(const StudyConfig& cfg, std::size_t lanes) {
   return {"", DRIVEBY_VERSION, std::string(simd::name(simd::active())), lanes, cfg.hash};
 }
 
-mc::EngineOptions engine_options(const mc::Study& st, vtbi::Device device, bool keep_features, int threads,
+mc::EngineOptions engine_options(const mc::Study& st, vtbi::Device device, bool keep_crossing_mfcc, int threads,
                                  std::size_t lanes, std::uint64_t first) {
   mc::EngineOptions eo;
   eo.threads = threads;
   eo.lanes = lanes;
   eo.device = device;
-  eo.keep_features = keep_features;
+  eo.keep_crossing_mfcc = keep_crossing_mfcc;
   eo.first = first;
   eo.stop = &stop_requested();
   if (st.scores.enabled()) eo.learner = novelty_learner();

@@ -39,13 +39,13 @@ struct FieldList<SampleResult> {
   static constexpr auto members =
       std::tuple{&SampleResult::index,    &SampleResult::draw,   &SampleResult::ok,
                  &SampleResult::message,  &SampleResult::di,     &SampleResult::position,
-                 &SampleResult::scores,   &SampleResult::assessments, &SampleResult::features,
-                 &SampleResult::windows};
+                 &SampleResult::scores,   &SampleResult::assessments, &SampleResult::crossing_mfcc,
+                 &SampleResult::crossing_windows};
 };
 template <>
 struct FieldList<TrainingCrossing> {
   static constexpr auto members = std::tuple{&TrainingCrossing::ok, &TrainingCrossing::message,
-                                             &TrainingCrossing::features, &TrainingCrossing::window};
+                                             &TrainingCrossing::mfcc_or_energies, &TrainingCrossing::window};
 };
 static_assert(lists_every_member<AssessmentResult>(),
               "montecarlo::AssessmentResult has a member that FieldList<AssessmentResult> "
