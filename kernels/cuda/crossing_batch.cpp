@@ -190,7 +190,7 @@ CrossingBatch::LoopTimes CrossingBatch::loop_times() const {
 namespace {
 
 /// The shared (lane-independent) fields of `h` pointed at device copies.
-void upload_constant(const step::StepView& h, const lanes::Problem& p, Uploads& up, step::StepView& d) {
+void upload_constant(const step::StepView& h, const lanes::LaneBatch& p, Uploads& up, step::StepView& d) {
   const int n = h.ns;
   std::size_t lower = 0, upper = 0;
   for (int i = 0; i < n; ++i) {
@@ -219,7 +219,7 @@ void upload_constant(const step::StepView& h, const lanes::Problem& p, Uploads& 
 
 /// The time loop on the device: set-up copied over, blocks of steps run,
 /// the recorded entries copied back and replayed through p.after_step.
-CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::Problem& p,
+CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::LaneBatch& p,
                                      std::span<const System* const> systems, const CrossingOptions& options);
 
 /// Adds the seconds of its lifetime to `to`.
@@ -243,7 +243,7 @@ std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const> sy
   std::string why;
   if (!available(&why)) throw std::runtime_error("CUDA backend: " + why);
   return batch_.run_with_loop(systems, profiles, options,
-                              [&](lanes::Problem& p, std::span<const System* const> s) {
+                              [&](lanes::LaneBatch& p, std::span<const System* const> s) {
                                 const auto t0 = std::chrono::steady_clock::now();
                                 const LoopTimes times = device_loop(*resident_, p, s, options);
                                 const std::chrono::duration<double> t = std::chrono::steady_clock::now() - t0;
@@ -255,7 +255,7 @@ std::vector<CrossingResult> CrossingBatch::run(std::span<const System* const> sy
 
 namespace {
 
-CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::Problem& p,
+CrossingBatch::LoopTimes device_loop(CrossingBatch::Resident& res, lanes::LaneBatch& p,
                                      std::span<const System* const> systems, const CrossingOptions& options) {
   CrossingBatch::LoopTimes times;
   StepData data;

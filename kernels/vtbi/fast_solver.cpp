@@ -92,7 +92,7 @@ void check_damage(const System& lane, const std::vector<DamageColumn>& columns, 
 
 /// What the callback after every step needs: the lanes' systems and results.
 struct Records {
-  lanes::Problem* p = nullptr;
+  lanes::LaneBatch* p = nullptr;
   std::size_t L = 0;
   std::vector<const System*> sys;
   std::vector<long> steps;
@@ -304,7 +304,7 @@ std::vector<CrossingResult> FastCrossingBatch::run_impl(std::span<const System* 
   const NewmarkCoefficients nm(options.newmark);
 
   // ---- set-up: the lanes' data, lane-innermost (allocation happens here only) ----
-  lanes::Problem p;
+  lanes::LaneBatch p;
   p.L = L;
   p.scalar = !simd;
   const std::size_t w = simd ? lanes::kernel(isa).pack_width(L) : 1;

@@ -42,7 +42,7 @@
 namespace driveby::vtbi {
 
 namespace lanes {
-struct Problem;
+struct LaneBatch;
 }
 
 class FastCrossingBatch {
@@ -70,12 +70,12 @@ class FastCrossingBatch {
 
   /// The time loop of run() in place of the instruction set's lane kernel
   /// (the portable driver, kernels/vtbi/portable_batch.hpp, and the CUDA one,
-  /// kernels/cuda/crossing_batch.hpp): given the set-up (lanes::Problem, one
+  /// kernels/cuda/crossing_batch.hpp): given the set-up (lanes::LaneBatch, one
   /// lane per lane: no padding) and the lanes' systems, it advances every
   /// lane p.max_steps steps and calls p.after_step(p.context, step, time)
   /// after each, with the state (p.u ... p.a_v) holding at least what the
   /// records read and p.failed the lanes whose capacitance failed so far.
-  using TimeLoop = std::function<void(lanes::Problem& p, std::span<const System* const> lanes)>;
+  using TimeLoop = std::function<void(lanes::LaneBatch& p, std::span<const System* const> lanes)>;
   /// run() with `loop` as its time loop (no observer: std::invalid_argument).
   std::vector<CrossingResult> run_with_loop(std::span<const System* const> lanes,
                                             std::span<const irregularity::Profile* const> profiles,

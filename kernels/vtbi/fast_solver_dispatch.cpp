@@ -8,9 +8,9 @@ namespace driveby::vtbi::lanes {
 
 #define DRIVEBY_DECLARE_KERNEL(isa)                                                    \
   namespace isa {                                                                      \
-  void run(Problem& p);                                                                \
+  void run(LaneBatch& p);                                                              \
   std::size_t pack_width(std::size_t lanes);                                           \
-  void scratch_sizes(const Problem& p, std::size_t& doubles, std::size_t& indices);    \
+  void scratch_sizes(const LaneBatch& p, std::size_t& doubles, std::size_t& indices);  \
   void solve(const linalg::SkylineView& factor, double* x, std::size_t lanes,          \
              const double* rhs);                                                       \
   double peak_flops(long reps);                                                        \

@@ -74,7 +74,7 @@ constexpr bool kFused = false;
 constexpr std::size_t kWide = Lanes<WidePack>::width;
 
 /// What one pack of lanes keeps from the coupling to the corrector, in the
-/// scratch of Problem-independent size per lane (item-major, w lanes each).
+/// scratch of LaneBatch-independent size per lane (item-major, w lanes each).
 struct BlockLayout {
   // doubles
   std::size_t xi, r, dr, ddr, mask, uw, vw, bw, kappa, cap, ymat, g_terms, inv_piv, s, t, yb, pv, qv, rv, z, fv, beam,
@@ -180,7 +180,7 @@ struct Block {
   }
 };
 
-/// Per-lane data of Problem (item-major, Lp lanes each) for this block's lanes.
+/// Per-lane data of LaneBatch (item-major, Lp lanes each) for this block's lanes.
 template <class Pack>
 Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, std::size_t l0) {
   return Lanes<Pack>::load(x.data() + item * Lp + l0);
@@ -188,7 +188,7 @@ Pack lane_load(const std::vector<double>& x, std::size_t item, std::size_t Lp, s
 
 /// Newmark predictors of the structure from its state, all lanes.
 template <class Pack>
-void predict_structure(const Problem& p, double* __restrict pu, double* __restrict pv) {
+void predict_structure(const LaneBatch& p, double* __restrict pu, double* __restrict pv) {
   using T = Lanes<Pack>;
   const double* __restrict u = p.u.data();
   const double* __restrict v = p.v.data();
@@ -256,7 +256,8 @@ template <class Pack, int NP>
 /// (linalg::RowSlices: the same sums, term for term, as row by row), two
 /// packs of lanes at a time.
 template <class Pack>
-void structure_forces(const Problem& p, const double* __restrict pu, const double* __restrict pv, double* __restrict r) {
+void structure_forces(const LaneBatch& p, const double* __restrict pu, const double* __restrict pv,
+                      double* __restrict r) {
   constexpr std::size_t w = Lanes<Pack>::width;
   const std::size_t Lp = p.Lp;
   const double* value = p.matvec.value.data();
@@ -287,7 +288,7 @@ struct PBlockArrays {
 };
 
 template <class Pack>
-PBlockArrays p_block_arrays(const Problem& p, const Block<Pack>& b) {
+PBlockArrays p_block_arrays(const LaneBatch& p, const Block<Pack>& b) {
   const BlockLayout& L = *b.at;
   return {b.D(L.p_blocks, 0), b.I(L.p_where, 0), b.I(L.where, 0), b.I(L.prow, 0), p.P,
           static_cast<std::int64_t>(p.nc), p.R};
@@ -358,7 +359,7 @@ void refresh_p_block(const PBlockArrays& a, int c1, int c2) {
 /// wheel entered or left an element (moved). Returns the lowest structure row
 /// a wheel of the block touches (ns: none).
 template <class Pack>
-std::int64_t wheel_kinematics(const Problem& p, const Block<Pack>& b, long step) {
+std::int64_t wheel_kinematics(const LaneBatch& p, const Block<Pack>& b, long step) {
   using T = Lanes<Pack>;
   constexpr std::size_t w = T::width;
   const BlockLayout& L = *b.at;
@@ -467,7 +468,7 @@ std::int64_t wheel_kinematics(const Problem& p, const Block<Pack>& b, long step)
 
 /// The columns the block couples (Block::columns), after the kinematics.
 template <class Pack>
-void mark_coupled_columns(const Problem& p, const Block<Pack>& b) {
+void mark_coupled_columns(const LaneBatch& p, const Block<Pack>& b) {
   constexpr std::size_t w = Block<Pack>::w;
   const BlockLayout& L = *b.at;
   const int W = p.W, R = p.R;
@@ -492,7 +493,7 @@ void mark_coupled_columns(const Problem& p, const Block<Pack>& b) {
 /// The damage columns' DOFs (fixed: never moved after step 1). Returns the
 /// lowest structure row they touch (ns: none).
 template <class Pack>
-std::int64_t damage_dofs(const Problem& p, const Block<Pack>& b, long step) {
+std::int64_t damage_dofs(const LaneBatch& p, const Block<Pack>& b, long step) {
   constexpr std::size_t w = Block<Pack>::w;
   const BlockLayout& L = *b.at;
   const std::size_t Lp = p.Lp, l0 = b.l0;
@@ -519,7 +520,7 @@ std::int64_t damage_dofs(const Problem& p, const Block<Pack>& b, long step) {
 /// without a check (a branch per pair that mispredicted whenever a wheel
 /// moved on).
 template <class Pack>
-void refresh_moved_p_blocks(const Problem& p, const Block<Pack>& b) {
+void refresh_moved_p_blocks(const LaneBatch& p, const Block<Pack>& b) {
   constexpr std::size_t w = Block<Pack>::w;
   const BlockLayout& L = *b.at;
   const PBlockArrays pa = p_block_arrays(p, b);
@@ -542,7 +543,8 @@ void refresh_moved_p_blocks(const Problem& p, const Block<Pack>& b) {
 /// The stages after the kinematics are the shared ones (lane_stages.hpp),
 /// which the one-lane step runs as well.
 template <class Pack>
-std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const double* pu, const double* pv, double* r) {
+std::int64_t couple_block(LaneBatch& p, const Block<Pack>& b, long step, const double* pu, const double* pv,
+                          double* r) {
   using T = Lanes<Pack>;
   constexpr std::size_t w = T::width;
   const std::int64_t lowest = std::min(wheel_kinematics(p, b, step), damage_dofs(p, b, step));
@@ -570,7 +572,7 @@ std::int64_t couple_block(Problem& p, const Block<Pack>& b, long step, const dou
 /// The state itself is stored in full when Full, else at p.watched only
 /// (first: the predictors are overwritten below).
 template <class Pack, bool Full>
-void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv, const double* __restrict un) {
+void correct_structure(LaneBatch& p, double* __restrict pu, double* __restrict pv, const double* __restrict un) {
   using T = Lanes<Pack>;
   double* __restrict u = p.u.data();
   double* __restrict v = p.v.data();
@@ -614,7 +616,7 @@ void correct_structure(Problem& p, double* __restrict pu, double* __restrict pv,
 /// four structure vectors (the zero row of un stays zero), then the
 /// blocks' data.
 template <class Pack>
-void run_with(Problem& p) {
+void run_with(LaneBatch& p) {
   constexpr std::size_t w = Lanes<Pack>::width;
   const BlockLayout layout(p.W, p.R, p.nv);
   const std::size_t blocks = p.Lp / w, n = (p.ns + 1) * p.Lp;
@@ -670,12 +672,12 @@ void run_with(Problem& p) {
 
 std::size_t pack_width(std::size_t lanes) { return lanes > 1 ? kWide : 1; }
 
-void run(Problem& p) {
+void run(LaneBatch& p) {
   if (p.scalar || pack_width(p.L) == 1) run_with<double>(p);
   else run_with<WidePack>(p);
 }
 
-void scratch_sizes(const Problem& p, std::size_t& doubles, std::size_t& indices) {
+void scratch_sizes(const LaneBatch& p, std::size_t& doubles, std::size_t& indices) {
   const BlockLayout layout(p.W, p.R, p.nv);
   doubles = 4 * (p.ns + 1) * p.Lp + p.Lp * layout.doubles;
   indices = p.Lp * layout.indices;

@@ -32,7 +32,9 @@
 
 namespace driveby::vtbi::lanes {
 
-struct Problem {
+/// One lane batch as the lane kernel sees it: sizes, the shared factorised
+/// structure, each lane's vehicle and damage, and the state it advances.
+struct LaneBatch {
   // ---- sizes ----
   std::size_t L = 0, Lp = 0, ns = 0;  // lanes, lanes padded to the pack width, structure DOFs
   int W = 0, R = 0, nv = 0;           // wheel columns, all columns, vehicle DOFs (maxima over lanes)
@@ -94,12 +96,12 @@ struct Problem {
 struct Kernel {
   simd::InstructionSet isa;
   /// Advances every lane max_steps steps; Lp a multiple of pack_width(L).
-  void (*run)(Problem& p);
+  void (*run)(LaneBatch& p);
   /// Lanes per pack for a batch of that many (1 for a single lane, whose
   /// pack would be mostly padding).
   std::size_t (*pack_width)(std::size_t lanes);
   /// The sizes run needs of p.scratch and p.iscratch.
-  void (*scratch_sizes)(const Problem& p, std::size_t& doubles, std::size_t& indices);
+  void (*scratch_sizes)(const LaneBatch& p, std::size_t& doubles, std::size_t& indices);
   /// Its triangular sweeps alone, x = A^{-1} rhs (in place when rhs is null;
   /// benchmarks, tests).
   void (*solve)(const linalg::SkylineView& factor, double* x, std::size_t lanes, const double* rhs);

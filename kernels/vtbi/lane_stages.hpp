@@ -37,7 +37,7 @@
 //                                 pivot failed (and replaced by 1)
 //   b.clear_zero_row(v)           v's extra all-zero structure row set to 0
 // and a problem p with the sizes, constants and per-lane arrays of
-// lanes::Problem (fast_solver_lanes.hpp) or step::StepView (lane_step.hpp)
+// lanes::LaneBatch (fast_solver_lanes.hpp) or step::StepView (lane_step.hpp)
 // under the same names.
 //
 // Every stage takes the block type B as a template argument, and the SIMD

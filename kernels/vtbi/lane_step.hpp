@@ -86,7 +86,7 @@ struct Layout {
 };
 
 /// Everything a step reads and writes. Built on the host from a
-/// lanes::Problem (portable_batch.hpp: step_view); the CUDA driver points the
+/// lanes::LaneBatch (portable_batch.hpp: step_view); the CUDA driver points the
 /// same fields at device copies.
 struct StepView {
   // ---- sizes ----

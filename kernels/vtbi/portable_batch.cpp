@@ -6,7 +6,7 @@
 
 namespace driveby::vtbi {
 
-step::StepView step_view(lanes::Problem& p, StepData& data) {
+step::StepView step_view(lanes::LaneBatch& p, StepData& data) {
   const std::size_t Lp = p.Lp, n1 = (p.ns + 1) * Lp;
   // One copy of each distinct profile's grid (lanes of one sample share theirs).
   std::vector<const irregularity::Profile*> seen;
@@ -108,7 +108,7 @@ step::StepView step_view(lanes::Problem& p, StepData& data) {
 std::vector<CrossingResult> run_portable(const FastCrossingBatch& batch, std::span<const System* const> systems,
                                          std::span<const irregularity::Profile* const> profiles,
                                          const CrossingOptions& options) {
-  return batch.run_with_loop(systems, profiles, options, [](lanes::Problem& p, std::span<const System* const>) {
+  return batch.run_with_loop(systems, profiles, options, [](lanes::LaneBatch& p, std::span<const System* const>) {
     StepData data;
     const step::StepView v = step_view(p, data);
     const step::Layout layout(v.W, v.R, v.nv);

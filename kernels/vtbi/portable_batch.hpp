@@ -14,7 +14,7 @@
 
 namespace driveby::vtbi {
 
-/// What a StepView points at besides a lanes::Problem's own arrays: the
+/// What a StepView points at besides a lanes::LaneBatch's own arrays: the
 /// lanes' irregularity grids (one copy per distinct profile, concatenated)
 /// and the step's scratch.
 struct StepData {
@@ -28,7 +28,7 @@ struct StepData {
 
 /// A view of `p` (set up by FastCrossingBatch::run_with_loop, one lane per
 /// lane) for the shared step; fills `data` (allocates).
-step::StepView step_view(lanes::Problem& p, StepData& data);
+step::StepView step_view(lanes::LaneBatch& p, StepData& data);
 
 /// FastCrossingBatch::run with the shared step as the time loop (no
 /// observer). Same contract and records as run().
