@@ -38,7 +38,7 @@ std::uint64_t chunk_samples(const Study& st, std::size_t lanes) {
 }
 
 EngineSummary run_study(const Study& st, const EngineOptions& opt, const SampleSink& sink) {
-  if (std::string why; !opt.partition.IsValid(&why)) throw std::invalid_argument(why);
+  require_valid_phrase(opt.partition, "partition");
   const auto start = Clock::now();
   EngineSummary sum;
   sum.total = total_samples(st);

@@ -129,7 +129,8 @@ struct Progress {
 struct Partition {
   int rank = 0;
   int ranks = 1;
-  bool IsValid(std::string* error) const;
+  /// The problem's key is "rank" (of `ranks`).
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 /// One training crossing of the novelty scores as the detectors see it:
@@ -207,10 +208,7 @@ std::uint64_t chunk_samples(const Study& study, std::size_t lanes);
 /// Runs samples [options.first, total) of the study (this rank's chunks of them).
 EngineSummary run_study(const Study& study, const EngineOptions& options, const SampleSink& sink);
 
-/// Checks the study against the nominal model: builds the nominal system,
-/// the channel and the framing and MFCC at every grid speed (and the
-/// extremes of the speed jitter). Throws std::invalid_argument naming the
-/// study key at fault.
+/// Study::IsValid, throwing std::invalid_argument ("KEY: what") when it is not.
 void check_study(const Study& study);
 
 /// Front-axle position at the end of a crossing (+ 1 m): every profile covers [0, x_end].

@@ -87,11 +87,6 @@ struct DamageCase {
   /// included); the problem's key is "count" or "regions[i].<key>" (i from 1).
   /// A fixed case's regions are the model's (vtbi::ModelParams::IsValid).
   bool IsValidFor(const vtbi::BridgeParams& bridge, Problem* problem = nullptr) const;
-  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
-  std::string random_problem(const vtbi::BridgeParams& bridge) const {
-    Problem p;
-    return IsValidFor(bridge, &p) ? "" : p.message();
-  }
 };
 
 /// Smallest and largest value Distribution::draw can return, quantisation included.
@@ -148,11 +143,6 @@ struct Assessment {
   std::uint64_t max_crossings() const { return crossings.empty() ? 1 : crossings.back(); }
   /// The problem's key is the [assessment] key ("crossings", ...).
   bool IsValid(Problem* problem = nullptr) const;
-  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
-  std::string problem() const {
-    Problem p;
-    return IsValid(&p) ? "" : p.message();
-  }
 };
 
 /// The novelty scores written beside the DI (docs/novelty.md).
@@ -191,11 +181,6 @@ struct Scores {
   std::uint64_t min_joint_crossings() const;
   /// Whether valid for `assessment`; the problem's key is the [scores] key.
   bool IsValidFor(const Assessment& assessment, Problem* problem = nullptr) const;
-  // TEMPORARY until check_study leaves engine.cpp (engine28's split): "key: what" or "".
-  std::string problem(const Assessment& assessment) const {
-    Problem p;
-    return IsValidFor(assessment, &p) ? "" : p.message();
-  }
 };
 
 struct Study {
@@ -217,6 +202,13 @@ struct Study {
   std::vector<FeatureVariant> variants;  ///< empty = one variant 'default' with `features`, independent noise
   Assessment assessment;
   Scores scores;
+  /// Whether the study can run (montecarlo/study_checks.cpp): its sections'
+  /// own checks, then the nominal model, the channel, the framing and the
+  /// MFCC at every grid speed and the extremes of the speed jitter. The
+  /// problem's key is the study file's ("grid.damage[2].regions[1].length",
+  /// "features.fmax", "vehicle.speed_kmh"); empty when the problem names no
+  /// single key (its `what` then says where).
+  bool IsValid(Problem* problem = nullptr) const;
 };
 
 /// The study's feature variants in study-file order (never empty).

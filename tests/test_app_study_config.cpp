@@ -87,3 +87,12 @@ TEST(AppStudyConfig, ARegionsProblemPointsAtTheLineOfItsKey) {
             0u)
       << fixed;
 }
+
+// The model holds the regions of severity > 0 only: a region after one of
+// severity 0 is still named by its own index (and line) in the case.
+TEST(AppStudyConfig, ARegionAfterAnEmptyOneIsNamedByItsOwnIndex) {
+  std::string text = study_with_region("22.5", "1.2", "0.0");
+  text.insert(text.find("[vehicle]"), "[[grid.damage.regions]]\nposition = 22.2\nlength = 0.1\nseverity = 0.2\n");
+  const std::string why = refusal(text);  // the second region's length is on line 17
+  EXPECT_EQ(why.rfind("s.toml: key 'grid.damage[2].regions[2].length' (line 17): ", 0), 0u) << why;
+}

@@ -74,10 +74,15 @@ TEST(MontecarloPartition, RanksTileTheSamplesOfOneRun) {
 TEST(MontecarloPartition, AnInvalidPartitionIsRefused) {
   mc::EngineOptions opt;
   for (mc::Partition p : {mc::Partition{0, 0}, mc::Partition{2, 2}, mc::Partition{-1, 3}}) {
-    std::string why;
+    driveby::Problem why;
     EXPECT_FALSE(p.IsValid(&why));
-    EXPECT_NE(why.find("partition"), std::string::npos);
+    EXPECT_EQ(why.key, "rank");
     opt.partition = p;
-    EXPECT_THROW(mc::run_study(small_study(), opt, [](std::span<const mc::SampleResult>) {}), std::invalid_argument);
+    try {
+      mc::run_study(small_study(), opt, [](std::span<const mc::SampleResult>) {});
+      ADD_FAILURE() << "an invalid partition must be refused";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("partition"), std::string::npos) << e.what();
+    }
   }
 }

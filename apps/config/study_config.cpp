@@ -177,28 +177,18 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
   if (Problem p; !st.scores.IsValidFor(st.assessment, &p)) fail_at_key(root, file, p.under("scores"));
 }
 
-/// check_study's message "KEY: why" as "FILE: key 'KEY' (line N): why", the
-/// line where the file sets KEY; a damage case's region, reported as the
-/// model's "grid.damage[i] ('name'): bridge.damage[j].KEY: why", is the key
-/// grid.damage[i].regions[j].KEY of the study file.
-[[noreturn]] void fail_with_line(const toml::value& root, const std::string& file, const std::string& message) {
-  const std::size_t colon = message.find(": ");
-  if (colon != std::string::npos) {
-    std::string key = message.substr(0, colon), why = message.substr(colon + 2);
-    const std::size_t name = key.find(" (");
-    const std::string region = "bridge.damage[";
-    if (name != std::string::npos && why.compare(0, region.size(), region) == 0 && why.find(": ") != std::string::npos) {
-      const std::string inner = why.substr(0, why.find(": "));
-      key = key.substr(0, name) + ".regions[" + inner.substr(region.size());
-      why = why.substr(inner.size() + 2);
-    }
-    if (key.find(' ') == std::string::npos && find_dotted(root, key)) fail_at_key(root, file, key, why);
-    // The nearest key the file sets (a region's table when its key is a default).
-    for (std::size_t cut = key.rfind('.'); cut != std::string::npos && cut > 0; cut = key.rfind('.', cut - 1))
-      if (key.find(' ') == std::string::npos && find_dotted(root, key.substr(0, cut)))
-        throw InputError(file + ": key '" + key + "'" + line_note(*find_dotted(root, key.substr(0, cut))) + ": " + why);
+/// Study::IsValid's problem as "FILE: key 'KEY' (line N): what", N the line
+/// where the file sets KEY or else the nearest key above it that it sets (a
+/// region's table when its key is a default); a problem naming no single key
+/// (empty, or two keys "a / b") as "FILE: KEY: what".
+[[noreturn]] void fail_at_line_of(const toml::value& root, const std::string& file, const Problem& p) {
+  if (!p.key.empty() && p.key.find(' ') == std::string::npos) {
+    if (find_dotted(root, p.key)) fail_at_key(root, file, p);
+    for (std::size_t cut = p.key.rfind('.'); cut != std::string::npos && cut > 0; cut = p.key.rfind('.', cut - 1))
+      if (const toml::value* set = find_dotted(root, p.key.substr(0, cut)))
+        throw InputError(file + ": key '" + p.key + "'" + line_note(*set) + ": " + p.what);
   }
-  throw InputError(file + ": " + message);
+  throw InputError(file + ": " + p.message());
 }
 
 /// [study]
@@ -625,11 +615,7 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
   read_scores(root, file, st, res);
   read_output(doc, c);
 
-  try {
-    mc::check_study(st);
-  } catch (const std::invalid_argument& e) {
-    fail_with_line(root, file, e.what());
-  }
+  if (Problem p; !st.IsValid(&p)) fail_at_line_of(root, file, p);
   nlohmann::json hashed = res;
   hashed["study"].erase("lanes");
   hashed["study"].erase("device");
