@@ -31,8 +31,6 @@ namespace mc = driveby::montecarlo;
 namespace {
 
 constexpr long kLongMax = std::numeric_limits<long>::max();
-/// Lanes per batch on the CPU: the SIMD kernels gain nothing past a few packs.
-constexpr long kMaxCpuLanes = 64;
 
 std::string line_of(const toml::value& v) { return " (line " + std::to_string(v.location().line()) + ")"; }
 

@@ -18,6 +18,9 @@
 
 namespace driveby::app {
 
+/// Lanes per batch on the CPU: the SIMD kernels gain nothing past a few packs.
+inline constexpr long kMaxCpuLanes = 64;
+
 struct StudyConfig {
   std::filesystem::path source;
   montecarlo::Study study;
