@@ -1,6 +1,6 @@
 // The study file reader (docs/studies.md), one function per section under
-// load_study_config. Over 600 lines as one file on purpose: the sections share
-// the key helpers and the line recovery of the anonymous namespace below.
+// load_study_config; the sections share the key helpers of the anonymous
+// namespace below.
 #include "apps/config/study_config.hpp"
 
 #include "apps/config/features_options.hpp"
