@@ -12,15 +12,15 @@ namespace {
 
 /// "inputs": the study and the options the analysis ran with.
 json inputs_json(const AnalysisContext& c, const st::AnalysisResult& r) {
-  const auto& meta = c.study.meta;
+  const auto& rec = c.study.record;  // analysable: study_hash, seed and frames are there
   const auto& o = c.options;
   json inputs = {{"study_dir", c.study_dir},
-                {"study_hash", meta["study_hash"]},
-                {"study_file", meta.value("study_file", std::string())},
-                {"study_status", meta.value("status", std::string("unknown"))},
+                {"study_hash", *rec.study_hash},
+                {"study_file", rec.study_file.value_or("")},
+                {"study_status", rec.status.value_or("unknown")},
                 {"seed", o.seed},
-                {"frames", meta["frames"]},
-                {"reference", meta.value("reference", json::object())},
+                {"frames", *rec.frames},
+                {"reference", rec.reference.value_or(json::object())},
                 {"samples_analysed", c.study.samples()},
                 {"samples_failed", c.study.failed},
                 {"far", o.far},

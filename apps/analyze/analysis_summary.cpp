@@ -163,7 +163,7 @@ std::string analysis_summary(const AnalysisContext& c, const st::AnalysisResult&
     lines_by_condition[k].push_back(damaged_text(c, r, d));
   }
 
-  std::string t = "driveby analyze: " + c.study_dir + " (study " + c.study.meta["study_hash"].get<std::string>() +
+  std::string t = "driveby analyze: " + c.study_dir + " (study " + *c.study.record.study_hash +
                   ", " + std::to_string(c.study.samples()) +
                   (show_labels(c, r) ? " assessments (sample x feature x n)" : " samples") + ", summary " +
                   c.summary + ", FAR " + num(o.far) + ", confidence " + num(o.confidence) + ")\n";

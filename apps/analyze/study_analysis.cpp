@@ -207,7 +207,7 @@ AnalyzeOutcome analyze_study(const AnalyzeRequest& a) {
   const SummaryParsed summary = parse_summary(a.summary);
   const fs::path dir = a.dir;
   const StudyResults s = read_study(dir);
-  opt.seed = s.meta["seed"].get<std::uint64_t>();
+  opt.seed = *s.record.seed;  // read_study checked it is there (montecarlo::analysable)
   const std::vector<double>& chosen = chosen_values(s, a, dir);
   std::vector<std::string> extra_warnings;
   const st::AnalysisInput in = records_of(s, chosen, summary, a, dir, &extra_warnings);
