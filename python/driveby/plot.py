@@ -1,6 +1,6 @@
-# One file, not a package: the driveby binary carries this file as its one
-# plotting script (apps/cli/plot_script.hpp, written to one temporary file and
-# run by python3), and CMake and the wheel backend ship driveby/*.py only.
+# This file stays whole (not a package): the driveby binary carries it as its
+# one plotting script (apps/cli/plot_script.hpp, written to one temporary file
+# and run by python3), and CMake and the wheel backend ship driveby/*.py only.
 """driveby.plot: matplotlib figures of crossings, features and detection
 statistics (docs/python.md), and the figures of ``driveby analyze``.
 
