@@ -36,9 +36,9 @@ struct Fixture {
   st::AnalysisInput in;
   std::vector<double> pos, di;
   Fixture(const std::vector<std::pair<std::string, std::uint64_t>>& variants) {
-    study.meta = {{"study_hash", "feedface00000000"}, {"seed", 3}, {"frames", 1}, {"samples_per_scenario", 8}};
-    // The writers read study.json's typed record, as read_study fills it beside meta.
-    EXPECT_TRUE(driveby::montecarlo::read_study_record(study.meta, {}, &study.record));
+    // study.json's typed record, as read_study fills it.
+    EXPECT_TRUE(driveby::montecarlo::read_study_record(
+        {{"study_hash", "feedface00000000"}, {"seed", 3}, {"frames", 1}, {"samples_per_scenario", 8}}, {}, &study.record));
     driveby::montecarlo::ScenarioRow h, d;
     h.scenario = 0, h.speed_kmh = 144, h.track_class = "low", h.damage = "healthy", h.severity = 0;
     h.position = std::numeric_limits<double>::quiet_NaN();

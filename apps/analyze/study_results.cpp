@@ -101,14 +101,15 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
   require(sj);
   require(sc);
   StudyResults s;
+  json document;
   try {
     std::ifstream in(sj);
-    s.meta = json::parse(in);
+    document = json::parse(in);
   } catch (const std::exception& e) {
     throw InputError(sj.string() + ": malformed study.json: " + e.what());
   }
   Problem problem;
-  if (!mc::read_study_record(s.meta, dir, &s.record, &problem))
+  if (!mc::read_study_record(document, dir, &s.record, &problem))
     throw InputError(sj.string() + (problem.key.empty() ? ": not a driveby study.json (" + problem.what + ")"
                                                         : ": field '" + problem.key + "' " + problem.what));
   if (!mc::analysable(s.record, &problem))

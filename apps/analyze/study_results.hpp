@@ -27,7 +27,6 @@ struct Condition {
 };
 
 struct StudyResults {
-  nlohmann::json meta;                                ///< study.json as parsed (the report echoes parts of it)
   montecarlo::StudyRecord record;                     ///< study.json read by montecarlo's one reader
   std::vector<montecarlo::ScenarioRow> scenarios;     ///< by id
   std::vector<std::size_t> condition_of;              ///< condition of each scenario
