@@ -118,6 +118,20 @@ add_test(NAME Layering.AppsRoomsCheckRefusesAnUpwardInclude
 set_tests_properties(Layering.AppsRoomsCheckRefusesAnUpwardInclude PROPERTIES
                      PASS_REGULAR_EXPRESSION "reaches_up.hpp: #include \"apps/cli/commands.hpp\" \\(config may include: common\\)")
 
+# Every file of every room is read: a folder of apps/ that is no room, a
+# relative include reaching up, and a file the check cannot read fail.
+foreach(case "AnUnknownRoom:rooms_unknown:apps/report/: not a room"
+             "ARelativeUpwardInclude:rooms_relative:reaches_up_relatively.cpp: #include \"\\.\\./cli/commands.hpp\" \\(study may include: common"
+             "AFileItCannotRead:rooms_unread:apps/analyze/report_fragment.inc: not a source the rooms check reads")
+  string(REPLACE ":" ";" parts "${case}")
+  list(POP_FRONT parts name fixture)
+  list(JOIN parts ":" expected)
+  add_test(NAME Layering.AppsRoomsCheckRefuses${name}
+           COMMAND ${CMAKE_COMMAND} -DAPPS=${CMAKE_CURRENT_SOURCE_DIR}/layering/${fixture}/apps
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckRooms.cmake)
+  set_tests_properties(Layering.AppsRoomsCheckRefuses${name} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}")
+endforeach()
+
 # The engine (montecarlo/) knows nothing of montecarlo/cluster/, the MPI
 # driver built above it (and only with MPI); the fixture shows the check fails.
 add_test(NAME Layering.EngineCannotIncludeCluster
@@ -178,6 +192,98 @@ add_test(NAME Layering.ResultsSchemaIncludesNoFormat
                  "-DFORBIDDEN=^montecarlo/(samples_csv|samples_hdf5|csv_rows|result_files|results)\\.hpp$"
                  "-DWHY=the schema is format-free"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+
+# A header internal to its directory (montecarlo's pieces split out of
+# engine.cpp and samples_hdf5.cpp, its CSV row helpers, the analysis writers'
+# helpers) is included from no other directory, tests and benchmarks
+# included (none needs one today; a test of such a unit would be named in
+# EXEMPT). Internal are those whose top comment says "Internal to ..." and
+# hdf5_file.hpp, which brings <hdf5.h> (montecarlo/CMakeLists.txt: HDF5 stays
+# out of the public headers). json_record.hpp and study_json.hpp are not:
+# apps/ reads and writes its records through them. The fixtures show the
+# check fails for a direct, a relative and a listed header's include.
+set(DRIVEBY_SOURCE_DIRS "kernels;stats;montecarlo;apps;python;benchmarks;tests")
+set(DRIVEBY_INTERNAL_HEADERS "montecarlo/hdf5_file.hpp;montecarlo/crossing_context.hpp;montecarlo/assessment.hpp;montecarlo/first_failure.hpp;montecarlo/samples_hdf5_columns.hpp;montecarlo/samples_hdf5_grid.hpp;montecarlo/csv_rows.hpp;apps/analyze/analysis_internal.hpp")
+add_test(NAME Layering.InternalHeadersStayInTheirDirectory
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DDIRS=${DRIVEBY_SOURCE_DIRS}"
+                 "-DINTERNAL=${DRIVEBY_INTERNAL_HEADERS}" -DMARKED=ON "-DSKIP=^tests/layering/"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckInternal.cmake)
+foreach(case "AnOutsideInclude:apps/study/reaches_engine_internals.cpp: #include \"montecarlo/crossing_context.hpp\""
+             "ARelativeInclude:montecarlo/cluster/reaches_down_relatively.cpp: #include \"\\.\\./crossing_context.hpp\""
+             "AListedHeader:python/src/reaches_hdf5_helpers.cpp: #include <montecarlo/hdf5_file.hpp>")
+  string(FIND "${case}" ":" at)
+  string(SUBSTRING "${case}" 0 ${at} name)
+  math(EXPR at "${at} + 1")
+  string(SUBSTRING "${case}" ${at} -1 expected)
+  add_test(NAME Layering.InternalCheckRefuses${name}
+           COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/internal_violation
+                   "-DDIRS=montecarlo;apps;python" -DINTERNAL=montecarlo/hdf5_file.hpp -DMARKED=ON
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckInternal.cmake)
+  # The engine's own include of its internal header passes.
+  set_tests_properties(Layering.InternalCheckRefuses${name} PROPERTIES
+                       PASS_REGULAR_EXPRESSION "${expected} \\(internal to montecarlo/\\)"
+                       FAIL_REGULAR_EXPRESSION "engine\\.cpp:")
+endforeach()
+
+# montecarlo/cluster/ (docs/design.md, "MPI in the library"): apps/study/
+# and apps/cli/main.cpp are its only callers, besides its own tests.
+set(DRIVEBY_CLUSTER_CALLERS "^apps/study/=.*;^apps/cli/main\\.cpp$=.*;^tests/test_cluster_=.*")
+set(DRIVEBY_CLUSTER_WHY "the MPI driver's callers are apps/study/ and apps/cli/main.cpp")
+add_test(NAME Layering.ClusterHasOnlyItsTwoCallers
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DDIRS=${DRIVEBY_SOURCE_DIRS}"
+                 "-DINTERNAL=montecarlo/cluster/*.hpp" "-DEXEMPT=${DRIVEBY_CLUSTER_CALLERS}"
+                 "-DWHY=${DRIVEBY_CLUSTER_WHY}" "-DSKIP=^tests/layering/"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckInternal.cmake)
+add_test(NAME Layering.ClusterCheckRefusesAnotherCaller
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/cluster_violation
+                 "-DDIRS=montecarlo;apps" "-DINTERNAL=montecarlo/cluster/*.hpp" "-DEXEMPT=${DRIVEBY_CLUSTER_CALLERS}"
+                 "-DWHY=${DRIVEBY_CLUSTER_WHY}"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckInternal.cmake)
+set_tests_properties(Layering.ClusterCheckRefusesAnotherCaller PROPERTIES
+                     PASS_REGULAR_EXPRESSION "apps/analyze/reads_over_mpi.cpp: #include \"montecarlo/cluster/study_mpi.hpp\" \\(the MPI"
+                     FAIL_REGULAR_EXPRESSION "study_run\\.cpp:")
+
+# Kernels do no I/O (docs/design.md, "Data flow and layers"): no stream,
+# C file or console header or call in kernels/ (formatting into memory,
+# ostringstream and snprintf, stays allowed); stats/ the same, except
+# <cstdio>, which it includes for snprintf. The fixture, a kernel printing,
+# shows the check fails.
+set(DRIVEBY_IO_HEADERS "^(fstream|iostream|istream|ostream|cstdio|stdio\\.h|filesystem|fcntl\\.h|unistd\\.h)$")
+set(DRIVEBY_IO_CALLS "std::(cout|cerr|clog|cin|ifstream|ofstream|fstream|filesystem|printf|fprintf|puts|fputs|fopen|fwrite|fread|perror)|(^|[^A-Za-z0-9_:.])(printf|fprintf|puts|fputs|fopen|fwrite|fread|perror)[ \t]*\\(")
+add_test(NAME Layering.KernelsDoNoIo
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DDIRS=kernels
+                 "-DHEADERS=${DRIVEBY_IO_HEADERS}" "-DCALLS=${DRIVEBY_IO_CALLS}" "-DWHY=kernels do no I/O"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckNoIo.cmake)
+string(REPLACE "|cstdio|" "|" DRIVEBY_IO_HEADERS_stats "${DRIVEBY_IO_HEADERS}")
+add_test(NAME Layering.StatsDoNoIo
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DDIRS=stats
+                 "-DHEADERS=${DRIVEBY_IO_HEADERS_stats}" "-DCALLS=${DRIVEBY_IO_CALLS}" "-DWHY=statistics do no I/O"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckNoIo.cmake)
+add_test(NAME Layering.KernelsCheckRefusesIo
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/io_violation -DDIRS=kernels
+                 "-DHEADERS=${DRIVEBY_IO_HEADERS}" "-DCALLS=${DRIVEBY_IO_CALLS}" "-DWHY=kernels do no I/O"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckNoIo.cmake)
+# Both the include and the print are named; the snprintf line is not.
+set_tests_properties(Layering.KernelsCheckRefusesIo PROPERTIES
+                     PASS_REGULAR_EXPRESSION "#include <iostream> \\(kernels do no I/O\\).*std::cout << text"
+                     FAIL_REGULAR_EXPRESSION "snprintf|sstream")
+
+# No non-test source over 600 lines without its reason at the top
+# (docs/design.md, "Data flow and layers"): a comment in its first 10 lines
+# with the words "stays whole". The fixture, 601 lines with a top comment
+# that lacks them, fails; its 601-line counterpart with them passes.
+set(DRIVEBY_LONG_FILE_DIRS "kernels;stats;montecarlo;apps;python;benchmarks;cmake")
+add_test(NAME Layering.LongFilesSayWhy
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DDIRS=${DRIVEBY_LONG_FILE_DIRS}"
+                 -DLIMIT=600 "-DPHRASE=stays whole"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckLongFiles.cmake)
+add_test(NAME Layering.LongFilesCheckRefusesAFileWithoutTheReason
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/long_violation "-DDIRS=apps;python"
+                 -DLIMIT=600 "-DPHRASE=stays whole"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckLongFiles.cmake)
+set_tests_properties(Layering.LongFilesCheckRefusesAFileWithoutTheReason PROPERTIES
+                     PASS_REGULAR_EXPRESSION "apps/cli/long_without_reason.cpp: 601 lines, no \"stays whole\""
+                     FAIL_REGULAR_EXPRESSION "long_with_reason")
 
 # The installed package works for another project: install into a scratch
 # prefix, then configure and build a consumer that links driveby::kernels.

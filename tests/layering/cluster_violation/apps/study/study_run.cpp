@@ -1,0 +1,3 @@
+// Fixture of Layering.ClusterCheckRefusesAnotherCaller: one of the MPI
+// driver's two callers, which the check lets pass. Never compiled.
+#include "montecarlo/cluster/study_mpi.hpp"

@@ -1,0 +1,3 @@
+#pragma once
+// Fixture of Layering.ClusterCheckRefusesAnotherCaller: the MPI driver's
+// interface. Never compiled.
