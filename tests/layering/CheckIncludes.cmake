@@ -1,9 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
 # cmake -DROOT=<dir> -DSOURCES=<glob;...> -DFORBIDDEN=<regex> -DWHY=<text> -P CheckIncludes.cmake
 # Inside a layer, a file that must not include another (docs/design.md,
-# "Layout"): fails naming every source under ROOT matching one of the
-# SOURCES globs (relative to ROOT, not recursive) whose #include "..."
-# matches FORBIDDEN.
+# "MPI in the library", "Results files"): fails naming every source under
+# ROOT matching one of the SOURCES globs (relative to ROOT, not recursive)
+# whose #include "..." matches FORBIDDEN.
 if(NOT IS_DIRECTORY "${ROOT}")
   message(FATAL_ERROR "CheckIncludes: ROOT=${ROOT} is not a directory")
 endif()

@@ -1,16 +1,16 @@
 cmake_minimum_required(VERSION 3.25)
 # cmake -DAPPS=<dir> [-DPYTHON_SRC=<dir>] -P CheckRooms.cmake
-# The rooms of apps/ (docs/design.md "Layout") include one another in one
-# direction only: a file of room R may include apps/<S>/... only for S in
-# R's list below (its own room always). The command line (cli) is the top;
-# common is the floor. The Python module (python/src/, PYTHON_SRC) is the
-# command line's peer: it may include every room but cli, so what it shares
-# with the command cannot live there. Every file of every room is read (a
-# file the check cannot read as C++ fails, as does a folder of apps/ that is
-# no room: a new room is added here and in docs/design.md first); an include
-# is taken in either form ("..." or <...>) and, when relative, resolved from
-# the including file ("../cli/commands.hpp" counts as apps/cli/). Fails
-# naming every file and include that breaks it.
+# The rooms of apps/ (docs/design.md, "The rooms of apps/") include one
+# another in one direction only: a file of room R may include apps/<S>/...
+# only for S in R's list below (its own room always). The command line (cli)
+# is the top; common is the floor. The Python module (python/src/,
+# PYTHON_SRC) is the command line's peer: it may include every room but cli,
+# so what it shares with the command cannot live there. Every file of every
+# room is read: one the check cannot read as C++ fails (a note, .md, aside),
+# as does a folder of apps/ that is no room (a new room is added here and in
+# docs/design.md first). An include is taken in either form ("..." or <...>)
+# and, when relative, resolved from the including file ("../cli/commands.hpp"
+# counts as apps/cli/). Fails naming every file and include that breaks it.
 set(allowed_common "")
 set(allowed_signal "common")
 set(allowed_config "common")
@@ -58,7 +58,7 @@ file(GLOB entries RELATIVE "${APPS}" "${APPS}/*")
 foreach(entry IN LISTS entries)
   if(IS_DIRECTORY "${APPS}/${entry}" AND NOT entry IN_LIST rooms)
     string(APPEND broken "\n  apps/${entry}/: not a room (add it to tests/layering/CheckRooms.cmake and docs/design.md)")
-  elseif(NOT IS_DIRECTORY "${APPS}/${entry}" AND NOT entry STREQUAL "CMakeLists.txt")
+  elseif(NOT IS_DIRECTORY "${APPS}/${entry}" AND NOT entry MATCHES "^CMakeLists\\.txt$|\\.md$")
     string(APPEND broken "\n  apps/${entry}: a file outside every room")
   endif()
 endforeach()
@@ -68,7 +68,9 @@ foreach(room IN LISTS rooms)
   list(LENGTH sources n)
   list(APPEND counts "${room} ${n}")
   foreach(source IN LISTS sources)
-    if(NOT source MATCHES "${source_regex}")
+    if(source MATCHES "\\.md$")  # prose includes nothing
+      continue()
+    elseif(NOT source MATCHES "${source_regex}")
       file(RELATIVE_PATH name "${APPS}" "${source}")
       string(APPEND broken "\n  apps/${name}: not a source the rooms check reads (a C++ or CUDA file, or its .in template)")
       continue()
