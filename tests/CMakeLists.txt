@@ -268,6 +268,41 @@ set_tests_properties(Layering.KernelsCheckRefusesIo PROPERTIES
                      PASS_REGULAR_EXPRESSION "#include <iostream> \\(kernels do no I/O\\).*std::cout << text"
                      FAIL_REGULAR_EXPRESSION "snprintf|sstream")
 
+# apps/config/ writes no files (docs/design.md, "The rooms of apps/"): it
+# reads files (<fstream>, std::ifstream) but opens none for writing,
+# creates, moves or removes nothing. The fixture, a reader writing back,
+# fails.
+set(DRIVEBY_WRITE_CALLS "std::(ofstream|fopen)|write_files?_atomically|write_text_atomically|AppendedFile|(std::filesystem|fs)::(create_director(y|ies)|remove(_all)?|rename|copy(_file)?|resize_file)")
+add_test(NAME Layering.ConfigWritesNoFiles
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DDIRS=apps/config
+                 "-DHEADERS=^montecarlo/result_files\\.hpp$" "-DCALLS=${DRIVEBY_WRITE_CALLS}"
+                 "-DWHY=no files are written in apps/config/"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckNoIo.cmake)
+add_test(NAME Layering.ConfigCheckRefusesAWrite
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/io_violation -DDIRS=apps/config
+                 "-DHEADERS=^montecarlo/result_files\\.hpp$" "-DCALLS=${DRIVEBY_WRITE_CALLS}"
+                 "-DWHY=no files are written in apps/config/"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckNoIo.cmake)
+set_tests_properties(Layering.ConfigCheckRefusesAWrite PROPERTIES
+                     PASS_REGULAR_EXPRESSION "writes_defaults.cpp: std::ofstream out\\(.*\\(no files are written"
+                     FAIL_REGULAR_EXPRESSION "ifstream|include <fstream>")
+
+# apps/common/ knows no study and no command (docs/design.md, "The rooms of
+# apps/"): no study, engine, results or statistics header; the CSV table's
+# one montecarlo include is the file writer (result_files.hpp). The fixture
+# fails.
+set(DRIVEBY_STUDY_HEADERS "^(montecarlo/(study|study_json|engine|results|results_schema|samples_[a-z0-9_]+)\\.hpp|stats/.*|apps/cli/.*)$")
+add_test(NAME Layering.AppsCommonKnowsNoStudy
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=apps/common/*"
+                 "-DFORBIDDEN=${DRIVEBY_STUDY_HEADERS}" "-DWHY=apps/common/ knows no study"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.AppsCommonCheckRefusesAStudyInclude
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/includes_violation "-DSOURCES=apps/common/*"
+                 "-DFORBIDDEN=${DRIVEBY_STUDY_HEADERS}" "-DWHY=apps/common/ knows no study"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+set_tests_properties(Layering.AppsCommonCheckRefusesAStudyInclude PROPERTIES
+                     PASS_REGULAR_EXPRESSION "knows_the_study.hpp: #include \"montecarlo/study.hpp\" \\(apps/common/ knows no study\\)")
+
 # No non-test source over 600 lines without its reason at the top
 # (docs/design.md, "Data flow and layers"): a comment in its first 10 lines
 # with the words "stays whole". The fixture, 601 lines with a top comment

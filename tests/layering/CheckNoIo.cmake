@@ -1,12 +1,13 @@
 cmake_minimum_required(VERSION 3.25)
 # cmake -DROOT=<dir> -DDIRS=<dir;...> -DHEADERS=<regex> -DCALLS=<regex> -DWHY=<text> -P CheckNoIo.cmake
-# A layer that does no I/O (docs/design.md, "Data flow and layers": kernels
-# do no I/O; files and the console exist only at the apps edge): no C++ or
-# CUDA source under DIRS (recursive) includes a header matching HEADERS
-# (either include form) or, outside // comments, uses a name matching CALLS
-# (streams, printf and friends, C files). Formatting into memory
-# (std::ostringstream, snprintf) is not I/O and stays allowed. Fails naming
-# every file and line that breaks it.
+# A part of the tree that does no I/O, or none of a kind (docs/design.md:
+# kernels do no I/O, "Data flow and layers"; apps/config/ writes no files,
+# "The rooms of apps/"): no C++ or CUDA source under DIRS (recursive)
+# includes a header matching HEADERS (either include form) or, outside //
+# comments, uses a name matching CALLS. What is allowed is what the regexes
+# leave out (the callers' comments say what: formatting into memory,
+# reading a configuration file). Fails naming every file and line that
+# breaks it.
 get_filename_component(ROOT "${ROOT}" ABSOLUTE)
 if(NOT IS_DIRECTORY "${ROOT}")
   message(FATAL_ERROR "CheckNoIo: ROOT=${ROOT} is not a directory")
@@ -31,7 +32,7 @@ foreach(source IN LISTS sources)
   endforeach()
 endforeach()
 if(broken)
-  message(FATAL_ERROR "I/O in a layer that does none:${broken}")
+  message(FATAL_ERROR "I/O where there is to be none:${broken}")
 endif()
 list(LENGTH sources n)
 message(STATUS "${n} files hold: no I/O header, no I/O call")
