@@ -1,6 +1,6 @@
 // The study file reader (docs/studies.md), one function per section under
-// load_study_config. Over 600 lines as one file on purpose: the sections share
-// the key helpers and the line recovery of the anonymous namespace below.
+// load_study_config; the sections share the key helpers of the anonymous
+// namespace below.
 #include "apps/config/study_config.hpp"
 
 #include "apps/config/features_options.hpp"
@@ -31,8 +31,6 @@ namespace mc = driveby::montecarlo;
 namespace {
 
 constexpr long kLongMax = std::numeric_limits<long>::max();
-/// Lanes per batch on the CPU: the SIMD kernels gain nothing past a few packs.
-constexpr long kMaxCpuLanes = 64;
 
 std::string line_of(const toml::value& v) { return " (line " + std::to_string(v.location().line()) + ")"; }
 
@@ -177,28 +175,18 @@ void read_scores(const toml::value& root, const std::string& file, mc::Study& st
   if (Problem p; !st.scores.IsValidFor(st.assessment, &p)) fail_at_key(root, file, p.under("scores"));
 }
 
-/// check_study's message "KEY: why" as "FILE: key 'KEY' (line N): why", the
-/// line where the file sets KEY; a damage case's region, reported as the
-/// model's "grid.damage[i] ('name'): bridge.damage[j].KEY: why", is the key
-/// grid.damage[i].regions[j].KEY of the study file.
-[[noreturn]] void fail_with_line(const toml::value& root, const std::string& file, const std::string& message) {
-  const std::size_t colon = message.find(": ");
-  if (colon != std::string::npos) {
-    std::string key = message.substr(0, colon), why = message.substr(colon + 2);
-    const std::size_t name = key.find(" (");
-    const std::string region = "bridge.damage[";
-    if (name != std::string::npos && why.compare(0, region.size(), region) == 0 && why.find(": ") != std::string::npos) {
-      const std::string inner = why.substr(0, why.find(": "));
-      key = key.substr(0, name) + ".regions[" + inner.substr(region.size());
-      why = why.substr(inner.size() + 2);
-    }
-    if (key.find(' ') == std::string::npos && find_dotted(root, key)) fail_at_key(root, file, key, why);
-    // The nearest key the file sets (a region's table when its key is a default).
-    for (std::size_t cut = key.rfind('.'); cut != std::string::npos && cut > 0; cut = key.rfind('.', cut - 1))
-      if (key.find(' ') == std::string::npos && find_dotted(root, key.substr(0, cut)))
-        throw InputError(file + ": key '" + key + "'" + line_note(*find_dotted(root, key.substr(0, cut))) + ": " + why);
+/// Study::IsValid's problem as "FILE: key 'KEY' (line N): what", N the line
+/// where the file sets KEY or else the nearest key above it that it sets (a
+/// region's table when its key is a default); a problem naming no single key
+/// (empty, or two keys "a / b") as "FILE: KEY: what".
+[[noreturn]] void fail_at_line_of(const toml::value& root, const std::string& file, const Problem& p) {
+  if (!p.key.empty() && p.key.find(' ') == std::string::npos) {
+    if (find_dotted(root, p.key)) fail_at_key(root, file, p);
+    for (std::size_t cut = p.key.rfind('.'); cut != std::string::npos && cut > 0; cut = p.key.rfind('.', cut - 1))
+      if (const toml::value* set = find_dotted(root, p.key.substr(0, cut)))
+        throw InputError(file + ": key '" + p.key + "'" + line_note(*set) + ": " + p.what);
   }
-  throw InputError(file + ": " + message);
+  throw InputError(file + ": " + p.message());
 }
 
 /// [study]
@@ -551,49 +539,6 @@ void read_output(const DocumentReader& doc, StudyConfig& c) {
 
 }  // namespace
 
-std::string fnv1a_hex(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-
-StudyDevice study_device(const StudyConfig& c, const std::string& device_option, std::size_t lanes_option) {
-  const std::string file = c.source.string();
-  StudyDevice d;
-  d.device = device_option.empty() ? c.device : (device_option == "cuda" ? vtbi::Device::cuda : vtbi::Device::cpu);
-  const std::string key = device_option.empty() ? file + ": study.device = \"cuda\"" : "--device cuda";
-  d.lanes = lanes_option > 0 ? lanes_option
-                             : (c.lanes > 0 ? c.lanes
-                                            : (d.device == vtbi::Device::cuda ? vtbi::cuda::kDefaultLanes
-                                                                              : vtbi::FastCrossingBatch::default_lanes()));
-  if (d.device == vtbi::Device::cpu) {
-    if (d.lanes > static_cast<std::size_t>(kMaxCpuLanes))
-      throw InputError((lanes_option > 0 ? std::string("--lanes") : file + ": study.lanes") + ": " +
-                       std::to_string(d.lanes) + " crossings per batch: at most " + std::to_string(kMaxCpuLanes) +
-                       " on the CPU (up to " + std::to_string(vtbi::cuda::kMaxLanes) + " with device cuda)");
-    d.name = "cpu";
-    return d;
-  }
-  std::string why;
-  if (!vtbi::cuda::available(&why)) throw InputError(key + ": " + why + "; use device cpu (nothing was written)");
-  // The nominal system at the fastest grid speed (the most steps) and its
-  // track profile's grid: what one lane of a batch holds.
-  vtbi::ModelParams m = c.study.model;
-  m.vehicle.speed = *std::max_element(c.study.speeds_kmh.begin(), c.study.speeds_kmh.end()) / 3.6;
-  const vtbi::System nominal(m);
-  const auto nodes = static_cast<std::size_t>(mc::profile_end(c.study) / irregularity::SynthesisOptions{}.grid_step) + 2;
-  if (!vtbi::cuda::fits(nominal, d.lanes, nodes, &why))
-    throw InputError(key + ": " + why + ": lower " + (lanes_option > 0 ? std::string("--lanes") : "study.lanes") +
-                     " (nothing was written)");
-  d.name = vtbi::cuda::device_name();
-  return d;
-}
-
 StudyConfig load_study_config(const std::filesystem::path& path) {
   return load_study_config(parse_toml_file(path), path);
 }
@@ -625,31 +570,12 @@ StudyConfig load_study_config(const toml::value& root, const std::filesystem::pa
   read_scores(root, file, st, res);
   read_output(doc, c);
 
-  try {
-    mc::check_study(st);
-  } catch (const std::invalid_argument& e) {
-    fail_with_line(root, file, e.what());
-  }
+  if (Problem p; !st.IsValid(&p)) fail_at_line_of(root, file, p);
   nlohmann::json hashed = res;
   hashed["study"].erase("lanes");
   hashed["study"].erase("device");
   c.hash = fnv1a_hex(hashed.dump());
   return c;
-}
-
-mc::SamplesOutput resolve_output(const StudyConfig& cfg, const std::string& format) {
-  mc::SamplesOutput o = cfg.output;
-  if (format == "hdf5") o.format = mc::SamplesFormat::hdf5;
-  else if (format == "csv") o.format = mc::SamplesFormat::csv;
-  else if (!format.empty()) throw InputError("--format: '" + format + "' is not a format (allowed: csv, hdf5)");
-  if (o.features && o.format != mc::SamplesFormat::hdf5)
-    throw InputError(cfg.source.string() + ": key 'output.features'" +
-                     (cfg.output_features_line ? " (line " + std::to_string(cfg.output_features_line) + ")" : "") +
-                     ": true needs output.format = \"hdf5\" (the features go to samples.h5), this run writes csv" +
-                     (format == "csv" ? " (--format csv)" : "") + "; allowed: true with \"hdf5\", or false");
-  o.study_hash = cfg.hash;
-  o.version = DRIVEBY_VERSION;
-  return o;
 }
 
 }  // namespace driveby::app

@@ -1,0 +1,101 @@
+cmake_minimum_required(VERSION 3.25)
+# cmake -DROOT=<dir> -DDIRS=<dir;...> [-DINTERNAL=<glob;...>] [-DMARKED=ON]
+#       [-DEXEMPT=<file regex>=<header regex>;...] [-DSKIP=<regex>] [-DWHY=<text>]
+#       -P CheckInternal.cmake
+# A header internal to its directory (not to its subdirectories:
+# montecarlo/cluster/ is a target of its own above the engine) is included
+# by no source elsewhere, so a piece split out of a file never becomes an
+# interface by accident. Internal are the headers matching INTERNAL (globs
+# relative to ROOT; each must match a file, so a rename is seen) and, with
+# MARKED, every header under DIRS whose first 10 lines hold a comment
+# "Internal to ...". Every C++/CUDA source under DIRS (recursive; paths
+# matching SKIP are not read) is checked; an include, in either form, is
+# resolved against ROOT, then against the including file's directory, so
+# `#include "../crossing_context.hpp"` is caught as well. EXEMPT lets a file
+# (regex on its path) include a header (regex): the callers a rule names, or
+# a test of that internal unit. Fails naming every file and include that
+# breaks it.
+get_filename_component(ROOT "${ROOT}" ABSOLUTE)
+if(NOT IS_DIRECTORY "${ROOT}")
+  message(FATAL_ERROR "CheckInternal: ROOT=${ROOT} is not a directory")
+endif()
+include(${CMAKE_CURRENT_LIST_DIR}/SourceFiles.cmake)
+layering_sources(sources "${ROOT}" "${DIRS}" "${LAYERING_CXX_REGEX}")
+if(DEFINED SKIP AND NOT SKIP STREQUAL "")
+  list(FILTER sources EXCLUDE REGEX "${SKIP}")
+endif()
+
+set(internal "")
+foreach(pattern IN LISTS INTERNAL)
+  file(GLOB found RELATIVE "${ROOT}" "${ROOT}/${pattern}")
+  if(NOT found)
+    message(FATAL_ERROR "CheckInternal: the internal header ${pattern} is listed but not under ${ROOT} "
+                        "(renamed? update the list in tests/CMakeLists.txt)")
+  endif()
+  list(APPEND internal ${found})
+endforeach()
+foreach(source IN LISTS sources)
+  if(MARKED AND source MATCHES "\\.(hpp|h|cuh|inl)$")
+    layering_lines(top "${ROOT}/${source}" 10)
+    foreach(line IN LISTS top)
+      if(line MATCHES "^[ \t]*(//|/?\\*).*Internal to ")
+        list(APPEND internal "${source}")
+        break()
+      endif()
+    endforeach()
+  endif()
+endforeach()
+list(REMOVE_DUPLICATES internal)
+if(NOT internal)
+  message(FATAL_ERROR "CheckInternal: no internal header found under ${ROOT} (${DIRS})")
+endif()
+
+set(broken "")
+foreach(source IN LISTS sources)
+  get_filename_component(here "${source}" DIRECTORY)
+  file(STRINGS "${ROOT}/${source}" includes REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")
+  foreach(line IN LISTS includes)
+    string(REGEX MATCH "[<\"]([^>\"]+)[>\"]" _ "${line}")
+    set(written "${CMAKE_MATCH_1}")
+    set(header "")
+    foreach(base "${ROOT}" "${ROOT}/${here}")
+      get_filename_component(resolved "${base}/${written}" ABSOLUTE)
+      if(EXISTS "${resolved}" AND NOT IS_DIRECTORY "${resolved}")
+        file(RELATIVE_PATH header "${ROOT}" "${resolved}")
+        break()
+      endif()
+    endforeach()
+    if(header STREQUAL "" OR NOT header IN_LIST internal)
+      continue()
+    endif()
+    get_filename_component(owner "${header}" DIRECTORY)
+    if(here STREQUAL owner)
+      continue()
+    endif()
+    set(exempt OFF)
+    foreach(pair IN LISTS EXEMPT)
+      string(FIND "${pair}" "=" at)
+      string(SUBSTRING "${pair}" 0 ${at} file_regex)
+      math(EXPR at "${at} + 1")
+      string(SUBSTRING "${pair}" ${at} -1 header_regex)
+      if(source MATCHES "${file_regex}" AND header MATCHES "${header_regex}")
+        set(exempt ON)
+      endif()
+    endforeach()
+    if(exempt)
+      continue()
+    endif()
+    string(STRIP "${line}" line)
+    if(DEFINED WHY)
+      string(APPEND broken "\n  ${source}: ${line} (${WHY})")
+    else()
+      string(APPEND broken "\n  ${source}: ${line} (internal to ${owner}/)")
+    endif()
+  endforeach()
+endforeach()
+if(broken)
+  message(FATAL_ERROR "internal headers included from outside their directory:${broken}")
+endif()
+list(LENGTH sources n)
+list(JOIN internal ", " names)
+message(STATUS "${n} files hold: none includes one of these headers from outside its directory or its allowed callers (${names})")
