@@ -61,12 +61,14 @@ double number_cell(std::string_view cell, const std::string& where) {
 /// Writes each file into the fresh directory `tmp`; messages name it under `dir`.
 void stage_files(const std::filesystem::path& dir, const std::filesystem::path& tmp,
                  const std::vector<std::pair<std::string, std::string>>& files) {
+  // Through the one file writer (O_EXCL | O_NOFOLLOW temporary, errno named),
+  // though `tmp` is this process's own fresh directory.
   for (const auto& [name, text] : files) {
-    std::ofstream out(tmp / name, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError((dir / name).string() + ": cannot write output file (cannot create its temporary)");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) throw InputError((dir / name).string() + ": write failed (disk full?); nothing was replaced");
+    try {
+      montecarlo::write_file_atomically(tmp / name, text);
+    } catch (const montecarlo::ResultsError& e) {
+      throw InputError((dir / name).string() + ": cannot write output file; nothing was replaced (" + e.what() + ")");
+    }
   }
 }
 
