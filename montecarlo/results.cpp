@@ -229,6 +229,11 @@ SamplesReadSummary read_samples(const std::filesystem::path& path, const Samples
   return read_samples_csv(path, layout, on_sample, options);
 }
 
+std::optional<std::string> samples_study_hash(const std::filesystem::path& path) {
+  if (format_of(path) == SamplesFormat::hdf5) return hdf5_study_hash(path);
+  return std::nullopt;
+}
+
 ResumeScan scan_samples(const std::filesystem::path& path, const Study& study, const SamplesOutput& output) {
   ResumeScan scan;
   const bool h5 = format_of(path) == SamplesFormat::hdf5;

@@ -12,6 +12,7 @@
 #include "montecarlo/samples_csv.hpp"
 
 #include <cstdint>
+#include <optional>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -59,6 +60,11 @@ std::vector<ScenarioRow> read_scenarios(const std::filesystem::path& path);
 SamplesReadSummary read_samples(const std::filesystem::path& path, const SamplesLayout& layout,
                                 const std::function<void(const SampleView&)>& on_sample,
                                 const SamplesReadOptions& options = {});
+
+/// The study_hash a samples file records of the study that wrote it
+/// (samples.h5's root attribute), or none for a format that records none
+/// (samples.csv). Throws ResultsError.
+std::optional<std::string> samples_study_hash(const std::filesystem::path& path);
 
 /// Reads samples.csv (or samples.h5, by its extension .h5) for a resume:
 /// checks the header (the datasets), counts the complete samples at its head

@@ -171,6 +171,23 @@ add_test(NAME Layering.SamplesHdf5IncludesNoCsv
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=montecarlo/samples_hdf5.*;montecarlo/samples_hdf5_*"
                  "-DFORBIDDEN=^montecarlo/(samples_csv|csv_rows)\\.hpp$" "-DWHY=each samples format has one owner"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+# Callers above montecarlo/ reach the samples formats through the front door
+# (results.hpp picks the format by format_of), never one owner directly: a
+# caller that did would stop working for the other format. The fixture, an
+# app including samples_hdf5.hpp, shows the check fails.
+set(DRIVEBY_RESULTS_CALLERS "apps/*/*.cpp;apps/*/*.hpp;python/src/*.cpp;python/src/*.hpp;benchmarks/*.cpp")
+set(DRIVEBY_FORMAT_OWNERS "^montecarlo/(samples_csv|samples_hdf5|samples_hdf5_[a-z0-9_]+|csv_rows|hdf5_file)\\.hpp$")
+add_test(NAME Layering.CallersReachFormatsThroughTheFrontDoor
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DSOURCES=${DRIVEBY_RESULTS_CALLERS}"
+                 "-DFORBIDDEN=${DRIVEBY_FORMAT_OWNERS}" "-DWHY=include montecarlo/results.hpp, which picks the format"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+add_test(NAME Layering.FormatCheckRefusesAnAppReadingAFormat
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/includes_violation
+                 "-DSOURCES=apps/*/*.cpp;apps/*/*.hpp"
+                 "-DFORBIDDEN=${DRIVEBY_FORMAT_OWNERS}" "-DWHY=include montecarlo/results.hpp, which picks the format"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/CheckIncludes.cmake)
+set_tests_properties(Layering.FormatCheckRefusesAnAppReadingAFormat PROPERTIES
+                     PASS_REGULAR_EXPRESSION "reads_a_format.cpp: #include \"montecarlo/samples_hdf5.hpp\" \\(include")
 # The HDF5 helpers know no file layout (OpenMC's hdf5_interface under its
 # state_point): hdf5_file.* includes no study, engine, schema or samples
 # header, only the error they throw (results_error.hpp). The fixture, the

@@ -3,7 +3,6 @@
 #include "apps/common/csv_table.hpp"
 #include "apps/common/directory_lock.hpp"
 #include "apps/common/input_error.hpp"
-#include "montecarlo/samples_hdf5.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -40,12 +39,14 @@ std::string still_running(const fs::path& dir, const fs::path& samples, const st
 /// samples.h5 names the study that wrote it: another study's file of the same
 /// shape would otherwise be analysed under this study.json's name.
 void check_samples_hash(const fs::path& sm, const std::string& hash, bool running) {
-  std::string theirs;
+  std::optional<std::string> recorded;
   try {
-    theirs = mc::hdf5_study_hash(sm);
+    recorded = mc::samples_study_hash(sm);
   } catch (const mc::ResultsError& e) {
     throw InputError(running ? still_running(sm.parent_path(), sm, e.what()) : std::string(e.what()));
   }
+  if (!recorded) return;  // a format that records no hash
+  const std::string& theirs = *recorded;
   if (theirs != hash)
     throw InputError(sm.string() + ": its study_hash " + theirs + " is not study.json's (" + hash +
                      "): the file was written by another study; refusing to analyse it under this study's name");
@@ -134,7 +135,7 @@ StudyResults read_study(const fs::path& dir, const StudyReadOptions& options) {
                          "killed; analysing the samples written so far (--resume continues it)");
   else if (status != "complete")
     s.warnings.push_back("study status is '" + status + "', not 'complete': analysing the samples written so far");
-  if (format == mc::SamplesFormat::hdf5) check_samples_hash(sm, *record.study_hash, running);
+  check_samples_hash(sm, *record.study_hash, running);
   s.frames = *record.frames;
   const std::uint64_t per = *record.samples_per_scenario;
 

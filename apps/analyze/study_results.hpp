@@ -8,8 +8,6 @@
 #include "montecarlo/results.hpp"
 #include "montecarlo/study_json.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <functional>
