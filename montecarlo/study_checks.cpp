@@ -122,7 +122,7 @@ bool Study::IsValid(Problem* problem) const {
       // The single [features] table keeps its plain key names.
       const bool plain = variants.size() == 1 && fv.name == "default";
       const std::string section = plain ? "features" : "features." + fv.name;
-      const FeatureSpec& f = fv.options;
+      const signal::FeatureOptions& f = fv.options;
       const std::string column = vtbi::car_channel(f.channel, f.car, sys.params().vehicle.instrumented_car);
       bool known = false;
       std::string list;
