@@ -109,8 +109,9 @@ bool read_value(const json& v, const std::string& key, T& out, Problem* p) {
     if (!v.is_boolean()) return wrong(p, key, want<T>(), v);
     out = v.get<bool>();
   } else if constexpr (std::is_same_v<T, SamplesFormat>) {
-    if (!v.is_string() || (v != "csv" && v != "hdf5")) return fail(p, key, "must be \"csv\" or \"hdf5\" (got " + v.dump() + ")");
-    out = v == "hdf5" ? SamplesFormat::hdf5 : SamplesFormat::csv;
+    const std::optional<SamplesFormat> f = v.is_string() ? samples_format_named(v.get<std::string>()) : std::nullopt;
+    if (!f) return fail(p, key, "must be \"csv\" or \"hdf5\" (got " + v.dump() + ")");
+    out = *f;
   } else if constexpr (is_vector<T>::value) {
     if (!v.is_array()) return wrong(p, key, want<T>(), v);
     out.assign(v.size(), {});

@@ -312,6 +312,11 @@ void SampleBlocks::take(SampleRow&& r, std::size_t at, std::uintmax_t end) {
 }
 
 const char* to_string(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "hdf5" : "csv"; }
+std::optional<SamplesFormat> samples_format_named(std::string_view name) {
+  for (SamplesFormat f : {SamplesFormat::csv, SamplesFormat::hdf5})
+    if (name == to_string(f)) return f;
+  return std::nullopt;
+}
 const char* samples_file_name(SamplesFormat f) { return f == SamplesFormat::hdf5 ? "samples.h5" : "samples.csv"; }
 
 SamplesFormat format_of(const std::filesystem::path& file_or_dir) {

@@ -340,6 +340,8 @@ struct ResumeScan {
 /// How a study writes its samples: samples.csv or samples.h5 ([output]).
 enum class SamplesFormat { csv, hdf5 };
 const char* to_string(SamplesFormat f);
+/// The format to_string names ("csv", "hdf5"), or none for any other text.
+std::optional<SamplesFormat> samples_format_named(std::string_view name);
 /// "samples.csv" or "samples.h5".
 const char* samples_file_name(SamplesFormat f);
 

@@ -204,13 +204,13 @@ bool read_study_record(const json& document, const std::filesystem::path& dir, S
       if (v.empty()) return fail(problem, "feature_variants", "must hold non-empty names");
   }
   if (r.assessment && !check_crossings(*r.assessment, problem)) return false;
-  if (r.output && r.output->format && *r.output->format != "csv" && *r.output->format != "hdf5")
+  if (r.output && r.output->format && !samples_format_named(*r.output->format))
     return fail(problem, "output.format", "must be \"csv\" or \"hdf5\" (got " + json(*r.output->format).dump() + ")");
   // Inferred, for a study.json written before these were recorded.
   if (!r.damage_cases) r.damage_cases = damage_cases_of(r.study);
   if (!r.samples_file) {
     std::optional<SamplesFormat> f;
-    if (r.output && r.output->format) f = *r.output->format == "hdf5" ? SamplesFormat::hdf5 : SamplesFormat::csv;
+    if (r.output && r.output->format) f = samples_format_named(*r.output->format);
     else if (!dir.empty()) f = format_of(dir);
     if (f) r.samples_file = SamplesFileRecord{*f, samples_file_name(*f)};
   }

@@ -524,8 +524,7 @@ void read_assessment(const toml::value& root, const std::string& file, mc::Study
 void read_output(const DocumentReader& doc, StudyConfig& c) {
   nlohmann::json holder;
   TableReader r = doc.section("output", holder);
-  c.output.format = r.choice("format", "csv", {"csv", "hdf5"}) == "hdf5" ? mc::SamplesFormat::hdf5
-                                                                        : mc::SamplesFormat::csv;
+  c.output.format = *mc::samples_format_named(r.choice("format", "csv", {"csv", "hdf5"}));
   if (const toml::value* v = r.raw("features")) {
     if (!v->is_boolean()) r.fail("features", "must be true or false");
     c.output.features = v->as_boolean();

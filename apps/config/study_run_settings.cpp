@@ -60,8 +60,7 @@ StudyDevice study_device(const StudyConfig& c, const std::string& device_option,
 
 mc::SamplesOutput resolve_output(const StudyConfig& cfg, const std::string& format) {
   mc::SamplesOutput o = cfg.output;
-  if (format == "hdf5") o.format = mc::SamplesFormat::hdf5;
-  else if (format == "csv") o.format = mc::SamplesFormat::csv;
+  if (const auto named = mc::samples_format_named(format)) o.format = *named;
   else if (!format.empty()) throw InputError("--format: '" + format + "' is not a format (allowed: csv, hdf5)");
   if (o.features && o.format != mc::SamplesFormat::hdf5)
     throw InputError(cfg.source.string() + ": key 'output.features'" +
