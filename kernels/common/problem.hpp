@@ -49,20 +49,22 @@ inline bool fail_under(Problem* out, std::string_view prefix) {
 }
 
 /// For callers that cannot go on: throws std::invalid_argument with
-/// "context: key: what" when `options` is not valid.
+/// "context: " and the problem as `spell` writes it (message(): "key: what")
+/// when `options` is not valid.
 template <class Options>
-void require_valid(const Options& options, std::string_view context) {
+void require_valid(const Options& options, std::string_view context,
+                   std::string (Problem::*spell)() const = &Problem::message) {
   Problem p;
-  if (!options.IsValid(&p))
-    throw std::invalid_argument(context.empty() ? p.message() : std::string(context) + ": " + p.message());
+  if (!options.IsValid(&p)) {
+    const std::string text = (p.*spell)();
+    throw std::invalid_argument(context.empty() ? text : std::string(context) + ": " + text);
+  }
 }
 
 /// As require_valid, with the problem's phrase(): "context: key what".
 template <class Options>
 void require_valid_phrase(const Options& options, std::string_view context) {
-  Problem p;
-  if (!options.IsValid(&p))
-    throw std::invalid_argument(context.empty() ? p.phrase() : std::string(context) + ": " + p.phrase());
+  require_valid(options, context, &Problem::phrase);
 }
 
 }  // namespace driveby
